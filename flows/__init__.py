@@ -1,0 +1,1 @@
+"""Flows: the pipeline composed of tasks, and the ``dtnplan`` command line."""

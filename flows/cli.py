@@ -1,0 +1,36 @@
+"""The ``dtnplan`` command line: one sub-command per module in :mod:`flows.commands`."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+from terrain.errors import TerrainError
+
+from .commands import tin as tin_command
+
+COMMANDS = {"tin": tin_command}
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="dtnplan", description="Motion- and communication-planning of cooperating UAVs in a "
+                                    "delay-tolerant network (Grøtli & Johansen).")
+    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+    for name, module in COMMANDS.items():
+        module.add_parser(sub)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        return int(args.run(args) or 0)
+    except (TerrainError, ValueError, OSError) as exc:
+        print(f"dtnplan {args.command}: error: {exc}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

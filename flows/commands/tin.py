@@ -1,0 +1,89 @@
+"""``dtnplan tin``: ingest a DEM (or the built-in terrain) and print its TIN's size and true error."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import time
+from pathlib import Path
+
+import terrain
+
+
+def artifacts_dir() -> Path:
+    """The project's run-output folder (``$DTNPLAN_ARTIFACTS`` or ``./artifacts``)."""
+    return Path(os.environ.get("DTNPLAN_ARTIFACTS", "artifacts"))
+
+
+def add_parser(sub) -> None:
+    p = sub.add_parser("tin", help="build the TIN of a DEM (default: the built-in terrain)",
+                       description="Ingest a DEM into the local ENU frame and simplify it into a TIN "
+                                   "by greedy-insertion Delaunay triangulation.")
+    p.add_argument("dem", nargs="?", help="GeoTIFF or SRTM .hgt file (default: built-in terrain)")
+    p.add_argument("--box", nargs=4, type=float, metavar=("XMIN", "XMAX", "YMIN", "YMAX"),
+                   help="ENU box [m] (default: the paper's mission area for the built-in terrain, "
+                        "else the DEM's extent)")
+    p.add_argument("--origin", nargs=3, type=float, metavar=("LAT", "LON", "H"),
+                   help="ENU origin: latitude, longitude [deg] and height in the DEM's datum [m] "
+                        "(default: the built-in origin, else the DEM's centre at 0 m)")
+    p.add_argument("--cell", type=float, default=10.0, help="largest ENU grid spacing [m] (default 10)")
+    p.add_argument("--max-error", type=float, default=10.0, help="stop at this vertical error [m]")
+    p.add_argument("--max-triangles", type=int, default=32, help="triangle budget (default 32)")
+    p.add_argument("--no-lift", action="store_true", help="do not lift the TIN above the DEM")
+    p.add_argument("--lift", choices=terrain.tin.LIFT_MODES, default="vertex",
+                   help="conservative lift: least per-vertex (default) or uniform")
+    p.add_argument("--local-metric", action="store_true",
+                   help="the DEM has no CRS: its coordinates are ENU metres")
+    p.add_argument("--vertical-datum", help="the DEM's vertical datum, where the file does not say")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.set_defaults(run=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    t0 = time.perf_counter()
+    if args.dem is None:
+        dem = terrain.builtin_dem_path(artifacts_dir() / "builtin")
+        frame = terrain.BUILTIN_FRAME if args.origin is None else terrain.EnuFrame(*args.origin)
+        box = terrain.BUILTIN_BOX if args.box is None else terrain.Box(*args.box)
+    else:
+        dem = Path(args.dem)
+        if args.origin is not None:
+            frame = terrain.EnuFrame(*args.origin)
+        elif args.local_metric:
+            raise ValueError("--origin LAT LON H is required with --local-metric")
+        else:
+            frame = terrain.EnuFrame(*terrain.dem_centre(dem), 0.0)
+        box = terrain.Box(*args.box) if args.box else terrain.dem_enu_extent(
+            dem, frame, local_metric=args.local_metric)
+    grid = terrain.load_terrain(dem, frame, box, args.cell, local_metric=args.local_metric,
+                                vertical_datum=args.vertical_datum)
+    t1 = time.perf_counter()
+    tin = terrain.build_tin(grid, args.max_error, args.max_triangles, conservative=not args.no_lift,
+                            lift=args.lift)
+    t2 = time.perf_counter()
+    result = {
+        "dem": str(dem), "builtin": args.dem is None, "frame": frame.as_dict(),
+        "box_m": list(grid.box.as_tuple()), "grid_nodes": list(grid.shape[::-1]),
+        "vertical_datum": grid.source.vertical_datum, "filled_void_cells": grid.source.filled_void_cells,
+        **tin.summary(), "ingest_s": t1 - t0, "tin_s": t2 - t1,
+    }
+    if args.json:
+        print(json.dumps(result))
+        return 0
+    nx, ny = grid.shape[::-1]
+    b = grid.box
+    print(f"TIN of {dem}{' (built-in synthetic terrain)' if args.dem is None else ''}")
+    print(f"  ENU origin {frame.lat_deg:.5f} deg N, {frame.lon_deg:.5f} deg E, {frame.h_m:g} m; box x "
+          f"[{b.x_min_m:.0f}, {b.x_max_m:.0f}] m, y [{b.y_min_m:.0f}, {b.y_max_m:.0f}] m; grid {nx} x {ny} nodes")
+    print(f"  vertical datum: {grid.source.vertical_datum}")
+    stop = "triangle budget" if tin.stop_reason == "max_triangles" else "error target"
+    print(f"  {tin.n_vertices} vertices, {tin.n_triangles} triangles (stopped at the {stop})")
+    print(f"  true max error {tin.max_error_m:.2f} m over all {nx * ny} grid nodes")
+    if args.no_lift:
+        print("  not lifted: the TIN lies up to {:.2f} m below the DEM".format(tin.max_below_m))
+    else:
+        print(f"  conservative {args.lift} lift: up to {tin.max_lift_m:.2f} m; nowhere below the DEM, "
+              f"at most {tin.max_above_m:.2f} m above it")
+    print(f"  time: ingest {t1 - t0:.2f} s, TIN {t2 - t1:.2f} s")
+    return 0

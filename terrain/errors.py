@@ -1,0 +1,59 @@
+"""Errors and warnings of the terrain stage.
+
+Every error subclasses both :class:`TerrainError` and a builtin exception, so callers can catch
+either; each carries the file (where there is one) and says what is wrong with it.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+
+class TerrainError(Exception):
+    """Base class of every terrain-stage error."""
+
+    def __init__(self, message: str, *, path: str | Path | None = None) -> None:
+        self.path = None if path is None else str(path)
+        super().__init__(f"{self.path}: {message}" if self.path else message)
+
+
+class DemReadError(TerrainError, OSError):
+    """The DEM file is missing, unreadable or not a raster."""
+
+
+class DemCrsError(TerrainError, ValueError):
+    """The DEM has no usable coordinate reference system."""
+
+
+class DemCoverageError(TerrainError, ValueError):
+    """The requested ENU box is not covered by the DEM.
+
+    ``missing_box_m`` is the ENU bounding box (x_min, x_max, y_min, y_max) [m] of the grid nodes
+    that fall outside the raster, ``missing_fraction`` their share of all nodes.
+    """
+
+    def __init__(self, message: str, *, path=None, missing_box_m=None, missing_fraction=None):
+        self.missing_box_m = missing_box_m
+        self.missing_fraction = missing_fraction
+        super().__init__(message, path=path)
+
+
+class DemNodataError(TerrainError, ValueError):
+    """The DEM has more nodata inside the box than may be filled.
+
+    ``void_box_m`` is the ENU bounding box [m] of the affected grid nodes, ``void_cells`` the number
+    of nodata raster cells that the box needs.
+    """
+
+    def __init__(self, message: str, *, path=None, void_box_m=None, void_cells=None):
+        self.void_box_m = void_box_m
+        self.void_cells = void_cells
+        super().__init__(message, path=path)
+
+
+class TerrainQueryError(TerrainError, ValueError):
+    """A height or profile query asked for points outside the terrain grid."""
+
+
+class VoidFilledWarning(UserWarning):
+    """Some nodata cells inside the box were filled by interpolation (the message says how many)."""

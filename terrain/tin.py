@@ -1,0 +1,187 @@
+"""TIN simplification for the MILP's anti-grounding constraints (17)-(24) in [GJ], Section 3.7.
+
+The TIN is made by incremental (greedy-insertion) Delaunay triangulation, Garland & Heckbert's
+algorithm: start from the box's two triangles, repeatedly insert the grid node of largest vertical
+error and restore the Delaunay property by edge flips, until the largest error is at most
+``max_error_m`` or the triangle budget is reached. The insertion itself runs in pydelatin (a C++
+implementation of exactly that algorithm); this module adds the ENU frame, exact float64 vertex
+heights from the grid, the triangle budget as a hard cap, the true error measured on every grid
+node, the conservative lift, and the vertex-to-triangle sets D_l of eq. (23).
+
+Conservative mode lifts the TIN so that it is nowhere below the grid's nodes, so clearance planned
+over the TIN (eq. (24)) holds over the terrain. ``lift="vertex"`` lifts each vertex by the least
+amount (a linear programme minimising the added volume, solved by HiGHS through SciPy);
+``lift="uniform"`` raises the whole TIN by its largest shortfall.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from functools import cached_property
+
+import numpy as np
+from matplotlib.tri import Triangulation
+from pydelatin import Delatin
+from scipy import sparse
+from scipy.optimize import linprog
+
+from .grid import TerrainGrid
+
+LIFT_MODES = ("vertex", "uniform")
+
+
+@dataclass(frozen=True, eq=False)
+class Tin:
+    """A triangulated irregular network over an ENU box.
+
+    ``vertices_m`` (m, 3) holds x, y [m] and the surface height h [m] (ENU z, lifted in conservative
+    mode); ``triangles`` (T, 3) holds vertex indices, counter-clockwise seen from above;
+    ``lift_m`` (m,) is how much each vertex was raised [m]. ``max_error_m`` is the largest
+    |TIN - grid| over all grid nodes before the lift, ``max_below_m`` / ``max_above_m`` the largest
+    amount the final TIN lies below / above the grid [m]. ``stop_reason`` is ``"max_error"`` or
+    ``"max_triangles"``.
+    """
+
+    vertices_m: np.ndarray
+    triangles: np.ndarray
+    lift_m: np.ndarray
+    max_error_m: float
+    max_below_m: float
+    max_above_m: float
+    stop_reason: str
+
+    @property
+    def n_vertices(self) -> int:
+        return len(self.vertices_m)
+
+    @property
+    def n_triangles(self) -> int:
+        return len(self.triangles)
+
+    @property
+    def max_lift_m(self) -> float:
+        return float(self.lift_m.max()) if len(self.lift_m) else 0.0
+
+    @cached_property
+    def vertex_triangles(self) -> tuple[tuple[int, ...], ...]:
+        """D_l of eq. (23): for each vertex l, the indices of the triangles that share it."""
+        sets: list[list[int]] = [[] for _ in range(self.n_vertices)]
+        for t, tri in enumerate(self.triangles):
+            for v in tri:
+                sets[int(v)].append(t)
+        return tuple(tuple(s) for s in sets)
+
+    def height_at(self, x_m, y_m) -> np.ndarray:
+        """TIN surface height [m] at ENU points; NaN outside the TIN."""
+        tri, bary = locate(self.vertices_m[:, :2], self.triangles, x_m, y_m)
+        h = self.vertices_m[:, 2]
+        out = np.einsum("...k,...k->...", bary, h[self.triangles[np.maximum(tri, 0)]])
+        return np.where(tri >= 0, out, np.nan)
+
+    def summary(self) -> dict:
+        return {"vertices": self.n_vertices, "triangles": self.n_triangles,
+                "max_error_m": self.max_error_m, "max_lift_m": self.max_lift_m,
+                "max_below_m": self.max_below_m, "max_above_m": self.max_above_m,
+                "stop_reason": self.stop_reason}
+
+
+def locate(xy: np.ndarray, triangles: np.ndarray, x_m, y_m) -> tuple[np.ndarray, np.ndarray]:
+    """Triangle index (-1 outside) and barycentric coordinates (..., 3) of many points."""
+    x, y = np.broadcast_arrays(np.asarray(x_m, dtype=float), np.asarray(y_m, dtype=float))
+    finder = Triangulation(xy[:, 0], xy[:, 1], triangles).get_trifinder()
+    tri = np.asarray(finder(x, y))
+    corners = xy[triangles[np.maximum(tri, 0)]]  # (..., 3, 2)
+    a, b, c = corners[..., 0, :], corners[..., 1, :], corners[..., 2, :]
+    det = (b[..., 0] - a[..., 0]) * (c[..., 1] - a[..., 1]) - (c[..., 0] - a[..., 0]) * (b[..., 1] - a[..., 1])
+    l1 = ((x - a[..., 0]) * (c[..., 1] - a[..., 1]) - (c[..., 0] - a[..., 0]) * (y - a[..., 1])) / det
+    l2 = ((b[..., 0] - a[..., 0]) * (y - a[..., 1]) - (x - a[..., 0]) * (b[..., 1] - a[..., 1])) / det
+    return tri, np.stack([1 - l1 - l2, l1, l2], axis=-1)
+
+
+def _greedy_insertion(values: np.ndarray, max_error_m: float, max_triangles: int | None):
+    """Grid-index vertices (iy, ix) and triangles of pydelatin's greedy insertion, capped."""
+    shift = float(values.mean())
+    arr = np.ascontiguousarray(values[::-1] - shift, dtype=np.float64)  # pydelatin's y = rows - 1 - row
+    budget = max_triangles
+    while True:
+        mesh = Delatin(arr, max_error=max_error_m, max_triangles=budget)
+        triangles = np.asarray(mesh.triangles, dtype=np.int64)
+        if max_triangles is None or len(triangles) <= max_triangles or budget <= 2:
+            break
+        budget -= 1  # an interior insertion adds two triangles: step back until within budget
+    pix = np.rint(np.asarray(mesh.vertices)[:, :2]).astype(np.int64)
+    return pix[:, 1], pix[:, 0], triangles
+
+
+def build_tin(grid: TerrainGrid, max_error_m: float = 10.0, max_triangles: int | None = None, *,
+              conservative: bool = True, lift: str = "vertex") -> Tin:
+    """Greedy-insertion Delaunay TIN of ``grid.z_m`` over the grid's whole box.
+
+    Parameters
+    ----------
+    max_error_m : stop once no grid node is further than this from the TIN vertically [m]
+    max_triangles : stop before the TIN would have more triangles than this (at least 2)
+    conservative : lift the TIN so it is nowhere below a grid node
+    lift : ``"vertex"`` (least per-vertex lift, by LP) or ``"uniform"``
+    """
+    if not (math.isfinite(max_error_m) and max_error_m > 0):
+        raise ValueError(f"max_error_m {max_error_m!r} must be a positive number of metres")
+    if max_triangles is not None and max_triangles < 2:
+        raise ValueError(f"max_triangles {max_triangles!r} must be at least 2 (the box's two triangles)")
+    if lift not in LIFT_MODES:
+        raise ValueError(f"lift {lift!r} is not one of {LIFT_MODES}")
+    iy, ix, triangles = _greedy_insertion(grid.z_m, max_error_m, max_triangles)
+    xy = np.column_stack([grid.x_m[ix], grid.y_m[iy]])
+    h = grid.z_m[iy, ix].astype(float)
+    triangles = _counter_clockwise(xy, triangles)
+
+    gx, gy = np.meshgrid(grid.x_m, grid.y_m)
+    tri_idx, bary = locate(xy, triangles, gx, gy)
+    if (tri_idx < 0).any():
+        raise RuntimeError(f"TIN leaves {int((tri_idx < 0).sum())} grid nodes uncovered")
+    corner = triangles[tri_idx]
+    surface = np.einsum("...k,...k->...", bary, h[corner])
+    max_error = float(np.max(np.abs(surface - grid.z_m)))
+    stop = "max_error" if max_error <= max_error_m + 1e-6 else "max_triangles"
+
+    lift_m = np.zeros(len(h))
+    if conservative:
+        shortfall = grid.z_m - surface
+        if lift == "uniform":
+            lift_m[:] = max(0.0, float(shortfall.max()))
+        else:
+            lift_m = _least_lift(xy, triangles, corner, bary, shortfall)
+        surface = surface + np.einsum("...k,...k->...", bary, lift_m[corner])
+    vertices = np.column_stack([xy, h + lift_m])
+    return Tin(vertices_m=vertices, triangles=triangles, lift_m=lift_m, max_error_m=max_error,
+               max_below_m=float(max(0.0, np.max(grid.z_m - surface))),
+               max_above_m=float(max(0.0, np.max(surface - grid.z_m))), stop_reason=stop)
+
+
+def _counter_clockwise(xy: np.ndarray, triangles: np.ndarray) -> np.ndarray:
+    a, b, c = xy[triangles[:, 0]], xy[triangles[:, 1]], xy[triangles[:, 2]]
+    cross = (b[:, 0] - a[:, 0]) * (c[:, 1] - a[:, 1]) - (c[:, 0] - a[:, 0]) * (b[:, 1] - a[:, 1])
+    out = triangles.copy()
+    out[cross < 0] = out[cross < 0][:, [0, 2, 1]]
+    return out[np.abs(cross) > 0]
+
+
+def _least_lift(xy, triangles, corner, bary, shortfall) -> np.ndarray:
+    """Per-vertex lifts >= 0 of least added volume with TIN + lift >= grid at every node (an LP)."""
+    n = len(xy)
+    need = shortfall > 1e-9
+    if not need.any():
+        return np.zeros(n)
+    rows = np.repeat(np.arange(int(need.sum())), 3)
+    A = sparse.csr_matrix((-bary[need].ravel(), (rows, corner[need].ravel())), shape=(int(need.sum()), n))
+    a, b, c = xy[triangles[:, 0]], xy[triangles[:, 1]], xy[triangles[:, 2]]
+    area = 0.5 * np.abs((b[:, 0] - a[:, 0]) * (c[:, 1] - a[:, 1]) - (c[:, 0] - a[:, 0]) * (b[:, 1] - a[:, 1]))
+    weight = np.zeros(n)
+    np.add.at(weight, triangles.ravel(), np.repeat(area / 3.0, 3))
+    res = linprog(weight / weight.sum(), A_ub=A, b_ub=-shortfall[need], bounds=(0, None), method="highs")
+    if res.status != 0:
+        raise RuntimeError(f"TIN lift LP failed: {res.message}")
+    lift = np.maximum(res.x, 0.0)
+    residual = shortfall[need] - (bary[need] * lift[corner[need]]).sum(axis=1)
+    return lift + max(0.0, float(residual.max()))

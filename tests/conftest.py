@@ -1,0 +1,34 @@
+"""Shared fixtures: real and synthetic DEM files written for the tests."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from matplotlib import cbook
+from rasterio.crs import CRS
+from rasterio.transform import from_origin
+
+from terrain.geotiff import write_geotiff
+
+JACKSBORO_CELL_DEG = 3.0 / 3600.0
+
+
+@pytest.fixture(scope="session")
+def jacksboro_tif(tmp_path_factory):
+    """matplotlib's real DEM of the Jacksboro fault (Tennessee) as an EPSG:4326 GeoTIFF, 3'' cells."""
+    data = cbook.get_sample_data("jacksboro_fault_dem.npz")
+    elevation = data["elevation"].astype(np.float32)
+    north = max(float(data["ymin"]), float(data["ymax"]))
+    west = float(data["xmin"])
+    assert abs(float(data["dx"]) - JACKSBORO_CELL_DEG) < 1e-12
+    path = tmp_path_factory.mktemp("dem") / "jacksboro.tif"
+    write_geotiff(path, elevation, from_origin(west, north, JACKSBORO_CELL_DEG, JACKSBORO_CELL_DEG),
+                  CRS.from_epsg(4326), nodata=-32768.0)
+    return path
+
+
+@pytest.fixture(scope="session")
+def jacksboro_array():
+    data = cbook.get_sample_data("jacksboro_fault_dem.npz")
+    north = max(float(data["ymin"]), float(data["ymax"]))
+    return data["elevation"].astype(float), float(data["xmin"]), north

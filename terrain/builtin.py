@@ -15,7 +15,7 @@ from pathlib import Path
 
 import numpy as np
 from pyproj import CRS, Transformer
-from rasterio.transform import from_origin
+from rasterio.transform import Affine
 
 from .frame import Box, EnuFrame
 from .geotiff import write_geotiff
@@ -78,7 +78,7 @@ def write_builtin_dem(path: str | Path, *, seed: int = BUILTIN_SEED, cell_m: flo
     x, y, _ = frame.geodetic_to_enu(lat_c, lon_c, np.zeros_like(lat_c))
     heights = synthetic_height_m(x, y, seed).astype(np.float32)
     tags = {"DTNPLAN_SYNTHETIC": f"seed={seed} version={_VERSION}", "VERTICAL_DATUM": "mean sea level"}
-    return write_geotiff(path, heights, from_origin(west, north, cell_m, cell_m), BUILTIN_CRS,
+    return write_geotiff(path, heights, Affine(cell_m, 0.0, west, 0.0, -cell_m, north), BUILTIN_CRS,
                          nodata=-9999.0, tags=tags)
 
 

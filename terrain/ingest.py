@@ -43,7 +43,7 @@ def open_dem(path: str | Path):
         raise DemReadError(f"cannot be read as a raster ({exc})", path=path) from None
     if is_hgt(path):
         expected = hgt_first_sample_centre(path)
-        got = src.transform * (0.5, 0.5)
+        got = src.transform @ (0.5, 0.5)
         if max(abs(expected[0] - got[0]), abs(expected[1] - got[1])) > 1e-7:
             src.close()
             raise DemReadError(f"SRTM georeferencing {got} disagrees with the file name's {expected}",
@@ -90,7 +90,7 @@ class _DemSampler:
     def __init__(self, src, path, band: int, u, v, max_void_fraction: float, node_xy):
         self.path = path
         inv = ~src.transform
-        col, row = inv * (u, v)
+        col, row = inv @ (u, v)
         col, row = col - 0.5, row - 0.5  # sample centres sit at half-integer pixel coordinates
         h, w = src.height, src.width
         outside = (col < -0.5) | (col > w - 0.5) | (row < -0.5) | (row > h - 0.5)
@@ -155,7 +155,7 @@ class _DemSampler:
         return n_void
 
     def sample(self, u, v, transform):
-        col, row = (~transform) * (u, v)
+        col, row = (~transform) @ (u, v)
         col, row = col - 0.5, row - 0.5
         rows, cols = self.values.shape
         rl = np.clip(row - self.r0, 0, rows - 1)
@@ -234,10 +234,10 @@ def dem_enu_extent(path: str | Path, frame: EnuFrame, *, local_metric: bool = Fa
         rows = np.linspace(0.5, h - 0.5, 200)
         cols = np.linspace(0.5, w - 0.5, 200)
         edges = {
-            "first_col": src.transform * (np.full_like(rows, 0.5), rows),
-            "last_col": src.transform * (np.full_like(rows, w - 0.5), rows),
-            "first_row": src.transform * (cols, np.full_like(cols, 0.5)),
-            "last_row": src.transform * (cols, np.full_like(cols, h - 0.5)),
+            "first_col": src.transform @ (np.full_like(rows, 0.5), rows),
+            "last_col": src.transform @ (np.full_like(rows, w - 0.5), rows),
+            "first_row": src.transform @ (cols, np.full_like(cols, 0.5)),
+            "last_row": src.transform @ (cols, np.full_like(cols, h - 0.5)),
         }
         if crs is not None:
             to_geo = Transformer.from_crs(crs, CRS.from_epsg(4326), always_xy=True)
@@ -257,6 +257,6 @@ def dem_centre(path: str | Path) -> tuple[float, float]:
     path = Path(path)
     with open_dem(path) as src:
         crs = dem_crs(src, path, local_metric=False)
-        u, v = src.transform * (src.width / 2, src.height / 2)
+        u, v = src.transform @ (src.width / 2, src.height / 2)
         lon, lat = Transformer.from_crs(crs, CRS.from_epsg(4326), always_xy=True).transform(u, v)
     return float(lat), float(lon)

@@ -101,8 +101,7 @@ def locate(xy: np.ndarray, triangles: np.ndarray, x_m, y_m) -> tuple[np.ndarray,
 
 def _greedy_insertion(values: np.ndarray, max_error_m: float, max_triangles: int | None):
     """Grid-index vertices (iy, ix) and triangles of pydelatin's greedy insertion, capped."""
-    shift = float(values.mean())
-    arr = np.ascontiguousarray(values[::-1] - shift, dtype=np.float64)  # pydelatin's y = rows - 1 - row
+    arr = np.ascontiguousarray(values[::-1], dtype=np.float64)  # pydelatin's y = rows - 1 - row
     budget = max_triangles
     while True:
         mesh = Delatin(arr, max_error=max_error_m, max_triangles=budget)
@@ -136,12 +135,10 @@ def build_tin(grid: TerrainGrid, max_error_m: float = 10.0, max_triangles: int |
     h = grid.z_m[iy, ix].astype(float)
     triangles = _counter_clockwise(xy, triangles)
 
-    gx, gy = np.meshgrid(grid.x_m, grid.y_m)
-    tri_idx, bary = locate(xy, triangles, gx, gy)
+    tri_idx = _rasterize(iy, ix, triangles, grid.shape)
     if (tri_idx < 0).any():
         raise RuntimeError(f"TIN leaves {int((tri_idx < 0).sum())} grid nodes uncovered")
-    corner = triangles[tri_idx]
-    surface = np.einsum("...k,...k->...", bary, h[corner])
+    surface = _surface(iy, ix, triangles, h, tri_idx)
     max_error = float(np.max(np.abs(surface - grid.z_m)))
     stop = "max_error" if max_error <= max_error_m + 1e-6 else "max_triangles"
 
@@ -151,12 +148,80 @@ def build_tin(grid: TerrainGrid, max_error_m: float = 10.0, max_triangles: int |
         if lift == "uniform":
             lift_m[:] = max(0.0, float(shortfall.max()))
         else:
-            lift_m = _least_lift(xy, triangles, corner, bary, shortfall)
-        surface = surface + np.einsum("...k,...k->...", bary, lift_m[corner])
+            rows, cols = np.nonzero(shortfall > 1e-9)
+            tri = tri_idx[rows, cols]
+            bary = _node_barycentric(iy, ix, triangles, tri, rows, cols)
+            lift_m = _least_lift(xy, triangles, triangles[tri], bary, shortfall[rows, cols])
+        surface = _surface(iy, ix, triangles, h + lift_m, tri_idx)
     vertices = np.column_stack([xy, h + lift_m])
     return Tin(vertices_m=vertices, triangles=triangles, lift_m=lift_m, max_error_m=max_error,
                max_below_m=float(max(0.0, np.max(grid.z_m - surface))),
                max_above_m=float(max(0.0, np.max(surface - grid.z_m))), stop_reason=stop)
+
+
+def _rasterize(iy: np.ndarray, ix: np.ndarray, triangles: np.ndarray, shape: tuple[int, int]):
+    """Containing triangle and barycentric coordinates of every grid node, in grid-index space.
+
+    The TIN's vertices are grid nodes, so each triangle is scanned row by row: the span of node
+    columns inside it on each row is found from its edges, for all triangles at once as flat numpy
+    batches. A node on a shared edge takes either triangle.
+    """
+    r = iy[triangles].astype(np.int64)
+    c = ix[triangles].astype(np.int64)
+    r0, r1 = r.min(1), r.max(1)
+    height = r1 - r0 + 1
+    t = np.repeat(np.arange(len(triangles)), height)
+    y = (r0[t] + np.arange(int(height.sum())) - np.repeat(np.cumsum(height) - height, height)).astype(float)
+    lo = np.full(len(t), np.inf)
+    hi = np.full(len(t), -np.inf)
+    for a, b in ((0, 1), (1, 2), (2, 0)):
+        ya, yb = r[t, a].astype(float), r[t, b].astype(float)
+        xa, xb = c[t, a].astype(float), c[t, b].astype(float)
+        spans = (np.minimum(ya, yb) <= y) & (y <= np.maximum(ya, yb))
+        flat = ya == yb
+        with np.errstate(divide="ignore", invalid="ignore"):
+            x = np.where(flat, xa, xa + (y - ya) * (xb - xa) / (yb - ya))
+        lo = np.where(spans, np.minimum(lo, np.where(flat, np.minimum(xa, xb), x)), lo)
+        hi = np.where(spans, np.maximum(hi, np.where(flat, np.maximum(xa, xb), x)), hi)
+    first = np.ceil(lo - 1e-9).astype(np.int64)
+    count = np.maximum(np.floor(hi + 1e-9).astype(np.int64) - first + 1, 0)
+    k = np.repeat(np.arange(len(t)), count)
+    cols = first[k] + np.arange(int(count.sum())) - np.repeat(np.cumsum(count) - count, count)
+    rows = y[k].astype(np.int64)
+    tri_idx = np.full(shape, -1, dtype=np.int64)
+    tri_idx[rows, cols] = t[k]
+    return tri_idx
+
+
+def _planes(iy, ix, triangles, h) -> np.ndarray:
+    """Per triangle, (a, b, c) of its plane h = a * col + b * row + c in grid-index space."""
+    r = iy[triangles].astype(float)
+    c = ix[triangles].astype(float)
+    hv = h[triangles]
+    d1c, d1r, d1h = c[:, 1] - c[:, 0], r[:, 1] - r[:, 0], hv[:, 1] - hv[:, 0]
+    d2c, d2r, d2h = c[:, 2] - c[:, 0], r[:, 2] - r[:, 0], hv[:, 2] - hv[:, 0]
+    det = d1c * d2r - d2c * d1r
+    a = (d1h * d2r - d2h * d1r) / det
+    b = (d1c * d2h - d2c * d1h) / det
+    return np.column_stack([a, b, hv[:, 0] - a * c[:, 0] - b * r[:, 0]])
+
+
+def _surface(iy, ix, triangles, h, tri_idx) -> np.ndarray:
+    """The TIN's height at every grid node, from each node's triangle's plane."""
+    ny, nx = tri_idx.shape
+    plane = _planes(iy, ix, triangles, h)[tri_idx]
+    return plane[..., 0] * np.arange(nx)[None, :] + plane[..., 1] * np.arange(ny)[:, None] + plane[..., 2]
+
+
+def _node_barycentric(iy, ix, triangles, tri, rows, cols) -> np.ndarray:
+    """Barycentric coordinates (n, 3) of grid nodes (rows, cols) in their triangles ``tri``."""
+    corner = triangles[tri]
+    ra, rb, rc = (iy[corner[:, k]].astype(float) for k in range(3))
+    ca, cb, cc = (ix[corner[:, k]].astype(float) for k in range(3))
+    det = (cb - ca) * (rc - ra) - (cc - ca) * (rb - ra)
+    l1 = ((cols - ca) * (rc - ra) - (cc - ca) * (rows - ra)) / det
+    l2 = ((cb - ca) * (rows - ra) - (cols - ca) * (rb - ra)) / det
+    return np.column_stack([1.0 - l1 - l2, l1, l2])
 
 
 def _counter_clockwise(xy: np.ndarray, triangles: np.ndarray) -> np.ndarray:
@@ -168,20 +233,22 @@ def _counter_clockwise(xy: np.ndarray, triangles: np.ndarray) -> np.ndarray:
 
 
 def _least_lift(xy, triangles, corner, bary, shortfall) -> np.ndarray:
-    """Per-vertex lifts >= 0 of least added volume with TIN + lift >= grid at every node (an LP)."""
+    """Per-vertex lifts >= 0 of least added volume with TIN + lift >= grid at the given nodes (an LP).
+
+    ``corner`` (n, 3), ``bary`` (n, 3) and ``shortfall`` (n,) describe the nodes the TIN is below.
+    """
     n = len(xy)
-    need = shortfall > 1e-9
-    if not need.any():
+    if len(shortfall) == 0:
         return np.zeros(n)
-    rows = np.repeat(np.arange(int(need.sum())), 3)
-    A = sparse.csr_matrix((-bary[need].ravel(), (rows, corner[need].ravel())), shape=(int(need.sum()), n))
+    rows = np.repeat(np.arange(len(shortfall)), 3)
+    A = sparse.csr_matrix((-bary.ravel(), (rows, corner.ravel())), shape=(len(shortfall), n))
     a, b, c = xy[triangles[:, 0]], xy[triangles[:, 1]], xy[triangles[:, 2]]
     area = 0.5 * np.abs((b[:, 0] - a[:, 0]) * (c[:, 1] - a[:, 1]) - (c[:, 0] - a[:, 0]) * (b[:, 1] - a[:, 1]))
     weight = np.zeros(n)
     np.add.at(weight, triangles.ravel(), np.repeat(area / 3.0, 3))
-    res = linprog(weight / weight.sum(), A_ub=A, b_ub=-shortfall[need], bounds=(0, None), method="highs")
+    res = linprog(weight / weight.sum(), A_ub=A, b_ub=-shortfall, bounds=(0, None), method="highs")
     if res.status != 0:
         raise RuntimeError(f"TIN lift LP failed: {res.message}")
     lift = np.maximum(res.x, 0.0)
-    residual = shortfall[need] - (bary[need] * lift[corner[need]]).sum(axis=1)
+    residual = shortfall - (bary * lift[corner]).sum(axis=1)
     return lift + max(0.0, float(residual.max()))

@@ -6,7 +6,6 @@ import numpy as np
 import pytest
 from matplotlib import cbook
 from rasterio.crs import CRS
-from rasterio.transform import from_origin
 
 from terrain.geotiff import write_geotiff
 
@@ -22,7 +21,7 @@ def jacksboro_tif(tmp_path_factory):
     west = float(data["xmin"])
     assert abs(float(data["dx"]) - JACKSBORO_CELL_DEG) < 1e-12
     path = tmp_path_factory.mktemp("dem") / "jacksboro.tif"
-    write_geotiff(path, elevation, from_origin(west, north, JACKSBORO_CELL_DEG, JACKSBORO_CELL_DEG),
+    write_geotiff(path, elevation, north_up(west, north, JACKSBORO_CELL_DEG, JACKSBORO_CELL_DEG),
                   CRS.from_epsg(4326), nodata=-32768.0)
     return path
 
@@ -32,3 +31,10 @@ def jacksboro_array():
     data = cbook.get_sample_data("jacksboro_fault_dem.npz")
     north = max(float(data["ymin"]), float(data["ymax"]))
     return data["elevation"].astype(float), float(data["xmin"]), north
+
+
+def north_up(west: float, north: float, cell_x: float, cell_y: float):
+    """A north-up affine transform (rasterio's from_origin, without its deprecated operator)."""
+    from affine import Affine
+
+    return Affine(cell_x, 0.0, west, 0.0, -cell_y, north)

@@ -1,0 +1,60 @@
+"""The built-in terrain: deterministic, a real GeoTIFF, and fit for the paper's Tables 1-2."""
+
+import numpy as np
+import pytest
+import rasterio
+
+from terrain import (BUILTIN_BOX, BUILTIN_FRAME, build_tin, builtin_dem_path, load_terrain,
+                     write_builtin_dem)
+
+# Table 1 (tasks W1-W5) and Table 2 (initial positions) of the paper, ENU [m]
+WAYPOINTS = [(4100, 2150, 200), (4000, 2250, 200), (3900, 2350, 200), (2800, 1850, 300), (2900, 1950, 300),
+             (3000, 2050, 300), (3500, 1000, 250), (4000, 1200, 250), (4000, 1300, 250), (4000, 1400, 250),
+             (4000, 1500, 250), (3000, 1450, 250)]
+INITIAL = [(3000, 1350, 225), (3000, 1350, 300)]
+BASE = (3750, 1450, 175)
+D_TIN_M = 100.0
+
+
+@pytest.fixture(scope="module")
+def grid(tmp_path_factory):
+    return load_terrain(builtin_dem_path(tmp_path_factory.mktemp("builtin")), BUILTIN_FRAME, BUILTIN_BOX, 10.0)
+
+
+def test_deterministic_and_seeded(tmp_path):
+    a = write_builtin_dem(tmp_path / "a.tif")
+    b = write_builtin_dem(tmp_path / "b.tif")
+    c = write_builtin_dem(tmp_path / "c.tif", seed=7)
+    with rasterio.open(a) as ra, rasterio.open(b) as rb, rasterio.open(c) as rc:
+        assert ra.crs.to_epsg() == 32632
+        assert np.array_equal(ra.read(1), rb.read(1))
+        assert not np.array_equal(ra.read(1), rc.read(1))
+
+
+def test_builtin_path_is_reused(tmp_path):
+    first = builtin_dem_path(tmp_path)
+    mtime = first.stat().st_mtime_ns
+    assert builtin_dem_path(tmp_path) == first and first.stat().st_mtime_ns == mtime
+
+
+@pytest.mark.parametrize("budget", [32, 64])
+def test_tables_1_2_are_feasible_over_the_conservative_tin(grid, budget):
+    tin = build_tin(grid, max_error_m=1.0, max_triangles=budget)
+    points = np.array(WAYPOINTS + INITIAL, dtype=float)
+    clearance = points[:, 2] - tin.height_at(points[:, 0], points[:, 1])
+    assert clearance.min() >= D_TIN_M, f"waypoint clearance over the TIN {clearance.min():.1f} m < d_TIN"
+    assert (points[:, 2] - grid.height_at(points[:, 0], points[:, 1])).min() >= D_TIN_M
+
+
+def test_relief_matters(grid):
+    # flying from W2 to W1 crosses a ridge higher than 250 m: the UAV must climb above 350 m
+    t = np.linspace(0, 1, 300)
+    a, b = np.array(WAYPOINTS[5][:2]), np.array(WAYPOINTS[0][:2])
+    ridge = grid.height_at(a[0] + t * (b[0] - a[0]), a[1] + t * (b[1] - a[1])).max()
+    assert ridge > 250
+    # and the ridge blocks the line of sight from the base station to a UAV over W2
+    w = np.array(WAYPOINTS[4], dtype=float)
+    base = np.array(BASE, dtype=float)
+    line = base[None] + t[:, None] * (w - base)[None]
+    assert np.max(grid.height_at(line[:, 0], line[:, 1]) - line[:, 2]) > 0
+    assert grid.z_m.min() > 0 and grid.z_m.max() < 450

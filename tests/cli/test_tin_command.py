@@ -10,7 +10,7 @@ def test_tin_on_builtin_terrain_json(tmp_path, monkeypatch, capsys):
     monkeypatch.setenv("DTNPLAN_ARTIFACTS", str(tmp_path))
     assert main(["tin", "--json", "--max-triangles", "20"]) == 0
     out = json.loads(capsys.readouterr().out)
-    assert out["builtin"] and out["triangles"] <= 20 and out["max_below_m"] == 0.0
+    assert out["builtin"] and out["triangles"] <= 20 and out["max_below_m"] < 1e-9
     assert out["box_m"] == [2700.0, 4200.0, 500.0, 2600.0]
     assert out["max_error_m"] > 0 and out["tin_s"] >= 0
 

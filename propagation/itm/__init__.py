@@ -28,6 +28,9 @@ __all__ = ["ItmInputError", "ItmResult", "p2p_loss", "p2p_loss_cr", "free_space_
 TABLE4 = dict(f_mhz=2400.0, polarization=0, epsilon=15.0, sigma_s_per_m=0.005, n0=301.0, climate=6,
               mdvar=12, time_pct=50.0, location_pct=50.0, situation_pct=50.0)
 
+#: links evaluated together; larger batches go in chunks of this size (cache-friendly temporaries)
+_CHUNK = 2048
+
 _ERRORS = {1013: "the ground impedance's imaginary part exceeds its real part (epsilon, sigma)",
            1016: "the effective earth radius is out of range (N_0 and the profile's heights)",
            1021: "the surface refractivity N_s is below 150 N-units",
@@ -72,7 +75,7 @@ def _require(ok: np.ndarray, name: str, values: np.ndarray, why: str) -> None:
     bad = np.nonzero(~ok)[0]
     if len(bad):
         k = int(bad[0])
-        raise ItmInputError(f"link {k}: {name} = {values[k]!r} {why}"
+        raise ItmInputError(f"link {k}: {name} = {values[k].item()!r} {why}"
                             + (f" ({len(bad)} links in all)" if len(bad) > 1 else ""))
 
 
@@ -129,6 +132,19 @@ def p2p_loss(profiles, h_tx_m, h_rx_m, f_mhz=TABLE4["f_mhz"], polarization=TABLE
     for name, v in pct.items():
         _require(np.isfinite(v) & (v > 0.0) & (v < 100.0), name, v, "% must lie strictly between 0 and 100")
 
+    parts = [_evaluate(batch.slice(lo, min(lo + _CHUNK, n)), h[:, lo:lo + _CHUNK], f[lo:lo + _CHUNK],
+                       pol[lo:lo + _CHUNK], eps[lo:lo + _CHUNK], sigma[lo:lo + _CHUNK], n_0[lo:lo + _CHUNK],
+                       clim[lo:lo + _CHUNK], mdv[lo:lo + _CHUNK], {k: v[lo:lo + _CHUNK] for k, v in pct.items()},
+                       warn[lo:lo + _CHUNK], lo)
+             for lo in range(0, n, _CHUNK)]
+    if len(parts) == 1:
+        return parts[0]
+    return ItmResult(**{name: np.concatenate([getattr(p, name) for p in parts], axis=-1)
+                        for name in ItmResult.__dataclass_fields__})
+
+
+def _evaluate(batch, h, f, pol, eps, sigma, n_0, clim, mdv, pct, warn, first_link) -> ItmResult:
+    """ITM on one chunk of links (``first_link`` is the chunk's first link index, for errors)."""
     # average path height over the middle 80 % of the profile [itm_p2p]
     seg, k = batch.segment, batch.local
     p10 = np.floor(0.1 * batch.n_int).astype(np.int64)
@@ -148,8 +164,8 @@ def p2p_loss(profiles, h_tx_m, h_rx_m, f_mhz=TABLE4["f_mhz"], polarization=TABLE
     bad = np.nonzero(error)[0]
     if len(bad):
         kk = int(bad[0])
-        raise ItmInputError(f"link {kk}: {_ERRORS[int(error[kk])]} (N_s = {n_s[kk]:.1f})")
-    warn |= warn_lr
+        raise ItmInputError(f"link {first_link + kk}: {_ERRORS[int(error[kk])]} (N_s = {n_s[kk]:.1f})")
+    warn = warn | warn_lr
     a_fs = free_space_loss_db(geo.d_m, f)
     excess, warn_var = variability_db(pct["time_pct"], pct["location_pct"], pct["situation_pct"], geo.h_e_m,
                                       geo.delta_h_m, f, geo.d_m, a_ref, clim, mdv)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 
@@ -31,12 +32,12 @@ class ProfileBatch:
     def starts(self) -> np.ndarray:
         return self.offsets[:-1]
 
-    @property
+    @cached_property
     def segment(self) -> np.ndarray:
         """Link index of every flat element."""
         return np.repeat(np.arange(self.n), np.diff(self.offsets))
 
-    @property
+    @cached_property
     def local(self) -> np.ndarray:
         """Index of every flat element within its profile (0 at the transmitter)."""
         return np.arange(len(self.elev_m)) - self.offsets[self.segment]
@@ -49,6 +50,12 @@ class ProfileBatch:
 
     def segment_sum(self, values: np.ndarray) -> np.ndarray:
         return np.add.reduceat(values, self.starts)
+
+    def slice(self, lo: int, hi: int) -> "ProfileBatch":
+        """Links lo..hi-1 as a batch of their own."""
+        a, b = int(self.offsets[lo]), int(self.offsets[hi])
+        return ProfileBatch(offsets=self.offsets[lo:hi + 1] - a, elev_m=self.elev_m[a:b], n_int=self.n_int[lo:hi],
+                            xi_m=self.xi_m[lo:hi])
 
     @classmethod
     def from_profiles(cls, profiles) -> "ProfileBatch":
@@ -79,7 +86,7 @@ class ProfileBatch:
     def _checked(cls, offsets, elev, n_int, xi) -> "ProfileBatch":
         bad = np.nonzero(~(np.isfinite(xi) & (xi > 0)))[0]
         if len(bad):
-            raise ItmInputError(f"link {bad[0]}: profile spacing {xi[bad[0]]!r} m must be positive")
+            raise ItmInputError(f"link {bad[0]}: profile spacing {float(xi[bad[0]])!r} m must be positive")
         finite = np.isfinite(elev)
         if not finite.all():
             k = int(np.searchsorted(offsets, np.nonzero(~finite)[0][0], side="right") - 1)

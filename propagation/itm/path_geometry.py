@@ -13,9 +13,6 @@ import numpy as np
 
 from .batch import ProfileBatch
 
-_DELTA_H_WIDTH = 245  # at most 10 * 25 - 5 resampled points
-
-
 @dataclass(frozen=True, eq=False)
 class PathGeometry:
     """Per link: distance d [m], horizon angles [rad] and distances [m], effective heights [m],
@@ -91,13 +88,14 @@ def terrain_irregularity(batch: ProfileBatch, d_start_m: np.ndarray, d_end_m: np
     n_links = batch.n
     x_start = d_start_m / batch.xi_m
     x_end = d_end_m / batch.xi_m
-    flat = (x_end - x_start) < 2.0
+    flat = (x_end - x_start) < 2.0  # fewer than 2 points: delta_h = 0
     p10 = np.clip(np.floor(0.1 * (x_end - x_start + 8.0)), 4, 25).astype(np.int64)
     n = 10 * p10 - 5
     p90 = n - p10
     np_s = (n - 1).astype(float)
     step = (x_end - x_start) / np_s
-    j = np.arange(_DELTA_H_WIDTH)[None, :]
+    width = int(np.where(flat, 1, n).max())
+    j = np.arange(width)[None, :]
     valid = j < n[:, None]
     pos = x_start[:, None] + j * step[:, None]
     i0 = np.floor(x_start)[:, None]
@@ -117,8 +115,8 @@ def terrain_irregularity(batch: ProfileBatch, d_start_m: np.ndarray, d_end_m: np
     diffs = np.where(valid, s - (fit_1[:, None] + j * slope[:, None]), -np.inf)
     descending = -np.sort(-diffs, axis=1)
     rows = np.arange(n_links)
-    q10 = descending[rows, p10 - 1]
-    q90 = descending[rows, p90]
+    q10 = descending[rows, np.where(flat, 0, p10 - 1)]
+    q90 = descending[rows, np.where(flat, 0, p90)]
     delta_h = (q10 - q90) / (1.0 - 0.8 * np.exp(-(d_end_m - d_start_m) / 50e3))
     return np.where(flat, 0.0, delta_h)
 

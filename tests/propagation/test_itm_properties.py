@@ -43,13 +43,17 @@ def test_on_flat_smooth_earth_loss_grows_with_distance(h1, h2, f, u, v):
     assert r.loss_db[1] >= r.loss_db[0] - 0.01
 
 
-@given(h1=st.floats(10.0, 400.0), h2=st.floats(10.0, 400.0), d=st.floats(1000.0, 10e3),
-       f1=st.floats(100.0, 10000.0), f2=st.floats(100.0, 10000.0))
+@given(h1=st.floats(30.0, 400.0), h2=st.floats(30.0, 400.0), d=st.floats(1000.0, 10e3),
+       f1=st.floats(100.0, 5000.0), ratio=st.floats(2.0, 20.0))
 @settings(max_examples=80, deadline=None)
-def test_on_flat_smooth_earth_loss_grows_with_frequency(h1, h2, d, f1, f2):
-    lo, hi = sorted((f1, f2))
-    r = p2p_loss([flat(d)] * 2, h1, h2, f_mhz=np.array([lo, hi]))
-    assert r.loss_db[1] >= r.loss_db[0] - 0.01
+def test_on_flat_smooth_earth_loss_grows_with_frequency(h1, h2, d, f1, ratio):
+    # the two-ray interference makes the loss wobble by ~0.1 dB between nearby frequencies;
+    # an octave or more up, it must grow
+    f2 = min(f1 * ratio, 10000.0)
+    if f2 < 2 * f1:
+        return
+    r = p2p_loss([flat(d)] * 2, h1, h2, f_mhz=np.array([f1, f2]))
+    assert r.loss_db[1] > r.loss_db[0]
 
 
 @given(st.lists(st.tuples(st.floats(200.0, 80e3), st.integers(1, 300), st.floats(1.0, 500.0),

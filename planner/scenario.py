@@ -1,0 +1,296 @@
+"""Scenarios as validated data: vehicles, base stations, tasks, limits, radio and solver options.
+
+Loaded from TOML or YAML files (``scenarios/paper-s0.toml`` ...). Every error names the file, the field
+and the value. Units are in the field names; times are seconds and are converted to steps of ``dt_s``.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import tomllib
+from pathlib import Path
+from typing import Literal
+
+import yaml
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
+
+Vec3 = tuple[float, float, float]
+SCENARIO_SUFFIXES = (".toml", ".yaml", ".yml")
+
+
+class ScenarioError(ValueError):
+    """A scenario that cannot be used; names the file, the field and the value."""
+
+    def __init__(self, message: str, *, path: str | Path | None = None, field: str | None = None, value=None):
+        self.path = None if path is None else str(path)
+        self.field = field
+        self.value = value
+        where = ": ".join(p for p in (self.path, field) if p)
+        super().__init__(f"{where}: {message}" if where else message)
+
+
+class _Strict(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+
+class Vehicle(_Strict):
+    """A UAV: its initial state, speed limits [m/s], buffer [Mbit] and acceleration weights r_p (7)."""
+
+    name: str
+    initial_position_m: Vec3
+    v_min_mps: float = Field(6.0, ge=0)
+    v_max_mps: float = Field(28.0, gt=0)
+    buffer_mbit: float = Field(100.0, ge=0)
+    acceleration_weights: Vec3 = (0.1, 0.1, 0.2)
+
+    @model_validator(mode="after")
+    def _speeds(self):
+        if self.v_min_mps > self.v_max_mps:
+            raise ValueError(f"v_min_mps {self.v_min_mps} exceeds v_max_mps {self.v_max_mps}")
+        if any(w < 0 for w in self.acceleration_weights):
+            raise ValueError(f"acceleration_weights {self.acceleration_weights} must be nonnegative")
+        return self
+
+
+class BaseStation(_Strict):
+    name: str = "base"
+    position_m: Vec3
+
+
+class Task(_Strict):
+    """A task: its ordered waypoints (ENU [m]); served by one vehicle, sensing from first to last."""
+
+    name: str
+    waypoints_m: list[Vec3] = Field(min_length=1)
+
+
+class Limits(_Strict):
+    """The flight box (10)-(12) [m]."""
+
+    x_min_m: float
+    x_max_m: float
+    y_min_m: float
+    y_max_m: float
+    z_min_m: float
+    z_max_m: float
+
+    @model_validator(mode="after")
+    def _ordered(self):
+        for axis in "xyz":
+            lo, hi = getattr(self, f"{axis}_min_m"), getattr(self, f"{axis}_max_m")
+            if not lo < hi:
+                raise ValueError(f"{axis}_min_m {lo} must be below {axis}_max_m {hi}")
+        return self
+
+    def contains(self, p: Vec3, margin_m: float = 0.0) -> bool:
+        return (self.x_min_m - margin_m <= p[0] <= self.x_max_m + margin_m
+                and self.y_min_m - margin_m <= p[1] <= self.y_max_m + margin_m
+                and self.z_min_m - margin_m <= p[2] <= self.z_max_m + margin_m)
+
+
+class NoFlyZone(_Strict):
+    """A vertical prism over a convex polygon (counter-clockwise x, y [m]) between two heights [m]."""
+
+    name: str
+    polygon_m: list[tuple[float, float]] = Field(min_length=3)
+    z_min_m: float = -1e4
+    z_max_m: float = 1e4
+
+
+class Communication(_Strict):
+    """Data gathering and the delay-tolerant network (Sections 3.9-3.11)."""
+
+    sensing_rate_mbps: float = Field(2.0, gt=0)
+    c_max_mbps: float = Field(4.0, gt=0)
+    c_max_out_mbps: float = Field(4.0, gt=0)
+    c_max_in_mbps: float = Field(4.0, gt=0)
+    t_delay_s: float = Field(0.0, ge=0)
+    d_con: int = Field(8, ge=4)
+    r_con_initial_m: float = Field(750.0, gt=0)
+    r_con_step_m: float = Field(150.0, gt=0)
+    l_max_db: float = 98.0
+
+    @field_validator("d_con")
+    @classmethod
+    def _even(cls, v):
+        if v % 2:
+            raise ValueError(f"d_con {v} must be even")
+        return v
+
+
+class Radio(_Strict):
+    """Radio parameters of the link analysis (Table 4)."""
+
+    f_mhz: float = 2400.0
+    polarization: int = 0
+    epsilon: float = 15.0
+    sigma_s_per_m: float = 0.005
+    n0: float = 301.0
+    climate: int = 6
+    mdvar: int = 12
+    time_pct: float = 50.0
+    location_pct: float = 50.0
+    situation_pct: float = 50.0
+    profile_spacing_m: float = 10.0
+
+
+class TinOptions(_Strict):
+    max_triangles: int = Field(32, ge=2)
+    max_error_m: float = Field(1.0, gt=0)
+    cell_m: float = Field(10.0, gt=0)
+
+
+class SolverOptions(_Strict):
+    time_limit_s: float = Field(120.0, gt=0)
+    mip_gap: float = Field(0.01, ge=0)
+    threads: int = Field(1, ge=1)
+    seed: int = 0
+
+
+class Scenario(_Strict):
+    """A planning problem: Section 3 of the paper, with the parameters of its Tables 1-4."""
+
+    name: str
+    description: str = ""
+    vehicles: list[Vehicle] = Field(min_length=1)
+    base_stations: list[BaseStation] = Field(default_factory=list)
+    tasks: list[Task] = Field(default_factory=list)
+    landing_m: Vec3
+    limits: Limits
+    horizon_s: float = Field(160.0, gt=0)
+    dt_s: float = Field(5.0, gt=0)
+    safety_distance_m: Vec3 = (50.0, 50.0, 50.0)
+    waypoint_tolerance_m: float = Field(10.0, gt=0)
+    terrain_clearance_m: float = Field(100.0, ge=0)
+    t_separation_s: float = Field(5.0, ge=0)
+    landing_order: Literal["any", "fixed"] = "any"
+    d_vel: int = Field(8, ge=4)
+    alpha_vel: float = Field(1.05, ge=1.0)
+    gamma_finish: float = Field(100.0, gt=0)
+    communication: Communication | None = None
+    radio: Radio = Radio()
+    tin: TinOptions = TinOptions()
+    solver: SolverOptions = SolverOptions()
+    no_fly_zones: list[NoFlyZone] = Field(default_factory=list)
+
+    # derived, in steps
+    @property
+    def n_steps(self) -> int:
+        return int(round(self.horizon_s / self.dt_s))
+
+    @property
+    def t_separation_steps(self) -> int:
+        return int(math.ceil(self.t_separation_s / self.dt_s - 1e-9))
+
+    @property
+    def t_delay_steps(self) -> int:
+        return int(math.floor(self.communication.t_delay_s / self.dt_s + 1e-9)) if self.communication else 0
+
+    @property
+    def node_names(self) -> list[str]:
+        return [v.name for v in self.vehicles] + [b.name for b in self.base_stations]
+
+    @model_validator(mode="after")
+    def _consistent(self):
+        if abs(self.horizon_s / self.dt_s - round(self.horizon_s / self.dt_s)) > 1e-9:
+            raise ValueError(f"horizon_s {self.horizon_s} is not a whole number of steps of dt_s {self.dt_s}")
+        if self.d_vel % 2:
+            raise ValueError(f"d_vel {self.d_vel} must be even")
+        names = self.node_names + [t.name for t in self.tasks]
+        if len(set(names)) != len(names):
+            raise ValueError(f"vehicle, base station and task names must be unique, got {names}")
+        if self.communication is not None and not self.base_stations:
+            raise ValueError("a scenario with communication needs at least one base station")
+        return self
+
+
+def _field_path(loc) -> str:
+    out = ""
+    for part in loc:
+        out += f"[{part}]" if isinstance(part, int) else (f".{part}" if out else str(part))
+    return out
+
+
+def _lookup(data, loc):
+    for part in loc:
+        try:
+            data = data[part]
+        except (KeyError, IndexError, TypeError):
+            return None
+    return data
+
+
+def check_semantics(s: Scenario, path=None) -> None:
+    """Checks that span fields: waypoints inside the box, reachability of the landing site."""
+    def fail(field, value, message):
+        raise ScenarioError(message, path=path, field=field, value=value)
+
+    for t, task in enumerate(s.tasks):
+        for w, wp in enumerate(task.waypoints_m):
+            if not s.limits.contains(wp):
+                fail(f"tasks[{t}].waypoints_m[{w}]", wp, f"waypoint {wp} of task {task.name!r} lies outside the box")
+    if not s.limits.contains(s.landing_m):
+        fail("landing_m", s.landing_m, f"landing waypoint {s.landing_m} lies outside the box")
+    for v, veh in enumerate(s.vehicles):
+        if not s.limits.contains(veh.initial_position_m):
+            fail(f"vehicles[{v}].initial_position_m", veh.initial_position_m,
+                 f"initial position {veh.initial_position_m} of {veh.name!r} lies outside the box")
+        need_s = math.dist(veh.initial_position_m, s.landing_m) / veh.v_max_mps
+        if need_s > s.horizon_s:
+            fail("horizon_s", s.horizon_s, f"horizon {s.horizon_s} s is too short: {veh.name!r} needs {need_s:.0f} s "
+                                            f"at v_max to reach the landing site")
+    for b, base in enumerate(s.base_stations):
+        if not all(math.isfinite(c) for c in base.position_m):
+            fail(f"base_stations[{b}].position_m", base.position_m, "position must be finite")
+
+
+def parse_scenario(data: dict, path=None) -> Scenario:
+    """Validate a scenario given as a mapping (as read from a file)."""
+    try:
+        scenario = Scenario.model_validate(data)
+    except ValidationError as exc:
+        err = exc.errors()[0]
+        loc = tuple(err["loc"])
+        value = _lookup(data, loc)
+        raise ScenarioError(f"{err['msg']} (value {value!r})", path=path, field=_field_path(loc) or None,
+                            value=value) from None
+    check_semantics(scenario, path)
+    return scenario
+
+
+def scenario_dirs() -> list[Path]:
+    dirs = []
+    if os.environ.get("DTNPLAN_SCENARIOS"):
+        dirs.append(Path(os.environ["DTNPLAN_SCENARIOS"]))
+    dirs.append(Path(__file__).resolve().parents[1] / "scenarios")
+    return dirs
+
+
+def find_scenario(name_or_path: str | Path) -> Path:
+    """A scenario file by path, or by name (``paper-s2``) in the scenarios folder."""
+    p = Path(name_or_path)
+    if p.suffix in SCENARIO_SUFFIXES or p.exists():
+        if not p.exists():
+            raise ScenarioError("scenario file not found", path=p)
+        return p
+    for d in scenario_dirs():
+        for suffix in SCENARIO_SUFFIXES:
+            candidate = d / f"{name_or_path}{suffix}"
+            if candidate.exists():
+                return candidate
+    known = sorted({c.stem for d in scenario_dirs() if d.exists() for c in d.iterdir() if c.suffix in SCENARIO_SUFFIXES})
+    raise ScenarioError(f"no scenario named {str(name_or_path)!r}; known: {', '.join(known)}")
+
+
+def load_scenario(name_or_path: str | Path) -> Scenario:
+    """Load and validate a scenario from a TOML or YAML file, by name or path."""
+    path = find_scenario(name_or_path)
+    try:
+        text = path.read_text()
+        data = tomllib.loads(text) if path.suffix == ".toml" else yaml.safe_load(text)
+    except (OSError, tomllib.TOMLDecodeError, yaml.YAMLError) as exc:
+        raise ScenarioError(f"cannot be read ({exc})", path=path) from None
+    if not isinstance(data, dict):
+        raise ScenarioError("must hold a mapping of fields", path=path)
+    return parse_scenario(data, path)

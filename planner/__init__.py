@@ -1,0 +1,53 @@
+"""The MILP planner of Section 3 in [GJ]: scenarios, constraint groups, solve, plan tables, checker.
+
+A plain library: it knows nothing of Prefect.
+
+>>> from planner import load_scenario, plan_once
+>>> result = plan_once(load_scenario("paper-s0"), tin)  # doctest: +SKIP
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import pandas as pd
+
+from .build import BuiltModel, build_model, model_size
+from .data import FormulationOptions, PlannerData
+from .scenario import Scenario, ScenarioError, load_scenario, parse_scenario
+from .solution import Plan, extract_plan
+from .solve import SolveOptions, SolveResult, solve_model, write_mps
+from .verify import verify_plan
+
+__all__ = ["BuiltModel", "FormulationOptions", "Plan", "PlannerData", "PlanResult", "Scenario", "ScenarioError",
+           "SolveOptions", "SolveResult", "build_model", "extract_plan", "load_scenario", "model_size",
+           "parse_scenario", "plan_once", "solve_model", "verify_plan", "write_mps"]
+
+
+@dataclass
+class PlanResult:
+    """One build-and-solve: the solver's result, the plan's tables (if any) and the checker's verdict."""
+
+    solve: SolveResult
+    plan: Plan | None
+    violations: pd.DataFrame | None
+    built: BuiltModel
+
+    @property
+    def checker_ok(self) -> bool | None:
+        return None if self.violations is None else self.violations.empty
+
+
+def plan_once(scenario: Scenario, tin, *, r_con_m=None, grid=None, solve_options: SolveOptions | None = None,
+              formulation: FormulationOptions | None = None, start: dict | None = None) -> PlanResult:
+    """Build the model, solve it, extract the plan and pass it through the independent checker."""
+    data = PlannerData(scenario, tin, r_con_m=r_con_m, options=formulation or FormulationOptions())
+    built = build_model(data)
+    options = solve_options or SolveOptions(time_limit_s=scenario.solver.time_limit_s, mip_gap=scenario.solver.mip_gap,
+                                            threads=scenario.solver.threads, seed=scenario.solver.seed)
+    result = solve_model(built.model, options, start=start)
+    if not result.has_plan:
+        return PlanResult(result, None, None, built)
+    plan = extract_plan(built)
+    violations = verify_plan(scenario, plan, tin=tin, grid=grid, r_con_m=data.r_con_m)
+    return PlanResult(result, plan, violations, built)

@@ -1,0 +1,82 @@
+"""Build the MILP of Section 3 in [GJ] as a Pyomo model, group by group in a fixed, listed order."""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+import pyomo.environ as pyo
+
+from .constraints.acceleration import acceleration_cost, add_acceleration
+from .constraints.box import add_box
+from .constraints.collision import add_collision
+from .constraints.connectivity import add_connectivity
+from .constraints.dataflow import add_dataflow
+from .constraints.nofly import add_nofly
+from .constraints.sensing import add_sensing
+from .constraints.tasks import add_tasks
+from .constraints.terrain import add_terrain
+from .constraints.vehicle import add_speed_limits, add_vehicle
+from .data import PlannerData
+
+#: the groups in build order; (name, function, needs communication)
+GROUPS = (
+    ("box", add_box, False),                   # (10)-(12), checked bounds
+    ("vehicle", add_vehicle, False),           # (1)-(5)
+    ("acceleration", add_acceleration, False), # (7)-(9)
+    ("tasks", add_tasks, False),               # (25)-(42)
+    ("speed", add_speed_limits, False),        # (6)
+    ("collision", add_collision, False),       # (13)-(16)
+    ("terrain", add_terrain, False),           # (17)-(24)
+    ("nofly", add_nofly, False),               # unions of convex sets
+    ("sensing", add_sensing, True),            # (43)-(45)
+    ("connectivity", add_connectivity, True),  # (57)
+    ("dataflow", add_dataflow, True),          # (46)-(56)
+)
+
+
+@dataclass
+class BuiltModel:
+    model: pyo.ConcreteModel
+    data: PlannerData
+    build_s: float
+    groups: tuple[str, ...]
+
+    def size(self) -> dict:
+        return model_size(self.model)
+
+
+def objective_expression(m, data):
+    """J = J_acc + gamma_finish eta, eqs. (58)-(60) (with (7) and (39))."""
+    return acceleration_cost(m, data) + data.scenario.gamma_finish * m.tasks__eta
+
+
+def build_model(data: PlannerData, skip_groups: tuple[str, ...] = ()) -> BuiltModel:
+    """The full model for ``data``; ``skip_groups`` leaves groups out (for diagnosis only)."""
+    t0 = time.perf_counter()
+    m = pyo.ConcreteModel(name=data.scenario.name)
+    communication = data.scenario.communication is not None
+    built = []
+    for name, add, needs_comm in GROUPS:
+        if needs_comm and not communication:
+            continue
+        if name in skip_groups:
+            continue
+        add(m, data)
+        built.append(name)
+    m.objective = pyo.Objective(expr=objective_expression(m, data), sense=pyo.minimize)
+    return BuiltModel(model=m, data=data, build_s=time.perf_counter() - t0, groups=tuple(built))
+
+
+def model_size(m) -> dict:
+    """Counts of binaries, continuous variables and constraints (fixed variables excluded)."""
+    binaries = continuous = 0
+    for v in m.component_data_objects(pyo.Var, active=True):
+        if v.fixed:
+            continue
+        if v.is_binary() or v.is_integer():
+            binaries += 1
+        else:
+            continuous += 1
+    constraints = sum(1 for _ in m.component_data_objects(pyo.Constraint, active=True))
+    return {"binaries": binaries, "continuous": continuous, "constraints": constraints}

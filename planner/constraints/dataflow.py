@@ -1,0 +1,73 @@
+"""Buffered data flow with a per-message delay, eqs. (46)-(56) in [GJ], Section 3.10.
+
+A message (s, j) is the data vehicle s gathers at step j (dt c_sensor if it is sensing). m[p, i, s, j]
+is how much of it node p stores at step i, c[p, q, i, s, j] the rate p sends of it to q at step i.
+By (52) no part of a message remains on any vehicle from step j + t_delay on, nor at the horizon's
+end, so storage variables exist only for i in [j, j + t_delay - 1] and rates only for i in
+[j, j + t_delay] (exact: the others are zero). The base station only receives (53): it has no storage
+and sends nothing. One conservation equation serves every vehicle and every i >= j (48)-(49).
+"""
+
+from __future__ import annotations
+
+import pyomo.environ as pyo
+
+
+def message_windows(data):
+    """(storage index (p, i, s, j), rate index (p, q, i, s, j)) of the variables that can be nonzero."""
+    N = data.n
+    delay = data.scenario.t_delay_steps
+    P = list(data.vehicles)
+    nodes = list(data.nodes)
+    store, rate = [], []
+    for s in P:
+        for j in range(1, N + 1):
+            for i in range(j, min(j + delay - 1, N - 1) + 1):
+                store += [(p, i, s, j) for p in P]
+            for i in range(j, min(j + delay, N) + 1):
+                rate += [(p, q, i, s, j) for p in P for q in nodes if q != p]
+    return store, rate
+
+
+def add_dataflow(m, data) -> None:
+    s_ = data.scenario
+    comm = s_.communication
+    dt = s_.dt_s
+    P = list(data.vehicles)
+    N = data.n
+    nodes = list(data.nodes)
+    store, rate = message_windows(data)
+    m.dataflow__m = pyo.Var(store, domain=pyo.NonNegativeReals)  # (46)
+    m.dataflow__c = pyo.Var(rate, domain=pyo.NonNegativeReals)  # (47); (53): none leave the base
+    stored = set(store)
+    rates = set(rate)
+
+    def held(p, i, s, j):
+        return m.dataflow__m[p, i, s, j] if (p, i, s, j) in stored else 0.0
+
+    def c(p, q, i, s, j):
+        return m.dataflow__c[p, q, i, s, j] if (p, q, i, s, j) in rates else 0.0
+
+    balance_index = sorted({(p, i, s, j) for (_p, _q, i, s, j) in rate for p in P})
+
+    def balance(_, p, i, s, j):
+        gathered = comm.sensing_rate_mbps * m.sensing__b[s, j] if (p == s and i == j) else 0.0
+        inflow = sum(c(q, p, i, s, j) for q in P if q != p)
+        outflow = sum(c(p, q, i, s, j) for q in nodes if q != p)
+        return held(p, i, s, j) == (held(p, i - 1, s, j) if i > j else 0.0) + dt * (gathered + inflow - outflow)
+
+    m.dataflow__conservation = pyo.Constraint(balance_index, rule=balance)  # (48)-(49), with (52)
+
+    m.dataflow__buffer = pyo.Constraint(P, range(1, N + 1), rule=lambda _, p, i: (
+        sum(held(p, i, s, j) for s in P for j in range(1, i + 1)) <= s_.vehicles[p].buffer_mbit)
+        if any((p, i, s, j) in stored for s in P for j in range(1, i + 1)) else pyo.Constraint.Skip)  # (50)
+    m.dataflow__message_exists = pyo.Constraint(store, rule=lambda _, p, i, s, j: (
+        m.dataflow__m[p, i, s, j] <= data.bigm_message() * m.sensing__b[s, j]))  # (51)
+
+    m.dataflow__rate_link = pyo.Constraint(rate, rule=lambda _, p, q, i, s, j: (
+        m.dataflow__c[p, q, i, s, j] <= comm.c_max_mbps * m.connectivity__b[p, q, i]))  # (54)
+    m.dataflow__rate_out = pyo.Constraint(P, range(1, N + 1), rule=lambda _, p, i: (
+        sum(c(p, q, i, s, j) for q in nodes if q != p for s in P for j in range(1, i + 1)) <= comm.c_max_out_mbps))  # (55)
+    m.dataflow__rate_in = pyo.Constraint(P, range(1, N + 1), rule=lambda _, p, i: (
+        sum(c(q, p, i, s, j) for q in P if q != p for s in P for j in range(1, i + 1)) <= comm.c_max_in_mbps)
+        if len(P) > 1 else pyo.Constraint.Skip)  # (56)

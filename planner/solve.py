@@ -1,0 +1,180 @@
+"""Solve the MILP with HiGHS (highspy, through Pyomo's persistent interface).
+
+Time limit, relative gap (default 1 %, as the paper's CPLEX run), threads and seed are options. At
+the time limit the best plan comes back with its bound and gap, marked as not proven optimal; no plan
+at all is a status, not an exception. A MIP start (values for the model's variables, e.g. a previous
+plan) is accepted. Progress lines show the elapsed time, incumbent, bound and gap while solving, and
+the incumbent and bound over time are kept as a trace.
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import pyomo.environ as pyo
+from pyomo.contrib.appsi.base import TerminationCondition
+from pyomo.contrib.appsi.solvers.highs import Highs
+
+from terrain.atomic import atomic_path
+
+#: statuses of a solve
+OPTIMAL = "optimal"              # proven within the requested gap
+FEASIBLE = "feasible"            # a plan, not proven (time limit, interrupted)
+INFEASIBLE = "infeasible"        # proven: no plan exists
+NO_PLAN = "no_plan"              # stopped before any plan was found
+ERROR = "error"
+
+
+@dataclass(frozen=True)
+class SolveOptions:
+    time_limit_s: float = 120.0
+    mip_gap: float = 0.01
+    threads: int = 1
+    seed: int = 0
+    progress: bool = True
+    progress_every_s: float = 5.0
+    highs_options: dict = field(default_factory=dict)
+
+
+@dataclass
+class SolveResult:
+    status: str
+    objective: float | None
+    bound: float | None
+    gap: float | None
+    solve_s: float
+    first_plan_s: float | None
+    trace: list[tuple[float, float | None, float | None]]
+    message: str = ""
+
+    @property
+    def has_plan(self) -> bool:
+        return self.status in (OPTIMAL, FEASIBLE)
+
+    @property
+    def proven_optimal(self) -> bool:
+        return self.status == OPTIMAL
+
+    def summary(self) -> dict:
+        return {"status": self.status, "objective": self.objective, "bound": self.bound, "gap": self.gap,
+                "solve_s": self.solve_s, "first_plan_s": self.first_plan_s, "message": self.message}
+
+
+def relative_gap(objective: float | None, bound: float | None) -> float | None:
+    if objective is None or bound is None or not math.isfinite(objective) or not math.isfinite(bound):
+        return None
+    return abs(objective - bound) / max(abs(objective), 1e-9)
+
+
+class _Progress:
+    """Collects the incumbent/bound trace from HiGHS callbacks and prints a line now and then."""
+
+    def __init__(self, options: SolveOptions, out=sys.stdout):
+        self.options = options
+        self.out = out
+        self.trace: list[tuple[float, float | None, float | None]] = []
+        self.first_plan_s: float | None = None
+        self.incumbent: float | None = None
+        self.bound: float | None = None
+        self._last_print = -1e9
+        self.t0 = time.perf_counter()
+
+    def _elapsed(self) -> float:
+        return time.perf_counter() - self.t0
+
+    def on_solution(self, event) -> None:
+        value = float(event.data_out.objective_function_value)
+        if self.first_plan_s is None:
+            self.first_plan_s = self._elapsed()
+        if self.incumbent is None or value < self.incumbent:
+            self.incumbent = value
+        self._record(event, force=True)
+
+    def on_interrupt(self, event) -> None:
+        self._record(event, force=False)
+
+    def _record(self, event, force: bool) -> None:
+        bound = float(event.data_out.mip_dual_bound)
+        if math.isfinite(bound):
+            self.bound = bound
+        now = self._elapsed()
+        if force or not self.trace or now - self.trace[-1][0] > 0.5:
+            self.trace.append((now, self.incumbent, self.bound))
+        if self.options.progress and (force or now - self._last_print >= self.options.progress_every_s):
+            self._last_print = now
+            gap = relative_gap(self.incumbent, self.bound)
+            inc = "none" if self.incumbent is None else f"{self.incumbent:.2f}"
+            bnd = "-inf" if self.bound is None else f"{self.bound:.2f}"
+            print(f"  solve {now:7.1f} s  incumbent {inc:>10}  bound {bnd:>10}  gap "
+                  f"{'-' if gap is None else f'{100 * gap:.2f} %'}", file=self.out, flush=True)
+
+
+def apply_start(model, start: dict) -> int:
+    """Set variable values from ``start`` (component name -> value); returns how many were set."""
+    count = 0
+    for var in model.component_data_objects(pyo.Var):
+        name = var.name
+        if name in start and not var.fixed:
+            var.set_value(start[name], skip_validation=True)
+            count += 1
+    return count
+
+
+def solve_model(model, options: SolveOptions = SolveOptions(), start: dict | None = None) -> SolveResult:
+    """Solve a Pyomo model with HiGHS; variable values are loaded into the model if a plan exists."""
+    opt = Highs()
+    opt.config.time_limit = options.time_limit_s
+    opt.config.mip_gap = options.mip_gap
+    opt.config.load_solution = False
+    opt.config.stream_solver = False
+    opt.highs_options = {"threads": options.threads, "random_seed": options.seed, **options.highs_options}
+    warm = False
+    if start:
+        warm = apply_start(model, start) > 0
+    opt.config.warmstart = warm
+    t0 = time.perf_counter()
+    try:
+        opt.set_instance(model)
+    except Exception as exc:  # a model HiGHS cannot take is reported, not raised
+        return SolveResult(ERROR, None, None, None, time.perf_counter() - t0, None, [], f"model rejected: {exc}")
+    progress = _Progress(options)
+    highs = opt._solver_model  # the highspy.Highs instance behind Pyomo's interface
+    highs.cbMipImprovingSolution.subscribe(progress.on_solution)
+    highs.cbMipInterrupt.subscribe(progress.on_interrupt)
+    progress.t0 = time.perf_counter()
+    try:
+        res = opt.solve(model)
+    except Exception as exc:
+        return SolveResult(ERROR, None, None, None, time.perf_counter() - t0, None, progress.trace, str(exc))
+    elapsed = time.perf_counter() - progress.t0
+    tc = res.termination_condition
+    objective = res.best_feasible_objective
+    bound = res.best_objective_bound
+    objective = None if objective is None or not math.isfinite(objective) else float(objective)
+    bound = None if bound is None or not math.isfinite(bound) else float(bound)
+    if objective is not None:
+        res.solution_loader.load_vars()
+    if tc == TerminationCondition.optimal and objective is not None:
+        status, message = OPTIMAL, f"proven within the {100 * options.mip_gap:g} % gap"
+    elif tc == TerminationCondition.infeasible:
+        status, message = INFEASIBLE, "HiGHS proved that no plan satisfies the constraints"
+    elif objective is not None:
+        status, message = FEASIBLE, f"stopped ({tc.name}) with a plan that is not proven optimal"
+    else:
+        status, message = NO_PLAN, f"stopped ({tc.name}) before any plan was found"
+    first = progress.first_plan_s if progress.first_plan_s is not None else (elapsed if objective is not None else None)
+    progress.trace.append((elapsed, objective, bound))
+    return SolveResult(status, objective, bound, relative_gap(objective, bound) if status != OPTIMAL or bound
+                       else 0.0, elapsed, first, progress.trace, message)
+
+
+def write_mps(model, path: str | Path) -> Path:
+    """Write the model as a (free) MPS file with readable names, so any solver can be tried on it."""
+    path = Path(path)
+    with atomic_path(path, suffix=".mps") as tmp:
+        model.write(str(tmp), format="mps", io_options={"symbolic_solver_labels": True})
+    return path

@@ -64,8 +64,9 @@ def add_dataflow(m, data) -> None:
     m.dataflow__message_exists = pyo.Constraint(store, rule=lambda _, p, i, s, j: (
         m.dataflow__m[p, i, s, j] <= data.bigm_message() * m.sensing__b[s, j]))  # (51)
 
+    linked = hasattr(m, "connectivity__b")  # left out only when diagnosing an infeasible model
     m.dataflow__rate_link = pyo.Constraint(rate, rule=lambda _, p, q, i, s, j: (
-        m.dataflow__c[p, q, i, s, j] <= comm.c_max_mbps * m.connectivity__b[p, q, i]))  # (54)
+        m.dataflow__c[p, q, i, s, j] <= comm.c_max_mbps * (m.connectivity__b[p, q, i] if linked else 1)))  # (54)
     m.dataflow__rate_out = pyo.Constraint(P, range(1, N + 1), rule=lambda _, p, i: (
         sum(c(p, q, i, s, j) for q in nodes if q != p for s in P for j in range(1, i + 1)) <= comm.c_max_out_mbps))  # (55)
     m.dataflow__rate_in = pyo.Constraint(P, range(1, N + 1), rule=lambda _, p, i: (

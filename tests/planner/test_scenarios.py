@@ -1,0 +1,77 @@
+"""Scenario files: the paper's three, and clear errors naming file, field and value."""
+
+import pytest
+
+from planner import ScenarioError, load_scenario
+from planner.scenario import parse_scenario
+
+from .tiny import scenario
+
+
+@pytest.mark.parametrize("name, delay_steps, comm", [("paper-s0", 0, False), ("paper-s1", 0, True),
+                                                      ("paper-s2", 5, True)])
+def test_paper_scenarios_load_with_tables_1_to_4(name, delay_steps, comm):
+    s = load_scenario(name)
+    assert s.n_steps == 32 and (s.communication is not None) == comm
+    assert s.t_delay_steps == delay_steps
+    assert [t.name for t in s.tasks] == ["W1", "W2", "W3", "W4"]
+    assert [len(t.waypoints_m) for t in s.tasks] == [3, 3, 1, 4]
+    assert s.landing_m == (3000.0, 1450.0, 250.0)
+    assert [v.initial_position_m for v in s.vehicles] == [(3000.0, 1350.0, 225.0), (3000.0, 1350.0, 300.0)]
+    assert s.limits.x_max_m == 4200.0 and s.limits.z_max_m == 550.0
+    if comm:
+        assert s.base_stations[0].position_m == (3750.0, 1450.0, 175.0)
+        assert s.communication.r_con_initial_m == 750.0 and s.communication.l_max_db == 98.0
+
+
+def test_a_path_works_too(tmp_path):
+    src = load_scenario("paper-s1")
+    path = tmp_path / "mine.yaml"
+    import yaml
+
+    path.write_text(yaml.safe_dump(src.model_dump(mode="json")))
+    assert load_scenario(path) == src
+
+
+def test_unknown_name_lists_the_known_ones():
+    with pytest.raises(ScenarioError, match=r"no scenario named 'paper-s9'; known: .*paper-s0"):
+        load_scenario("paper-s9")
+
+
+@pytest.mark.parametrize("change, field, message", [
+    (dict(tasks=[dict(name="A", waypoints_m=[])]), "tasks[0].waypoints_m", "at least 1 item"),
+    (dict(tasks=[dict(name="A", waypoints_m=[[5000.0, 100.0, 150.0]])]), "tasks[0].waypoints_m[0]", "outside the box"),
+    (dict(horizon_s=10.0, landing_m=[1900.0, 900.0, 150.0]), "horizon_s", "too short"),
+    (dict(dt_s=7.0), None, "whole number of steps"),
+    (dict(vehicles=[dict(name="uav1", initial_position_m=[100.0, 100.0, 150.0], v_max_mps=-3)]),
+     "vehicles[0].v_max_mps", "greater than 0"),
+])
+def test_errors_name_field_and_value(change, field, message):
+    with pytest.raises(ScenarioError, match=message) as info:
+        scenario(**change)
+    if field:
+        assert info.value.field == field
+
+
+def test_file_errors_name_the_file(tmp_path):
+    import yaml
+
+    bad = tmp_path / "bad.yaml"
+    bad.write_text(yaml.safe_dump({**scenario().model_dump(mode="json"), "horizon_s": "long"}))
+    with pytest.raises(ScenarioError, match=r"bad.yaml: horizon_s: .*value 'long'"):
+        load_scenario(bad)
+    partial = tmp_path / "partial.toml"
+    partial.write_text('name = "x"\n')
+    with pytest.raises(ScenarioError, match=r"partial.toml: vehicles: Field required"):
+        load_scenario(partial)
+    broken = tmp_path / "broken.toml"
+    broken.write_text("name = [")
+    with pytest.raises(ScenarioError, match=r"broken.toml: cannot be read"):
+        load_scenario(broken)
+    with pytest.raises(ScenarioError, match=r"missing.toml: scenario file not found"):
+        load_scenario(tmp_path / "missing.toml")
+
+
+def test_unknown_fields_are_refused():
+    with pytest.raises(ScenarioError, match="horizon_seconds"):
+        parse_scenario({**scenario().model_dump(mode="json"), "horizon_seconds": 3})

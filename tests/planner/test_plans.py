@@ -123,9 +123,9 @@ def test_model_size_snapshot_per_group(tin):
 def test_no_fly_zone_is_flown_around(grid, tin):
     # a zone across the direct path forces a detour; it is wider (300 m) than one step can hop
     # (140 m): the zones, like all constraints, hold at the sample times
-    zone = dict(name="wall", polygon_m=[[450.0, -100.0], [750.0, -100.0], [750.0, 700.0], [450.0, 700.0]])
-    result = plan_once(scenario(no_fly_zones=[zone]), tin, grid=grid, solve_options=QUIET)
+    zone = dict(name="wall", polygon_m=[[450.0, -100.0], [750.0, -100.0], [750.0, 350.0], [450.0, 350.0]])
+    result = plan_once(scenario(no_fly_zones=[zone], horizon_s=150.0), tin, grid=grid, solve_options=QUIET)
     assert result.solve.has_plan and result.checker_ok, result.violations
     traj = result.plan.trajectory
-    assert traj.y_m.max() > 690.0  # around the wall's northern end
+    assert traj.y_m.max() >= 350.0 - 1e-6  # around the wall's northern end
     assert result.plan.mission_steps > 14

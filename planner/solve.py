@@ -17,6 +17,7 @@ from pathlib import Path
 
 import pyomo.environ as pyo
 from pyomo.contrib.appsi.base import TerminationCondition
+from pyomo.common.timing import HierarchicalTimer
 from pyomo.contrib.appsi.solvers.highs import Highs
 
 from terrain.atomic import atomic_path
@@ -124,8 +125,12 @@ def apply_start(model, start: dict) -> int:
     return count
 
 
-def solve_model(model, options: SolveOptions = SolveOptions(), start: dict | None = None) -> SolveResult:
-    """Solve a Pyomo model with HiGHS; variable values are loaded into the model if a plan exists."""
+def solve_model(model, options: SolveOptions = SolveOptions(), start: dict | str | None = None) -> SolveResult:
+    """Solve a Pyomo model with HiGHS; variable values are loaded into the model if a plan exists.
+
+    ``start`` is a MIP start: a mapping of variable names to values, or ``"model"`` for the values
+    the model's variables hold now.
+    """
     opt = Highs()
     opt.config.time_limit = options.time_limit_s
     opt.config.mip_gap = options.mip_gap
@@ -133,7 +138,9 @@ def solve_model(model, options: SolveOptions = SolveOptions(), start: dict | Non
     opt.config.stream_solver = False
     opt.highs_options = {"threads": options.threads, "random_seed": options.seed, **options.highs_options}
     warm = False
-    if start:
+    if isinstance(start, str) and start == "model":
+        warm = True  # the model's current variable values (e.g. a completed constructed plan)
+    elif start:
         warm = apply_start(model, start) > 0
     opt.config.warmstart = warm
     t0 = time.perf_counter()
@@ -142,12 +149,22 @@ def solve_model(model, options: SolveOptions = SolveOptions(), start: dict | Non
     except Exception as exc:  # a model HiGHS cannot take is reported, not raised
         return SolveResult(ERROR, None, None, None, time.perf_counter() - t0, None, [], f"model rejected: {exc}")
     progress = _Progress(options)
-    highs = opt._solver_model  # the highspy.Highs instance behind Pyomo's interface
+    # Pyomo's interface translated the model; HiGHS is run here directly (Pyomo's own run would
+    # capture the progress lines into its logger)
+    highs = opt._solver_model
+    highs.setOptionValue("output_flag", False)
+    highs.setOptionValue("time_limit", float(options.time_limit_s))
+    highs.setOptionValue("mip_rel_gap", float(options.mip_gap))
+    for key, value in opt.highs_options.items():
+        highs.setOptionValue(key, value)
+    if warm:
+        opt._warm_start()
     highs.cbMipImprovingSolution.subscribe(progress.on_solution)
     highs.cbMipInterrupt.subscribe(progress.on_interrupt)
     progress.t0 = time.perf_counter()
     try:
-        res = opt.solve(model)
+        highs.run()
+        res = opt._postsolve(HierarchicalTimer())
     except Exception as exc:
         return SolveResult(ERROR, None, None, None, time.perf_counter() - t0, None, progress.trace, str(exc))
     elapsed = time.perf_counter() - progress.t0

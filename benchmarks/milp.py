@@ -1,10 +1,14 @@
-"""The paper's Scenarios 0, 1 and 2 on the built-in terrain: model size, build and solve figures.
+"""The paper's Scenarios 0, 1 and 2 on the built-in terrain: the plain formulation and the default
+strategy side by side, in the same run.
 
-    python benchmarks/milp.py [--scenario paper-s1] [--time-limit 600] [--threads 1]
+    python benchmarks/milp.py [--scenario paper-s1] [--time-limit 120] [--threads 1] [--out DIR]
 
-Prints a table and, per scenario, one JSON line with the keys scenario, binaries, continuous,
-constraints, build_s, first_feasible_s, incumbent, bound, gap, mission_s, checker_ok (null where there
-is no plan). This is the plain formulation with HiGHS from a cold start.
+Per scenario and method: binaries, continuous variables, constraints, build seconds, seconds to the
+first checked plan, seconds to a 1 % gap, final incumbent, bound, gap, mission time and the checker's
+verdict; then the ratios strategy / plain. One JSON line per scenario and method follows, with the
+keys scenario, method, binaries, continuous, constraints, build_s, first_feasible_s, gap_1pct_s,
+incumbent, bound, gap, mission_s, checker_ok (null where there is no plan). The incumbent and bound
+over time are written to DIR/milp_trace.parquet and DIR/milp_trace.png.
 """
 
 from __future__ import annotations
@@ -13,68 +17,126 @@ import argparse
 import json
 import sys
 import tempfile
-import time
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from planner import PlannerData, SolveOptions, build_model, extract_plan, load_scenario, solve_model, verify_plan  # noqa: E402
-from terrain import BUILTIN_FRAME, build_tin, builtin_dem_path, load_terrain  # noqa: E402
+import matplotlib  # noqa: E402
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import pandas as pd  # noqa: E402
+import pyarrow as pa  # noqa: E402
+import pyarrow.parquet as pq  # noqa: E402
+
+from planner import PlannerData, SolveOptions, StrategyOptions, build_model, extract_plan, load_scenario, verify_plan  # noqa: E402
+from planner.strategy.solve import solve_with_strategy  # noqa: E402
+from terrain import BUILTIN_FRAME, Box, build_tin, builtin_dem_path, load_terrain  # noqa: E402
+from terrain.atomic import atomic_path  # noqa: E402
 
 SCENARIOS = ("paper-s0", "paper-s1", "paper-s2")
+METHODS = {"plain": StrategyOptions.plain(), "strategy": StrategyOptions()}
+KEYS = ("scenario", "method", "binaries", "continuous", "constraints", "build_s", "first_feasible_s", "gap_1pct_s",
+        "incumbent", "bound", "gap", "mission_s", "checker_ok")
 
 
 def terrain_for(scenario, directory):
     lim = scenario.limits
-    from terrain import Box
-
-    grid = load_terrain(builtin_dem_path(directory), BUILTIN_FRAME, Box(lim.x_min_m, lim.x_max_m, lim.y_min_m,
-                                                                         lim.y_max_m), scenario.tin.cell_m)
+    grid = load_terrain(builtin_dem_path(directory), BUILTIN_FRAME,
+                        Box(lim.x_min_m, lim.x_max_m, lim.y_min_m, lim.y_max_m), scenario.tin.cell_m)
     return grid, build_tin(grid, scenario.tin.max_error_m, scenario.tin.max_triangles)
 
 
-def run(name: str, time_limit_s: float, threads: int, progress: bool, directory) -> dict:
+def gap_time(trace, target=0.01):
+    for t, inc, bnd in trace:
+        if inc is not None and bnd is not None and abs(inc - bnd) / max(abs(inc), 1e-9) <= target:
+            return t
+    return None
+
+
+def run(name, method, time_limit_s, threads, progress, directory):
     scenario = load_scenario(name)
     grid, tin = terrain_for(scenario, directory)
     data = PlannerData(scenario, tin)
     built = build_model(data)
     size = built.size()
-    result = solve_model(built.model, SolveOptions(time_limit_s=time_limit_s, mip_gap=scenario.solver.mip_gap,
-                                                   threads=threads, seed=scenario.solver.seed, progress=progress))
+    options = SolveOptions(time_limit_s=time_limit_s, mip_gap=scenario.solver.mip_gap, threads=threads,
+                           seed=scenario.solver.seed, progress=progress)
+    result = solve_with_strategy(data, options, METHODS[method], built=built).solve
     checker_ok = mission_s = None
     if result.has_plan:
         plan = extract_plan(built)
         checker_ok = bool(verify_plan(scenario, plan, tin=tin, grid=grid, r_con_m=data.r_con_m).empty)
         mission_s = plan.mission_s
-    return {"scenario": name, **size, "build_s": round(built.build_s, 3), "first_feasible_s": result.first_plan_s,
-            "incumbent": result.objective, "bound": result.bound, "gap": result.gap, "mission_s": mission_s,
-            "checker_ok": checker_ok, "status": result.status}
+    row = {"scenario": name, "method": method, **size, "build_s": round(built.build_s, 3),
+           "first_feasible_s": result.first_plan_s, "gap_1pct_s": gap_time(result.trace) if result.has_plan else None,
+           "incumbent": result.objective, "bound": result.bound, "gap": result.gap, "mission_s": mission_s,
+           "checker_ok": checker_ok}
+    if result.status == "optimal" and row["gap_1pct_s"] is None:
+        row["gap_1pct_s"] = result.solve_s
+    trace = pd.DataFrame(result.trace, columns=["t_s", "incumbent", "bound"]).assign(scenario=name, method=method)
+    return row, trace
+
+
+def write_trace(traces: pd.DataFrame, out: Path) -> None:
+    out.mkdir(parents=True, exist_ok=True)
+    with atomic_path(out / "milp_trace.parquet") as tmp:
+        pq.write_table(pa.Table.from_pandas(traces, preserve_index=False), tmp)
+    names = list(dict.fromkeys(traces.scenario))
+    fig, axes = plt.subplots(1, len(names), figsize=(5 * len(names), 3.6), squeeze=False)
+    for ax, name in zip(axes[0], names):
+        for method, style in (("plain", "--"), ("strategy", "-")):
+            t = traces[(traces.scenario == name) & (traces.method == method)]
+            ax.step(t.t_s, t.incumbent, style, where="post", label=f"{method} incumbent")
+            ax.step(t.t_s, t.bound, style, where="post", alpha=0.6, label=f"{method} bound")
+        ax.set_title(name)
+        ax.set_xlabel("time [s]")
+        ax.set_ylabel("objective J")
+        ax.grid(alpha=0.3)
+    axes[0][0].legend(fontsize=7)
+    fig.tight_layout()
+    with atomic_path(out / "milp_trace.png") as tmp:
+        fig.savefig(tmp, dpi=110, format="png")
+    plt.close(fig)
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--scenario", choices=SCENARIOS, action="append", help="run only this scenario (repeatable)")
-    parser.add_argument("--time-limit", type=float, default=600.0, help="seconds per solve (default 600)")
+    parser.add_argument("--method", choices=tuple(METHODS), action="append", help="run only this method")
+    parser.add_argument("--time-limit", type=float, default=120.0, help="seconds per solve (default 120)")
     parser.add_argument("--threads", type=int, default=1)
     parser.add_argument("--quiet", action="store_true", help="no progress lines while solving")
+    parser.add_argument("--out", type=Path, default=Path("artifacts/benchmarks"))
     args = parser.parse_args()
-    rows = []
+    rows, traces = [], []
     with tempfile.TemporaryDirectory() as tmp:
         for name in args.scenario or SCENARIOS:
-            print(f"{name}: building and solving (time limit {args.time_limit:g} s) ...", flush=True)
-            rows.append(run(name, args.time_limit, args.threads, not args.quiet, tmp))
-    fmt = lambda v, spec: "-" if v is None else format(v, spec)  # noqa: E731
-    print(f"\n{'scenario':10} {'binaries':>8} {'contin.':>8} {'constr.':>8} {'build s':>8} {'1st plan s':>10} "
-          f"{'incumbent':>10} {'bound':>10} {'gap':>7} {'mission s':>9} {'checker':>7}")
+            for method in args.method or METHODS:
+                print(f"{name} / {method}: solving (time limit {args.time_limit:g} s) ...", flush=True)
+                row, trace = run(name, method, args.time_limit, args.threads, not args.quiet, tmp)
+                rows.append(row)
+                traces.append(trace)
+    write_trace(pd.concat(traces, ignore_index=True), args.out)
+    f = lambda v, spec: "-" if v is None else format(v, spec)  # noqa: E731
+    print(f"\n{'scenario':9} {'method':8} {'bin':>5} {'cont':>5} {'cons':>6} {'build':>6} {'1st plan':>8} {'1% gap':>7} "
+          f"{'incumbent':>9} {'bound':>8} {'gap %':>6} {'mission':>7} {'checker':>7}")
     for r in rows:
-        print(f"{r['scenario']:10} {r['binaries']:8d} {r['continuous']:8d} {r['constraints']:8d} {r['build_s']:8.2f} "
-              f"{fmt(r['first_feasible_s'], '10.1f')} {fmt(r['incumbent'], '10.1f')} {fmt(r['bound'], '10.1f')} "
-              f"{fmt(None if r['gap'] is None else 100 * r['gap'], '6.1f')}% {fmt(r['mission_s'], '9.0f')} "
-              f"{'-' if r['checker_ok'] is None else ('ok' if r['checker_ok'] else 'FAIL'):>7}")
+        print(f"{r['scenario']:9} {r['method']:8} {r['binaries']:5d} {r['continuous']:5d} {r['constraints']:6d} "
+              f"{r['build_s']:6.2f} {f(r['first_feasible_s'], '8.1f')} {f(r['gap_1pct_s'], '7.1f')} "
+              f"{f(r['incumbent'], '9.1f')} {f(r['bound'], '8.1f')} {f(None if r['gap'] is None else 100 * r['gap'], '6.1f')} "
+              f"{f(r['mission_s'], '7.0f')} {'-' if r['checker_ok'] is None else ('ok' if r['checker_ok'] else 'FAIL'):>7}")
+    by = {(r["scenario"], r["method"]): r for r in rows}
+    for name in dict.fromkeys(r["scenario"] for r in rows):
+        a, b = by.get((name, "plain")), by.get((name, "strategy"))
+        if a and b:
+            first = ("plain found none" if a["first_feasible_s"] is None else
+                     f"{a['first_feasible_s'] / b['first_feasible_s']:.1f}x faster" if b["first_feasible_s"] else "-")
+            gaps = "-" if a["gap"] is None or b["gap"] is None else f"{b['gap'] / a['gap']:.2f}"
+            print(f"ratio {name}: first plan {first}; final gap strategy/plain {gaps}")
     for r in rows:
-        print(json.dumps({k: r[k] for k in ("scenario", "binaries", "continuous", "constraints", "build_s",
-                                             "first_feasible_s", "incumbent", "bound", "gap", "mission_s",
-                                             "checker_ok")}))
+        print(json.dumps({k: r[k] for k in KEYS}))
+    print(f"trace: {args.out / 'milp_trace.parquet'}, {args.out / 'milp_trace.png'}")
 
 
 if __name__ == "__main__":

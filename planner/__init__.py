@@ -17,10 +17,11 @@ from .data import FormulationOptions, PlannerData
 from .scenario import Scenario, ScenarioError, load_scenario, parse_scenario
 from .solution import Plan, extract_plan
 from .solve import SolveOptions, SolveResult, solve_model, write_mps
+from .strategy.solve import StrategyOptions, solve_with_strategy
 from .verify import verify_plan
 
 __all__ = ["BuiltModel", "FormulationOptions", "Plan", "PlannerData", "PlanResult", "Scenario", "ScenarioError",
-           "SolveOptions", "SolveResult", "build_model", "extract_plan", "load_scenario", "model_size",
+           "SolveOptions", "SolveResult", "StrategyOptions", "build_model", "extract_plan", "load_scenario", "model_size",
            "parse_scenario", "plan_once", "solve_model", "verify_plan", "write_mps"]
 
 
@@ -39,13 +40,23 @@ class PlanResult:
 
 
 def plan_once(scenario: Scenario, tin, *, r_con_m=None, grid=None, solve_options: SolveOptions | None = None,
-              formulation: FormulationOptions | None = None, start: dict | None = None) -> PlanResult:
-    """Build the model, solve it, extract the plan and pass it through the independent checker."""
+              formulation: FormulationOptions | None = None, start: dict | None = None,
+              strategy: StrategyOptions | None = None) -> PlanResult:
+    """Build the model, solve it, extract the plan and pass it through the independent checker.
+
+    ``strategy`` defaults to :class:`planner.strategy.solve.StrategyOptions` (a constructed start);
+    ``StrategyOptions.plain()`` solves cold. A given MIP ``start`` (e.g. the previous iteration's plan)
+    takes the place of the constructed one.
+    """
     data = PlannerData(scenario, tin, r_con_m=r_con_m, options=formulation or FormulationOptions())
     built = build_model(data)
     options = solve_options or SolveOptions(time_limit_s=scenario.solver.time_limit_s, mip_gap=scenario.solver.mip_gap,
                                             threads=scenario.solver.threads, seed=scenario.solver.seed)
-    result = solve_model(built.model, options, start=start)
+    strategy = strategy or StrategyOptions()
+    if start is not None or not strategy.constructed_start:
+        result = solve_model(built.model, options, start=start)
+    else:
+        result = solve_with_strategy(data, options, strategy, built=built).solve
     if not result.has_plan:
         return PlanResult(result, None, None, built)
     plan = extract_plan(built)

@@ -74,7 +74,10 @@ def test_box(solved):
 def test_collision(pair):
     sc, result, tin, grid = pair
     plan = perturbed(result)
-    a, b = at(plan, "uav1", 2), at(plan, "uav2", 2)
+    t = plan.trajectory
+    airborne = sorted(set(t[(t.vehicle == "uav1") & ~t.landed].step) & set(t[(t.vehicle == "uav2") & ~t.landed].step) - {0})
+    step = airborne[len(airborne) // 2]
+    a, b = at(plan, "uav1", step), at(plan, "uav2", step)
     for col in ("x_m", "y_m", "z_m"):
         plan.trajectory.loc[b, col] = plan.trajectory.loc[a, col] + 1.0
     assert "collision" in groups(sc, plan, tin, grid, None)

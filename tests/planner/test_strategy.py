@@ -1,0 +1,69 @@
+"""The solve strategy and the formulation options, on tiny scenarios and on the paper's Scenario 0."""
+
+import numpy as np
+import pytest
+
+from planner import FormulationOptions, PlannerData, SolveOptions, StrategyOptions, load_scenario, plan_once
+from planner.directions import unit_directions
+from planner.strategy.construct import constructed_plans
+from planner.strategy.solve import solve_with_strategy
+from terrain import BUILTIN_BOX, BUILTIN_FRAME, build_tin, builtin_dem_path, load_terrain
+
+from .tiny import flat_grid, flat_tin, relay_scenario, scenario
+
+QUIET = SolveOptions(time_limit_s=60.0, mip_gap=0.05, progress=False)
+
+
+@pytest.fixture(scope="module")
+def grid():
+    return flat_grid()
+
+
+@pytest.fixture(scope="module")
+def tin(grid):
+    return flat_tin(grid)
+
+
+def test_constructed_relay_plan_completes_into_a_checked_plan(grid, tin):
+    sc = relay_scenario(0.0).model_copy(update={"horizon_s": 80.0})
+    data = PlannerData(sc, tin)
+    candidates = constructed_plans(data)
+    assert candidates, "a relay plan exists: the second UAV loiters between the task and the base"
+    result = solve_with_strategy(data, QUIET)
+    assert result.start_s is not None and result.candidates_tried >= 1
+    assert result.solve.has_plan and result.solve.first_plan_s <= result.start_s + 1e-9
+
+
+@pytest.mark.parametrize("strategy", [StrategyOptions(), StrategyOptions.plain(), StrategyOptions(candidates=1)],
+                         ids=["default", "plain", "one-candidate"])
+def test_every_strategy_gives_a_checked_plan(grid, tin, strategy):
+    sc = relay_scenario(0.0).model_copy(update={"horizon_s": 80.0})
+    result = plan_once(sc, tin, grid=grid, solve_options=QUIET, strategy=strategy)
+    assert result.solve.has_plan and result.checker_ok, result.violations
+
+
+@pytest.mark.parametrize("formulation", [FormulationOptions(), FormulationOptions(reachable_bounds=False),
+                                         FormulationOptions(fix_unreachable_visits=False),
+                                         FormulationOptions(inscribed_speed=True)],
+                         ids=["default", "box-bounds", "no-fixing", "inscribed-speed"])
+def test_every_formulation_option_gives_a_checked_plan(grid, tin, formulation):
+    result = plan_once(scenario(), tin, grid=grid, solve_options=QUIET, formulation=formulation)
+    assert result.solve.has_plan and result.checker_ok, result.violations
+    if formulation.inscribed_speed:
+        traj = result.plan.trajectory.dropna(subset=["vx_mps"])
+        assert traj.speed_mps.max() <= 28.0 + 1e-6  # the true speed, not only the polytope
+    else:
+        xi = unit_directions(8)
+        vel = result.plan.trajectory.dropna(subset=["vx_mps"])[["vx_mps", "vy_mps", "vz_mps"]].to_numpy()
+        assert np.max(vel @ xi.T) <= 28.0 + 1e-6
+
+
+@pytest.mark.e2e
+def test_paper_scenario_0_gives_a_checked_plan_within_its_time_limit(tmp_path):
+    sc = load_scenario("paper-s0")
+    grid = load_terrain(builtin_dem_path(tmp_path), BUILTIN_FRAME, BUILTIN_BOX, sc.tin.cell_m)
+    tin = build_tin(grid, sc.tin.max_error_m, sc.tin.max_triangles)
+    result = plan_once(sc, tin, grid=grid, solve_options=SolveOptions(time_limit_s=15.0, progress=False))
+    assert result.solve.has_plan and result.checker_ok, result.violations
+    assert result.solve.first_plan_s < 15.0
+    assert result.plan.mission_steps <= sc.n_steps

@@ -22,15 +22,24 @@ class StrategyOptions:
         let HiGHS complete the binaries and flows; the first that completes is the MIP start
     candidates : how many constructed plans to try, best first
     completion_time_limit_s : time for each completion solve
+    mission_probes : after the start, solve the model with the horizon N = eta - 1 for feasibility: a
+        plan found there is a shorter mission (completed as the new start), a proof of infeasibility
+        makes eta optimal; then the full model is solved with eta fixed (acceleration cost only left)
+    probe_time_limit_s : time for each probe
+
+    Measured on the paper's Scenario 0 (benchmarks/milp.py): the constructed start completes in ~2 s;
+    the probe at eta - 1 found neither a plan nor a proof in 30 s, so probes are off by default.
     """
 
     constructed_start: bool = True
     candidates: int = 4
     completion_time_limit_s: float = 15.0
+    mission_probes: bool = False
+    probe_time_limit_s: float = 30.0
 
     @classmethod
     def plain(cls) -> "StrategyOptions":
-        return cls(constructed_start=False)
+        return cls(constructed_start=False, mission_probes=False)
 
 
 @dataclass
@@ -40,6 +49,8 @@ class StrategyResult:
     start_objective: float | None
     candidates_tried: int
     built: object
+    mission_proven: bool = False   # the mission time eta is proven optimal by a probe
+    probes: list = None            # (horizon steps, outcome, seconds)
 
 
 def complete_candidate(built, candidate, time_limit_s: float) -> SolveResult:
@@ -60,6 +71,33 @@ def complete_candidate(built, candidate, time_limit_s: float) -> SolveResult:
     finally:
         for var in fixed:
             var.unfix()
+
+
+def probe_mission(data: PlannerData, steps: int, time_limit_s: float):
+    """Feasibility of the scenario with the horizon cut to ``steps``: ("infeasible", None),
+    ("plan", positions (vehicles, N + 1, 3) padded with the landed positions) or ("unknown", None)."""
+    import numpy as np
+
+    scenario = data.scenario.model_copy(update={"horizon_s": steps * data.scenario.dt_s})
+    r_con = None if data.r_con_m is None else data.r_con_m[:, :, : steps + 1]
+    probe = PlannerData(scenario, data.tin, r_con_m=r_con, options=data.options)
+    try:
+        built = build_model(probe)
+    except ValueError:
+        return "infeasible", None  # the landing site is out of reach within the cut horizon
+    result = solve_model(built.model, SolveOptions(time_limit_s=time_limit_s, mip_gap=1.0, progress=False,
+                                                   highs_options={"mip_max_improving_sols": 1}))
+    if result.status == "infeasible":
+        return "infeasible", None
+    if not result.has_plan:
+        return "unknown", None
+    m = built.model
+    pos = np.empty((len(data.vehicles), data.n + 1, 3))
+    for p in data.vehicles:
+        for i in range(data.n + 1):
+            k = min(i, steps)
+            pos[p, i] = [m.vehicle__pos[p, k, d].value for d in range(3)]
+    return "plan", pos
 
 
 def solve_with_strategy(data: PlannerData, options: SolveOptions, strategy: StrategyOptions = StrategyOptions(),
@@ -85,8 +123,47 @@ def solve_with_strategy(data: PlannerData, options: SolveOptions, strategy: Stra
                     print(f"  start: constructed plan {tried} completed in {start_s:.1f} s, objective "
                           f"{done.objective:.2f} ({candidate.mission_steps} steps)", flush=True)
                 break
+    probes = []
+    proven = False
+    if strategy.mission_probes and start is not None:
+        from .construct import Candidate
+
+        eta = int(round(built.model.tasks__eta.value))
+        while eta > 1:
+            left = options.time_limit_s - (time.perf_counter() - t0)
+            budget = min(strategy.probe_time_limit_s, 0.5 * left)
+            if budget < 2.0:
+                break
+            tp = time.perf_counter()
+            outcome, pos = probe_mission(data, eta - 1, budget)
+            probes.append((eta - 1, outcome, time.perf_counter() - tp))
+            if options.progress:
+                print(f"  probe: horizon {eta - 1} steps -> {outcome} ({time.perf_counter() - tp:.1f} s)", flush=True)
+            if outcome == "infeasible":
+                proven = True
+                break
+            if outcome != "plan":
+                break
+            done = complete_candidate(built, Candidate(pos, [], eta - 1, ()), strategy.completion_time_limit_s)
+            if not done.has_plan:
+                break
+            start_objective = done.objective
+            eta = int(round(built.model.tasks__eta.value))
+        if proven:
+            built.model.tasks__eta.fix(eta)
     left = max(options.time_limit_s - (time.perf_counter() - t0), 1.0)
     result = solve_model(built.model, replace(options, time_limit_s=left), start=start)
+    if proven:
+        built.model.tasks__eta.unfix()
+        # plans with a longer mission cost at least gamma (eta + 1): a valid bound for the full problem
+        from ..solve import OPTIMAL, relative_gap
+
+        longer = data.scenario.gamma_finish * (eta + 1)
+        if result.bound is not None:
+            result.bound = min(result.bound, longer)
+            result.gap = relative_gap(result.objective, result.bound)
+            if result.status == OPTIMAL and result.gap is not None and result.gap > options.mip_gap:
+                result.status = FEASIBLE
     offset = time.perf_counter() - t0 - result.solve_s
     result.solve_s += offset
     result.trace = [(t + offset, inc, bnd) for t, inc, bnd in result.trace]
@@ -97,4 +174,4 @@ def solve_with_strategy(data: PlannerData, options: SolveOptions, strategy: Stra
         result.first_plan_s += offset
     if result.status == NO_PLAN and start_s is not None:
         result.status = FEASIBLE  # cannot happen with a valid start, kept for safety of reporting
-    return StrategyResult(result, start_s, start_objective, tried, built)
+    return StrategyResult(result, start_s, start_objective, tried, built, proven, probes)

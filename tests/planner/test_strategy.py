@@ -67,3 +67,15 @@ def test_paper_scenario_0_gives_a_checked_plan_within_its_time_limit(tmp_path):
     assert result.solve.has_plan and result.checker_ok, result.violations
     assert result.solve.first_plan_s < 15.0
     assert result.plan.mission_steps <= sc.n_steps
+
+
+def test_mission_probe_proves_the_mission_time(grid, tin):
+    # the hand-computed 14-step mission: the probe with a 13-step horizon is infeasible, which proves
+    # eta optimal; the rest of the solve then only has the acceleration cost to settle
+    data = PlannerData(scenario(), tin)
+    result = solve_with_strategy(data, SolveOptions(time_limit_s=60.0, progress=False),
+                                 StrategyOptions(mission_probes=True, probe_time_limit_s=20.0))
+    assert result.mission_proven
+    assert result.probes[-1][:2] == (13, "infeasible")
+    assert round(result.built.model.tasks__eta.value) == 14
+    assert result.solve.gap is not None and result.solve.gap <= 0.01

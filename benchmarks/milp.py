@@ -31,20 +31,14 @@ import pyarrow.parquet as pq  # noqa: E402
 
 from planner import PlannerData, SolveOptions, StrategyOptions, build_model, extract_plan, load_scenario, verify_plan  # noqa: E402
 from planner.strategy.solve import solve_with_strategy  # noqa: E402
-from terrain import BUILTIN_FRAME, Box, build_tin, builtin_dem_path, load_terrain  # noqa: E402
+from planner.terrain_setup import scenario_terrain  # noqa: E402
+from terrain import BUILTIN_FRAME, builtin_dem_path  # noqa: E402
 from terrain.atomic import atomic_path  # noqa: E402
 
 SCENARIOS = ("paper-s0", "paper-s1", "paper-s2")
 METHODS = {"plain": StrategyOptions.plain(), "strategy": StrategyOptions()}
 KEYS = ("scenario", "method", "binaries", "continuous", "constraints", "build_s", "first_feasible_s", "gap_1pct_s",
         "incumbent", "bound", "gap", "mission_s", "checker_ok")
-
-
-def terrain_for(scenario, directory):
-    lim = scenario.limits
-    grid = load_terrain(builtin_dem_path(directory), BUILTIN_FRAME,
-                        Box(lim.x_min_m, lim.x_max_m, lim.y_min_m, lim.y_max_m), scenario.tin.cell_m)
-    return grid, build_tin(grid, scenario.tin.max_error_m, scenario.tin.max_triangles)
 
 
 def gap_time(trace, target=0.01):
@@ -56,7 +50,7 @@ def gap_time(trace, target=0.01):
 
 def run(name, method, time_limit_s, threads, progress, directory):
     scenario = load_scenario(name)
-    grid, tin = terrain_for(scenario, directory)
+    grid, tin = scenario_terrain(scenario, builtin_dem_path(directory), BUILTIN_FRAME)
     data = PlannerData(scenario, tin)
     built = build_model(data)
     size = built.size()

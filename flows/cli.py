@@ -5,11 +5,13 @@ from __future__ import annotations
 import argparse
 import sys
 
+from planner.scenario import ScenarioError
 from terrain.errors import TerrainError
 
+from .commands import plan as plan_command
 from .commands import tin as tin_command
 
-COMMANDS = {"tin": tin_command}
+COMMANDS = {"tin": tin_command, "plan": plan_command}
 
 
 def build_parser() -> argparse.ArgumentParser:

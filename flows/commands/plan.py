@@ -1,0 +1,75 @@
+"""``dtnplan plan``: solve one scenario's MILP once (no radio iteration) and print the plan's summary."""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+
+import pyarrow as pa
+import pyarrow.parquet as pq
+
+import terrain
+from planner import SolveOptions, StrategyOptions, load_scenario, plan_once, write_mps
+from planner.terrain_setup import scenario_terrain
+from terrain.atomic import atomic_path
+
+from .tin import artifacts_dir
+
+
+def add_parser(sub) -> None:
+    p = sub.add_parser("plan", help="solve a scenario's MILP once and check the plan",
+                       description="Build the paper's MILP for a scenario over the terrain, solve it with HiGHS "
+                                   "and pass the plan through the independent checker.")
+    p.add_argument("scenario", nargs="?", default="paper-s2", help="scenario name or file (default paper-s2)")
+    p.add_argument("--terrain", help="DEM file (default: the built-in terrain)")
+    p.add_argument("--origin", nargs=3, type=float, metavar=("LAT", "LON", "H"),
+                   help="ENU origin of the DEM (default: the built-in origin)")
+    p.add_argument("--time-limit", type=float, help="seconds (default: the scenario's solver.time_limit_s)")
+    p.add_argument("--threads", type=int)
+    p.add_argument("--plain", action="store_true", help="cold solve, without the constructed start")
+    p.add_argument("--out", type=Path, help="write the plan's tables as Parquet files into this folder")
+    p.add_argument("--mps", type=Path, help="also write the model as an MPS file")
+    p.add_argument("--json", action="store_true", help="print one JSON summary line")
+    p.set_defaults(run=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    scenario = load_scenario(args.scenario)
+    frame = terrain.EnuFrame(*args.origin) if args.origin else terrain.BUILTIN_FRAME
+    dem = Path(args.terrain) if args.terrain else terrain.builtin_dem_path(artifacts_dir() / "builtin")
+    grid, tin = scenario_terrain(scenario, dem, frame)
+    options = SolveOptions(time_limit_s=args.time_limit or scenario.solver.time_limit_s,
+                           mip_gap=scenario.solver.mip_gap, threads=args.threads or scenario.solver.threads,
+                           seed=scenario.solver.seed, progress=not args.json)
+    if not args.json:
+        print(f"{scenario.name}: {len(scenario.vehicles)} UAVs, {len(scenario.tasks)} tasks, N = {scenario.n_steps}, "
+              f"TIN {tin.n_triangles} triangles; solving (time limit {options.time_limit_s:g} s) ...", flush=True)
+    result = plan_once(scenario, tin, grid=grid, solve_options=options,
+                       strategy=StrategyOptions.plain() if args.plain else None)
+    if args.mps:
+        write_mps(result.built.model, args.mps)
+    s = result.solve
+    summary = {"scenario": scenario.name, **result.built.size(), "status": s.status, "objective": s.objective,
+               "bound": s.bound, "gap": s.gap, "first_plan_s": s.first_plan_s, "solve_s": s.solve_s,
+               "mission_s": result.plan.mission_s if result.plan else None, "checker_ok": result.checker_ok}
+    if args.out and result.plan:
+        for name in ("trajectory", "visits", "flows", "buffers", "links"):
+            with atomic_path(args.out / f"{name}.parquet") as tmp:
+                pq.write_table(pa.Table.from_pandas(getattr(result.plan, name), preserve_index=False), tmp)
+    if args.json:
+        print(json.dumps(summary))
+        return 0 if result.plan else 1
+    print(f"status: {s.status} ({s.message})")
+    if result.plan:
+        print(f"mission time {result.plan.mission_s:.0f} s ({result.plan.mission_steps} steps), objective "
+              f"{s.objective:.2f}, bound {s.bound if s.bound is None else round(s.bound, 2)}, gap "
+              f"{'-' if s.gap is None else f'{100 * s.gap:.1f} %'}; first plan after {s.first_plan_s:.1f} s")
+        for task in scenario.tasks:
+            rows = result.plan.visits[result.plan.visits.task == task.name]
+            print(f"  {task.name}: {rows.vehicle.iloc[0] if len(rows) else '-'} at steps {rows.step.tolist()}")
+        print("checker: " + ("every constraint holds" if result.checker_ok else
+                             f"{len(result.violations)} violations\n{result.violations.to_string()}"))
+        if args.out:
+            print(f"tables written to {args.out}")
+    return 0 if result.plan else 1

@@ -1,0 +1,209 @@
+"""The ``plan`` flow: ingest -> TIN -> loop { build -> solve -> link analysis -> R_con tightening }.
+
+Each iteration starts from the previous iteration's plan. The loop ends when no data-carrying link
+exceeds L_max (``converged``), at the iteration limit (``iteration_limit``), when a radius cannot
+shrink further (``r_con_exhausted``) or when the MILP has no plan (``infeasible`` / ``no_plan``).
+Every iteration's inputs, parameters, code version and outputs (by sha256) go to the run's
+``manifest.json``; the reports and figures go to ``artifacts/runs/<run_id>/``.
+"""
+
+from __future__ import annotations
+
+import datetime as dt
+import hashlib
+import json
+import platform
+import shutil
+import uuid
+from pathlib import Path
+
+import tasks  # noqa: F401  (Prefect settings first)
+from prefect import flow
+from prefect.artifacts import create_markdown_artifact, create_table_artifact
+
+import terrain as terrain_lib
+from planner import load_scenario
+from planner.reports import trajectory_with_ground, write_table
+from tasks.caching import code_version
+from tasks.settings import artifacts_root
+from tasks.stages import (analyse_plan_links, build_milp, build_tin_stage, ingest_dem, load_array, load_plan,
+                          save_array, scenario_of, solve_milp, tighten_rcon)
+from tasks.store import ArtifactRef, store_file
+from terrain.atomic import atomic_path
+
+from .pipeline import run_stage
+
+STATUSES = ("converged", "iteration_limit", "r_con_exhausted", "infeasible", "no_plan")
+
+
+def versions() -> dict:
+    import highspy
+    import numpy
+    import prefect
+    import pyomo
+    import rasterio
+
+    return {"python": platform.python_version(), "prefect": prefect.__version__, "pyomo": pyomo.__version__,
+            "highspy": getattr(highspy, "__version__", "unknown"), "numpy": numpy.__version__,
+            "rasterio": rasterio.__version__}
+
+
+def write_json(path: Path, data) -> None:
+    with atomic_path(path, suffix=".json") as tmp:
+        tmp.write_text(json.dumps(data, indent=2, sort_keys=True, default=str))
+
+
+def say(line: str) -> None:
+    print(line, flush=True)
+
+
+@flow(name="dtnplan-plan", log_prints=True)
+def plan_flow(scenario: str = "paper-s2", terrain: str | None = None, origin: list[float] | None = None,
+              local_metric: bool = False, max_iterations: int = 6, time_limit_s: float | None = None,
+              run_id: str | None = None) -> dict:
+    """Plan a scenario (name or file) over a DEM (default: the built-in terrain); returns the summary."""
+    sc = load_scenario(scenario)
+    if sc.communication is None:
+        raise ValueError(f"scenario {sc.name!r} has no communication section: there is no radio loop to run")
+    run_id = run_id or f"{dt.datetime.now(dt.timezone.utc):%Y%m%dT%H%M%SZ}-{uuid.uuid4().hex[:6]}"
+    run_dir = artifacts_root() / "runs" / run_id
+    run_dir.mkdir(parents=True, exist_ok=True)
+    scenario_json = sc.model_dump_json()
+    write_json(run_dir / "scenario.json", json.loads(scenario_json))
+    dem_path = Path(terrain) if terrain else terrain_lib.builtin_dem_path(artifacts_root() / "builtin")
+    frame = (terrain_lib.EnuFrame(*origin) if origin else terrain_lib.BUILTIN_FRAME).as_dict()
+    dem = store_file(dem_path, "dem")
+    solver = {"time_limit_s": time_limit_s or sc.solver.time_limit_s, "mip_gap": sc.solver.mip_gap,
+              "threads": sc.solver.threads, "seed": sc.solver.seed, "progress": True}
+    manifest = {"run_id": run_id, "created": dt.datetime.now(dt.timezone.utc).isoformat(), "scenario": sc.name,
+                "scenario_sha256": hashlib.sha256(scenario_json.encode()).hexdigest(),
+                "inputs": {"dem": {"path": str(dem_path), "sha256": dem.sha256, "frame": frame,
+                                   "local_metric": local_metric}},
+                "code_version": code_version(), "versions": versions(), "solver": solver,
+                "parameters": {"max_iterations": max_iterations}, "stages": {}, "iterations": []}
+
+    lim = sc.limits
+    box = (lim.x_min_m, lim.x_max_m, lim.y_min_m, lim.y_max_m)
+    say(f"[{run_id}] ingest DEM {dem_path.name}")
+    grid, hit = run_stage(ingest_dem, "ingest-dem", dem=dem, frame=frame, box_m=box, cell_m=sc.tin.cell_m,
+                          local_metric=local_metric)
+    manifest["stages"]["ingest-dem"] = {"cache_hit": hit, "output": grid.model_dump()}
+    say(f"[{run_id}] TIN ({sc.tin.max_triangles} triangles at most){' (cached)' if hit else ''}")
+    tin, hit = run_stage(build_tin_stage, "build-tin", grid=grid, max_error_m=sc.tin.max_error_m,
+                         max_triangles=sc.tin.max_triangles)
+    manifest["stages"]["build-tin"] = {"cache_hit": hit, "output": tin.model_dump()}
+    shutil.copyfile(grid.path, run_dir / "terrain.tif")
+
+    n_nodes = len(sc.node_names)
+    import numpy as np
+
+    r_con = save_array(np.full((n_nodes, n_nodes, sc.n_steps + 1), sc.communication.r_con_initial_m), "r-con")
+    start: ArtifactRef | None = None
+    status = "iteration_limit"
+    results = []
+    for k in range(1, max_iterations + 1):
+        record = {"iteration": k, "inputs": {"r_con": r_con.model_dump(), "start": None if start is None else
+                                             start.model_dump()}, "cache_hit": {}}
+        model, hit = run_stage(build_milp, f"build-milp [iteration {k}]", scenario_json=scenario_json, tin=tin,
+                               r_con=r_con)
+        record["cache_hit"]["build-milp"] = hit
+        say(f"[{run_id}] iteration {k}: MILP {model['size']['binaries']} binaries, "
+            f"{model['size']['constraints']} constraints; solving ...")
+        solved, hit = run_stage(solve_milp, f"solve-milp [iteration {k}]", scenario_json=scenario_json, tin=tin,
+                                grid=grid, r_con=r_con, start=start, solver=solver)
+        record["cache_hit"]["solve-milp"] = hit
+        summary = solved["summary"]
+        record.update({"objective": summary["objective"], "bound": summary["bound"], "gap": summary["gap"],
+                       "solve_s": summary["solve_s"], "status": summary["status"],
+                       "outputs": {"mps": model["mps"].model_dump()}})
+        gap = "-" if summary["gap"] is None else f"{100 * summary['gap']:.1f} %"
+        say(f"[{run_id}] iteration {k}: {summary['status']}, objective {summary['objective']}, gap {gap}"
+            f"{' (cached)' if hit else ''}")
+        if solved["plan"] is None:
+            status = "infeasible" if summary["status"] == "infeasible" else "no_plan"
+            record["n_rcon_changes"] = 0
+            manifest["iterations"].append(record)
+            results.append({"iteration": k, "solved": solved, "links": None, "changes": []})
+            break
+        links, hit = run_stage(analyse_plan_links, f"analyse-links [iteration {k}]", scenario_json=scenario_json,
+                               plan=solved["plan"], grid=grid, r_con=r_con)
+        record["cache_hit"]["analyse-links"] = hit
+        tight, hit = run_stage(tighten_rcon, f"tighten-rcon [iteration {k}]", scenario_json=scenario_json,
+                               links=links, r_con=r_con)
+        record["cache_hit"]["tighten-rcon"] = hit
+        changes = tight["changes"]
+        record.update({"n_violations": solved["n_violations"], "mission_s": solved["mission_s"],
+                       "n_rcon_changes": len([c for c in changes if not c["exhausted"]]), "r_con_changes": changes})
+        for name in ("plan", "solution", "violations"):
+            record["outputs"][name] = solved[name].model_dump()
+        record["outputs"]["links"] = links.model_dump()
+        record["outputs"]["r_con"] = tight["r_con"].model_dump()
+        manifest["iterations"].append(record)
+        results.append({"iteration": k, "solved": solved, "links": links, "changes": changes})
+        say(f"[{run_id}] iteration {k}: {len(changes)} violated link(s); R_con changes {record['n_rcon_changes']}")
+        write_json(run_dir / "manifest.json", manifest)
+        create_table_artifact(key=f"iteration-{k}", table=[{k2: record.get(k2) for k2 in (
+            "iteration", "status", "objective", "bound", "gap", "mission_s", "n_violations", "n_rcon_changes")}],
+            description=f"{sc.name}, iteration {k}")
+        if not changes:
+            status = "converged"
+            break
+        if any(c["exhausted"] for c in changes):
+            status = "r_con_exhausted"
+            break
+        r_con, start = tight["r_con"], solved["solution"]
+    manifest["status"] = status
+    reports = write_reports(run_dir, scenario_json, results, grid)
+    manifest["reports"] = reports
+    write_json(run_dir / "manifest.json", manifest)
+    create_markdown_artifact(key="run-summary", markdown=summary_markdown(manifest), description=run_id)
+    return {"run_id": run_id, "run_dir": str(run_dir), "status": status, "iterations": len(manifest["iterations"])}
+
+
+def write_reports(run_dir: Path, scenario_json: str, results: list, grid_ref: ArtifactRef) -> dict:
+    import pandas as pd
+
+    from planner.figures import write_figures
+    from tasks.store import sha256_file
+
+    grid = terrain_lib.read_grid_geotiff(grid_ref.path)
+    frames = {name: [] for name in ("trajectory", "visits", "links", "flows", "buffers", "iterations")}
+    plans = {}
+    for r in results:
+        k, solved = r["iteration"], r["solved"]
+        summary = solved["summary"]
+        frames["iterations"].append(pd.DataFrame([{
+            "iteration": k, "status": summary["status"], "objective": summary["objective"], "bound": summary["bound"],
+            "gap": summary["gap"], "mission_s": solved.get("mission_s"), "solve_s": summary["solve_s"],
+            "n_violations": solved.get("n_violations"), "n_rcon_changes": len([c for c in r["changes"]
+                                                                               if not c["exhausted"]])}]))
+        if solved["plan"] is None:
+            continue
+        plan = load_plan(solved["plan"])
+        plans[k] = plan
+        frames["trajectory"].append(trajectory_with_ground(plan.trajectory, grid).assign(iteration=k))
+        for name in ("visits", "flows", "buffers"):
+            frames[name].append(getattr(plan, name).assign(iteration=k))
+        if r["links"] is not None:
+            frames["links"].append(pd.read_parquet(r["links"].path).assign(iteration=k))
+    out = {}
+    for name, parts in frames.items():
+        path = write_table(parts, name, run_dir)
+        out[f"{name}.parquet"] = sha256_file(path)
+    traces = {r["iteration"]: r["solved"]["trace"] for r in results}
+    for path in write_figures(run_dir / "figures", scenario_of(scenario_json), grid, plans, frames, traces):
+        out[f"figures/{path.name}"] = sha256_file(path)
+    for name in ("scenario.json", "terrain.tif"):
+        out[name] = sha256_file(run_dir / name)
+    return out
+
+
+def summary_markdown(manifest: dict) -> str:
+    lines = [f"# Run {manifest['run_id']}: {manifest['scenario']}", "", f"Status: **{manifest['status']}**", "",
+             "| iteration | status | objective | gap | mission s | violations | R_con changes |",
+             "|---|---|---|---|---|---|---|"]
+    for it in manifest["iterations"]:
+        gap = "-" if it.get("gap") is None else f"{100 * it['gap']:.1f} %"
+        lines.append(f"| {it['iteration']} | {it['status']} | {it.get('objective')} | {gap} | {it.get('mission_s')} | "
+                     f"{it.get('n_violations')} | {it.get('n_rcon_changes')} |")
+    return "\n".join(lines)

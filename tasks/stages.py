@@ -1,0 +1,151 @@
+"""The pipeline's stages as Prefect tasks: thin wrappers that read stored inputs, call the library
+and store their outputs. No planning logic lives here.
+
+Each task's cache key is its inputs' contents, its parameters and the code version
+(:mod:`tasks.caching`); the flow attaches the cache policy and result storage at run time.
+"""
+
+from __future__ import annotations
+
+import io
+import json
+import zipfile
+
+import numpy as np
+import pandas as pd
+import pyomo.environ as pyo
+from prefect import task
+
+from planner import PlannerData, SolveOptions, StrategyOptions, build_model, extract_plan, verify_plan, write_mps
+from planner.rcon import link_report, tighten_r_con
+from planner.scenario import Scenario
+from planner.solution import Plan
+from planner.solve import apply_start, solve_model
+from planner.strategy.solve import solve_with_strategy
+from propagation import RadioConfig, analyse_links
+from terrain import EnuFrame, build_tin, load_terrain, read_grid_geotiff, write_grid_geotiff
+from terrain.frame import Box
+from terrain.tin_io import load_tin, save_tin
+
+from .store import ArtifactRef, commit, scratch_path, store_bytes
+
+PLAN_TABLES = ("trajectory", "visits", "flows", "buffers", "links")
+
+
+# ---- (de)serialisation of the stored artefacts ------------------------------------------------
+def save_plan(plan: Plan) -> ArtifactRef:
+    buf = io.BytesIO()
+    with zipfile.ZipFile(buf, "w", zipfile.ZIP_DEFLATED) as zf:
+        for name in PLAN_TABLES:
+            zf.writestr(f"{name}.parquet", getattr(plan, name).to_parquet(index=False))
+        zf.writestr("meta.json", json.dumps({"mission_steps": plan.mission_steps, "objective": plan.objective}))
+    return store_bytes(buf.getvalue(), ".zip", "plan")
+
+
+def load_plan(ref: ArtifactRef) -> Plan:
+    with zipfile.ZipFile(ref.path) as zf:
+        tables = {name: pd.read_parquet(io.BytesIO(zf.read(f"{name}.parquet"))) for name in PLAN_TABLES}
+        meta = json.loads(zf.read("meta.json"))
+    return Plan(**tables, mission_steps=meta["mission_steps"], objective=meta["objective"])
+
+
+def save_array(array: np.ndarray, kind: str) -> ArtifactRef:
+    buf = io.BytesIO()
+    np.save(buf, array)
+    return store_bytes(buf.getvalue(), ".npy", kind)
+
+
+def load_array(ref: ArtifactRef) -> np.ndarray:
+    return np.load(ref.path)
+
+
+def save_table(df: pd.DataFrame, kind: str) -> ArtifactRef:
+    return store_bytes(df.to_parquet(index=False), ".parquet", kind)
+
+
+def scenario_of(scenario_json: str) -> Scenario:
+    return Scenario.model_validate_json(scenario_json)
+
+
+# ---- the stages ------------------------------------------------------------------------------
+@task(name="ingest-dem", persist_result=True)
+def ingest_dem(dem: ArtifactRef, frame: dict, box_m: tuple, cell_m: float, local_metric: bool = False) -> ArtifactRef:
+    """DEM file -> the ENU terrain grid (a 2-band GeoTIFF) over the scenario's box."""
+    grid = load_terrain(dem.path, EnuFrame(**frame), Box(*box_m), cell_m, local_metric=local_metric)
+    tmp = scratch_path(".tif")
+    write_grid_geotiff(grid, tmp)
+    return commit(tmp, "terrain-grid")
+
+
+@task(name="build-tin", persist_result=True)
+def build_tin_stage(grid: ArtifactRef, max_error_m: float, max_triangles: int) -> ArtifactRef:
+    """ENU grid -> the conservative TIN of eqs. (17)-(24)."""
+    tin = build_tin(read_grid_geotiff(grid.path), max_error_m, max_triangles)
+    tmp = scratch_path(".npz")
+    save_tin(tin, tmp)
+    return commit(tmp, "tin")
+
+
+@task(name="build-milp", persist_result=True)
+def build_milp(scenario_json: str, tin: ArtifactRef, r_con: ArtifactRef | None) -> dict:
+    """The MILP as an MPS file (for audit and for any other solver), and its size."""
+    data = PlannerData(scenario_of(scenario_json), load_tin(tin.path),
+                       r_con_m=None if r_con is None else load_array(r_con))
+    built = build_model(data)
+    tmp = scratch_path(".mps")
+    write_mps(built.model, tmp)
+    return {"mps": commit(tmp, "model-mps"), "size": built.size(), "build_s": built.build_s}
+
+
+@task(name="solve-milp", persist_result=True)
+def solve_milp(scenario_json: str, tin: ArtifactRef, grid: ArtifactRef, r_con: ArtifactRef | None,
+               start: ArtifactRef | None, solver: dict) -> dict:
+    """Solve (warm-started from ``start``, the previous plan's variable values, if given), extract the
+    plan and pass it through the checker."""
+    scenario = scenario_of(scenario_json)
+    tin_obj = load_tin(tin.path)
+    data = PlannerData(scenario, tin_obj, r_con_m=None if r_con is None else load_array(r_con))
+    built = build_model(data)
+    options = SolveOptions(**solver)
+    if start is not None:
+        apply_start(built.model, json.loads(open(start.path).read()))
+        result = solve_model(built.model, options, start="model")
+        if not result.has_plan:  # the previous plan could not be repaired: start afresh
+            built = build_model(data)
+            result = solve_with_strategy(data, options, built=built).solve
+    else:
+        result = solve_with_strategy(data, options, built=built).solve
+    out = {"summary": result.summary(), "trace": result.trace, "size": built.size()}
+    if not result.has_plan:
+        return {**out, "plan": None, "solution": None, "violations": None}
+    plan = extract_plan(built)
+    violations = verify_plan(scenario, plan, tin=tin_obj, grid=read_grid_geotiff(grid.path), r_con_m=data.r_con_m)
+    values = {v.name: v.value for v in built.model.component_data_objects(pyo.Var) if v.value is not None}
+    solution = store_bytes(json.dumps(values, sort_keys=True).encode(), ".json", "solution")
+    return {**out, "plan": save_plan(plan), "solution": solution, "violations": save_table(violations, "violations"),
+            "n_violations": int(len(violations)), "mission_s": plan.mission_s}
+
+
+@task(name="analyse-links", persist_result=True)
+def analyse_plan_links(scenario_json: str, plan: ArtifactRef, grid: ArtifactRef, r_con: ArtifactRef) -> ArtifactRef:
+    """ITM over the terrain for every ordered pair and step, merged with the plan's flows and R_con."""
+    scenario = scenario_of(scenario_json)
+    p = load_plan(plan)
+    positions = {v.name: p.trajectory[p.trajectory.vehicle == v.name].sort_values("step")[["x_m", "y_m", "z_m"]]
+                 .to_numpy() for v in scenario.vehicles}
+    for b in scenario.base_stations:
+        positions[b.name] = np.asarray(b.position_m, dtype=float)
+    radio = scenario.radio
+    config = RadioConfig(**{k: getattr(radio, k) for k in RadioConfig.__dataclass_fields__ if hasattr(radio, k)},
+                         l_max_db=scenario.communication.l_max_db)
+    steps = np.arange(scenario.n_steps + 1)
+    analysis = analyse_links(positions, read_grid_geotiff(grid.path), config, t_s=steps * scenario.dt_s, steps=steps)
+    analysis = analysis[analysis.step >= 1]
+    return save_table(link_report(scenario, p, analysis, load_array(r_con)), "links")
+
+
+@task(name="tighten-rcon", persist_result=True)
+def tighten_rcon(scenario_json: str, links: ArtifactRef, r_con: ArtifactRef) -> dict:
+    """Shrink R_con where a data-carrying link exceeds L_max (Section 4.1)."""
+    new, changes = tighten_r_con(scenario_of(scenario_json), pd.read_parquet(links.path), load_array(r_con))
+    return {"r_con": save_array(new, "r-con"), "changes": changes.to_dict("records")}

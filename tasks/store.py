@@ -1,0 +1,78 @@
+"""A content-addressed store of the pipeline's big outputs under ``artifacts/store``.
+
+Files are named by their sha256; tasks pass small :class:`ArtifactRef` values (path + sha256) between
+them. Writes are atomic (a temporary file in the store, then a rename), so an overlapping run never
+sees half a file, and two runs writing the same content write the same name.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import os
+import tempfile
+from pathlib import Path
+
+from pydantic import BaseModel
+
+from .settings import artifacts_root
+
+
+class ArtifactRef(BaseModel):
+    """A stored file: its path, its content hash and what it holds."""
+
+    path: str
+    sha256: str
+    kind: str
+
+    def exists(self) -> bool:
+        return Path(self.path).is_file()
+
+    def verify(self) -> bool:
+        return self.exists() and sha256_file(self.path) == self.sha256
+
+
+def sha256_file(path: str | Path) -> str:
+    h = hashlib.sha256()
+    with open(path, "rb") as fh:
+        for block in iter(lambda: fh.read(1 << 20), b""):
+            h.update(block)
+    return h.hexdigest()
+
+
+def store_dir() -> Path:
+    return artifacts_root() / "store"
+
+
+def scratch_path(suffix: str) -> Path:
+    """A fresh temporary file inside the store (same filesystem, so the final rename is atomic)."""
+    store_dir().mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=".incoming-", suffix=suffix, dir=store_dir())
+    os.close(fd)
+    return Path(tmp)
+
+
+def commit(tmp: Path, kind: str) -> ArtifactRef:
+    """Move a finished temporary file into the store under its content hash."""
+    digest = sha256_file(tmp)
+    target = store_dir() / digest[:2] / f"{digest}{''.join(Path(tmp).suffixes[-1:])}"
+    target.parent.mkdir(parents=True, exist_ok=True)
+    if target.exists() and sha256_file(target) == digest:
+        tmp.unlink(missing_ok=True)
+    else:
+        os.replace(tmp, target)
+    return ArtifactRef(path=str(target), sha256=digest, kind=kind)
+
+
+def store_file(path: str | Path, kind: str) -> ArtifactRef:
+    """Copy an input file (a DEM, a scenario) into the store."""
+    tmp = scratch_path(Path(path).suffix or ".bin")
+    with open(path, "rb") as src, open(tmp, "wb") as dst:
+        for block in iter(lambda: src.read(1 << 20), b""):
+            dst.write(block)
+    return commit(tmp, kind)
+
+
+def store_bytes(data: bytes, suffix: str, kind: str) -> ArtifactRef:
+    tmp = scratch_path(suffix)
+    tmp.write_bytes(data)
+    return commit(tmp, kind)

@@ -8,10 +8,10 @@ import sys
 from planner.scenario import ScenarioError
 from terrain.errors import TerrainError
 
-from .commands import plan as plan_command
-from .commands import tin as tin_command
+from .commands import audit, inspect, plan, run, schedule, tin
 
-COMMANDS = {"tin": tin_command, "plan": plan_command}
+COMMANDS = {"run": run, "plan": plan, "tin": tin, "inspect": inspect, "audit": audit,
+            "schedule": schedule}
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -28,8 +28,8 @@ def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     try:
-        return int(args.run(args) or 0)
-    except (TerrainError, ValueError, OSError) as exc:
+        return int(args.handler(args) or 0)
+    except (TerrainError, ValueError, OSError, KeyError) as exc:
         print(f"dtnplan {args.command}: error: {exc}", file=sys.stderr)
         return 2
 

@@ -31,7 +31,7 @@ def add_parser(sub) -> None:
     p.add_argument("--out", type=Path, help="write the plan's tables as Parquet files into this folder")
     p.add_argument("--mps", type=Path, help="also write the model as an MPS file")
     p.add_argument("--json", action="store_true", help="print one JSON summary line")
-    p.set_defaults(run=run)
+    p.set_defaults(handler=run)
 
 
 def run(args: argparse.Namespace) -> int:

@@ -37,7 +37,7 @@ def add_parser(sub) -> None:
                    help="the DEM has no CRS: its coordinates are ENU metres")
     p.add_argument("--vertical-datum", help="the DEM's vertical datum, where the file does not say")
     p.add_argument("--json", action="store_true", help="print one JSON object")
-    p.set_defaults(run=run)
+    p.set_defaults(handler=run)
 
 
 def run(args: argparse.Namespace) -> int:

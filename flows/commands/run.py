@@ -1,0 +1,38 @@
+"""``dtnplan run``: the main job, the whole planning flow with its radio loop, reports and figures."""
+
+from __future__ import annotations
+
+import argparse
+
+import pandas as pd
+
+
+def add_parser(sub) -> None:
+    p = sub.add_parser("run", help="plan a scenario: MILP and radio loop, reports, figures (the main job)",
+                       description="Run the plan flow: DEM ingest, TIN, then MILP solve, ITM link analysis and "
+                                   "R_con tightening until every data-carrying link meets L_max.")
+    p.add_argument("scenario", nargs="?", default="paper-s2", help="scenario name or file (default paper-s2)")
+    p.add_argument("--terrain", help="DEM file (default: the built-in terrain)")
+    p.add_argument("--origin", nargs=3, type=float, metavar=("LAT", "LON", "H"), help="ENU origin of the DEM")
+    p.add_argument("--local-metric", action="store_true", help="the DEM has no CRS: its coordinates are ENU metres")
+    p.add_argument("--max-iterations", type=int, default=6)
+    p.add_argument("--time-limit", type=float, help="seconds per MILP solve (default: the scenario's)")
+    p.add_argument("--run-id", help="name of the run folder (default: time and a random suffix)")
+    p.set_defaults(handler=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    from flows.plan_flow import plan_flow
+    from planner.reports import read_table
+
+    result = plan_flow(scenario=args.scenario, terrain=args.terrain, origin=args.origin,
+                       local_metric=args.local_metric, max_iterations=args.max_iterations,
+                       time_limit_s=args.time_limit, run_id=args.run_id)
+    iterations = read_table(result["run_dir"], "iterations")
+    print()
+    print(f"run {result['run_id']}: {result['status']} after {result['iterations']} iteration(s)")
+    print(f"folder: {result['run_dir']}")
+    with pd.option_context("display.width", 120, "display.max_columns", 20):
+        print(iterations.to_string(index=False, float_format=lambda v: f"{v:.4g}"))
+    print("reports: trajectory, visits, links, flows, buffers, iterations (.parquet); figures/*.png; manifest.json")
+    return 0 if result["status"] in ("converged", "iteration_limit", "r_con_exhausted") else 1

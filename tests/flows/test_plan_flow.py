@@ -1,0 +1,137 @@
+"""The plan flow end to end under Prefect's test harness, on a tiny relay scenario whose L_max forces
+the R_con loop to iterate: reports, caching across runs, recomputation, overlapping runs, schedules."""
+
+import json
+import threading
+from pathlib import Path
+
+import pandas as pd
+import pytest
+from prefect.testing.utilities import prefect_test_harness
+
+from planner.reports import SCHEMAS, read_table
+from tasks.store import sha256_file
+
+from .pipeline_inputs import ORIGIN, write_inputs
+
+
+@pytest.fixture(scope="module")
+def harness():
+    with prefect_test_harness(server_startup_timeout=120):
+        yield
+
+
+@pytest.fixture(scope="module")
+def artifacts(tmp_path_factory, harness):
+    root = tmp_path_factory.mktemp("artifacts")
+    mp = pytest.MonkeyPatch()
+    mp.setenv("DTNPLAN_ARTIFACTS", str(root))
+    yield root
+    mp.undo()
+
+
+def run(inputs, run_id, **kw):
+    from flows.plan_flow import plan_flow
+
+    scenario, dem = inputs
+    return plan_flow(scenario=str(scenario), terrain=str(dem), origin=ORIGIN, local_metric=True, max_iterations=5,
+                     run_id=run_id, **kw)
+
+
+def manifest(result):
+    return json.loads((Path(result["run_dir"]) / "manifest.json").read_text())
+
+
+def hits(m):
+    out = {name: s["cache_hit"] for name, s in m["stages"].items()}
+    for it in m["iterations"]:
+        out.update({f"{k} [{it['iteration']}]": v for k, v in it["cache_hit"].items()})
+    return out
+
+
+@pytest.fixture(scope="module")
+def first(artifacts, tmp_path_factory):
+    inputs = write_inputs(tmp_path_factory.mktemp("inputs"))
+    return inputs, run(inputs, "first")
+
+
+def test_loop_iterates_and_reports_read_back(first):
+    inputs, result = first
+    assert result["status"] == "converged" and result["iterations"] >= 2
+    d = Path(result["run_dir"])
+    for name, columns in SCHEMAS.items():
+        df = read_table(d, name)
+        assert list(df.columns[: len(columns)]) == columns, name
+    its = read_table(d, "iterations")
+    assert its.iteration.tolist() == list(range(1, result["iterations"] + 1))
+    assert (its.n_violations == 0).all(), "every iteration's plan passes the checker"
+    assert its.n_rcon_changes.iloc[0] > 0 and its.n_rcon_changes.iloc[-1] == 0
+    links = read_table(d, "links")
+    last = links[links.iteration == its.iteration.max()]
+    assert not last.violated.any() and last.carries_data.any()
+    assert (links[links.iteration == 1].violated).any()
+    assert set(read_table(d, "trajectory").iteration) == set(its.iteration)
+    assert (d / "scenario.json").exists() and (d / "terrain.tif").exists()
+    assert len(list((d / "figures").glob("*.png"))) >= 6
+    m = manifest(result)
+    for key in ("run_id", "created", "scenario_sha256", "code_version", "versions", "solver", "inputs"):
+        assert key in m
+    assert m["inputs"]["dem"]["sha256"] == sha256_file(inputs[1])
+    assert all("r_con_changes" in it and "outputs" in it for it in m["iterations"])
+
+
+def test_second_run_executes_no_task(first):
+    inputs, result = first
+    again = run(inputs, "second")
+    assert all(hits(manifest(again)).values()), hits(manifest(again))
+    for name in SCHEMAS:
+        assert sha256_file(Path(again["run_dir"]) / f"{name}.parquet") == sha256_file(Path(result["run_dir"]) / f"{name}.parquet")
+
+
+def test_changing_one_parameter_reruns_only_downstream(first, tmp_path):
+    _, dem = first[0]
+    scenario, _ = write_inputs(tmp_path, max_triangles=6)
+    changed = hits(manifest(run((scenario, dem), "changed-tin")))
+    assert changed["ingest-dem"] is True
+    assert changed["build-tin"] is False and changed["solve-milp [1]"] is False
+
+
+def test_a_deleted_artifact_is_recomputed(first):
+    inputs, result = first
+    tin = Path(manifest(result)["stages"]["build-tin"]["output"]["path"])
+    tin.unlink()
+    again = run(inputs, "after-delete")
+    h = hits(manifest(again))
+    assert h["build-tin"] is False and tin.exists()
+    assert h["ingest-dem"] is True
+
+
+def test_overlapping_runs_compute_each_artifact_once(first, tmp_path):
+    _, dem = first[0]
+    scenario, _ = write_inputs(tmp_path, l_max_db=95.0)
+    results = {}
+    threads = [threading.Thread(target=lambda k=k: results.__setitem__(k, run((scenario, dem), f"overlap-{k}")))
+               for k in (1, 2)]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    a, b = (manifest(results[k]) for k in (1, 2))
+    ha, hb = hits(a), hits(b)
+    for key in set(ha) & set(hb):
+        if key.startswith(("ingest", "build-tin")):
+            continue  # shared with the first run: both hit
+        assert ha[key] != hb[key], f"{key}: computed once, read from the cache once"
+    for name in SCHEMAS:
+        if name != "iterations":
+            assert sha256_file(Path(results[1]["run_dir"]) / f"{name}.parquet") == \
+                sha256_file(Path(results[2]["run_dir"]) / f"{name}.parquet")
+
+
+def test_schedule_builds_a_cron_deployment():
+    from flows.commands.schedule import build_deployment
+
+    deployment = build_deployment("paper-s2", "0 5 * * *")
+    assert deployment.name == "replan-paper-s2"
+    assert deployment.parameters["scenario"] == "paper-s2"
+    assert deployment.schedules[0].schedule.cron == "0 5 * * *"

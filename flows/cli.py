@@ -8,10 +8,10 @@ import sys
 from planner.scenario import ScenarioError
 from terrain.errors import TerrainError
 
-from .commands import audit, inspect, plan, run, schedule, tin
+from .commands import audit, export, inspect, plan, run, schedule, tin
 
 COMMANDS = {"run": run, "plan": plan, "tin": tin, "inspect": inspect, "audit": audit,
-            "schedule": schedule}
+            "schedule": schedule, "export": export}
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -145,6 +145,8 @@ def plan_flow(scenario: str = "paper-s2", terrain: str | None = None, origin: li
         create_table_artifact(key=f"iteration-{k}", table=[{k2: record.get(k2) for k2 in (
             "iteration", "status", "objective", "bound", "gap", "mission_s", "n_violations", "n_rcon_changes")}],
             description=f"{sc.name}, iteration {k}")
+        create_markdown_artifact(key=f"iteration-{k}-summary", markdown=iteration_markdown(sc.name, record),
+                                 description=f"{sc.name}, iteration {k}")
         if not changes:
             status = "converged"
             break
@@ -196,6 +198,17 @@ def write_reports(run_dir: Path, scenario_json: str, results: list, grid_ref: Ar
     for name in ("scenario.json", "terrain.tif"):
         out[name] = sha256_file(run_dir / name)
     return out
+
+
+def iteration_markdown(name: str, it: dict) -> str:
+    gap = "-" if it.get("gap") is None else f"{100 * it['gap']:.1f} %"
+    changes = it.get("r_con_changes") or []
+    lines = [f"## {name}, iteration {it['iteration']}", "",
+             f"Solver: {it['status']}, objective {it.get('objective')}, bound {it.get('bound')}, gap {gap}, "
+             f"{it.get('solve_s', 0):.1f} s", f"Mission {it.get('mission_s')} s; checker violations "
+             f"{it.get('n_violations')}; cache hits {it['cache_hit']}", "", f"R_con changes: {len(changes)}"]
+    lines += [f"- step {c['step']} {c['node_a']}-{c['node_b']}: {c['old_m']:.0f} -> {c['new_m']:.0f} m" for c in changes[:20]]
+    return "\n".join(lines)
 
 
 def summary_markdown(manifest: dict) -> str:

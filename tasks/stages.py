@@ -107,13 +107,11 @@ def solve_milp(scenario_json: str, tin: ArtifactRef, grid: ArtifactRef, r_con: A
     data = PlannerData(scenario, tin_obj, r_con_m=None if r_con is None else load_array(r_con))
     built = build_model(data)
     options = SolveOptions(**solver)
+    result = None
     if start is not None:
-        apply_start(built.model, json.loads(open(start.path).read()))
-        result = solve_model(built.model, options, start="model")
-        if not result.has_plan:  # the previous plan could not be repaired: start afresh
-            built = build_model(data)
-            result = solve_with_strategy(data, options, built=built).solve
-    else:
+        result = warm_solve(data, built, json.loads(open(start.path).read()), options)
+    if result is None:  # no previous plan, or it could not be repaired: start afresh
+        built = build_model(data)
         result = solve_with_strategy(data, options, built=built).solve
     out = {"summary": result.summary(), "trace": result.trace, "size": built.size()}
     if not result.has_plan:
@@ -124,6 +122,27 @@ def solve_milp(scenario_json: str, tin: ArtifactRef, grid: ArtifactRef, r_con: A
     solution = store_bytes(json.dumps(values, sort_keys=True).encode(), ".json", "solution")
     return {**out, "plan": save_plan(plan), "solution": solution, "violations": save_table(violations, "violations"),
             "n_violations": int(len(violations)), "mission_s": plan.mission_s}
+
+
+def warm_solve(data, built, values: dict, options: SolveOptions):
+    """Solve from the previous iteration's plan, repaired for the tighter R_con: its positions are
+    kept and HiGHS re-completes the binaries and flows; if that fails, its values are only a hint.
+    Returns None when no plan came out of either."""
+    import numpy as np
+
+    from planner.strategy.construct import Candidate
+    from planner.strategy.solve import complete_candidate
+
+    N = data.n
+    pos = np.array([[[values.get(f"vehicle__pos[{p},{i},{d}]", 0.0) for d in range(3)] for i in range(N + 1)]
+                    for p in data.vehicles])
+    repaired = complete_candidate(built, Candidate(pos, [], 0, ()), min(15.0, options.time_limit_s / 2))
+    if repaired.has_plan:
+        result = solve_model(built.model, options, start="model")
+        return result if result.has_plan else None
+    apply_start(built.model, values)
+    result = solve_model(built.model, options, start="model")
+    return result if result.has_plan else None
 
 
 @task(name="analyse-links", persist_result=True)

@@ -18,7 +18,8 @@ import uuid
 from pathlib import Path
 
 import tasks  # noqa: F401  (Prefect settings first)
-from prefect import flow
+from prefect import flow, task
+from prefect.cache_policies import NO_CACHE
 from prefect.artifacts import create_markdown_artifact, create_table_artifact
 
 import terrain as terrain_lib
@@ -155,11 +156,17 @@ def plan_flow(scenario: str = "paper-s2", terrain: str | None = None, origin: li
             break
         r_con, start = tight["r_con"], solved["solution"]
     manifest["status"] = status
-    reports = write_reports(run_dir, scenario_json, results, grid)
+    reports = write_reports_task.with_options(task_run_name="write-reports")(str(run_dir), scenario_json, results, grid)
     manifest["reports"] = reports
     write_json(run_dir / "manifest.json", manifest)
     create_markdown_artifact(key="run-summary", markdown=summary_markdown(manifest), description=run_id)
     return {"run_id": run_id, "run_dir": str(run_dir), "status": status, "iterations": len(manifest["iterations"])}
+
+
+@task(name="write-reports", cache_policy=NO_CACHE)
+def write_reports_task(run_dir: str, scenario_json: str, results: list, grid_ref: ArtifactRef) -> dict:
+    """The report stage: Parquet tables and figures into the run folder (cheap, never cached)."""
+    return write_reports(Path(run_dir), scenario_json, results, grid_ref)
 
 
 def write_reports(run_dir: Path, scenario_json: str, results: list, grid_ref: ArtifactRef) -> dict:

@@ -185,8 +185,7 @@ def solve_model(model, options: SolveOptions = SolveOptions(), start: dict | str
         status, message = NO_PLAN, f"stopped ({tc.name}) before any plan was found"
     first = progress.first_plan_s if progress.first_plan_s is not None else (elapsed if objective is not None else None)
     progress.trace.append((elapsed, objective, bound))
-    return SolveResult(status, objective, bound, relative_gap(objective, bound) if status != OPTIMAL or bound
-                       else 0.0, elapsed, first, progress.trace, message)
+    return SolveResult(status, objective, bound, relative_gap(objective, bound), elapsed, first, progress.trace, message)
 
 
 def write_mps(model, path: str | Path) -> Path:

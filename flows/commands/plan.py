@@ -14,7 +14,7 @@ from planner import SolveOptions, StrategyOptions, load_scenario, plan_once, wri
 from planner.terrain_setup import scenario_terrain
 from terrain.atomic import atomic_path
 
-from .tin import artifacts_dir
+from tasks.settings import artifacts_root
 
 
 def add_parser(sub) -> None:
@@ -37,7 +37,7 @@ def add_parser(sub) -> None:
 def run(args: argparse.Namespace) -> int:
     scenario = load_scenario(args.scenario)
     frame = terrain.EnuFrame(*args.origin) if args.origin else terrain.BUILTIN_FRAME
-    dem = Path(args.terrain) if args.terrain else terrain.builtin_dem_path(artifacts_dir() / "builtin")
+    dem = Path(args.terrain) if args.terrain else terrain.builtin_dem_path(artifacts_root() / "builtin")
     grid, tin = scenario_terrain(scenario, dem, frame)
     options = SolveOptions(time_limit_s=args.time_limit or scenario.solver.time_limit_s,
                            mip_gap=scenario.solver.mip_gap, threads=args.threads or scenario.solver.threads,

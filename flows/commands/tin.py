@@ -4,16 +4,11 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
 import time
 from pathlib import Path
 
 import terrain
-
-
-def artifacts_dir() -> Path:
-    """The project's run-output folder (``$DTNPLAN_ARTIFACTS`` or ``./artifacts``)."""
-    return Path(os.environ.get("DTNPLAN_ARTIFACTS", "artifacts"))
+from tasks.settings import artifacts_root
 
 
 def add_parser(sub) -> None:
@@ -43,7 +38,7 @@ def add_parser(sub) -> None:
 def run(args: argparse.Namespace) -> int:
     t0 = time.perf_counter()
     if args.dem is None:
-        dem = terrain.builtin_dem_path(artifacts_dir() / "builtin")
+        dem = terrain.builtin_dem_path(artifacts_root() / "builtin")
         frame = terrain.BUILTIN_FRAME if args.origin is None else terrain.EnuFrame(*args.origin)
         box = terrain.BUILTIN_BOX if args.box is None else terrain.Box(*args.box)
     else:

@@ -12,7 +12,7 @@ from dataclasses import dataclass, replace
 
 from ..build import build_model
 from ..data import PlannerData
-from ..solve import FEASIBLE, NO_PLAN, SolveOptions, SolveResult, solve_model
+from ..solve import FEASIBLE, SolveOptions, SolveResult, solve_model
 from .construct import constructed_plans
 
 
@@ -172,6 +172,4 @@ def solve_with_strategy(data: PlannerData, options: SolveOptions, strategy: Stra
         result.trace.insert(0, (start_s, start_objective, None))
     elif result.first_plan_s is not None:
         result.first_plan_s += offset
-    if result.status == NO_PLAN and start_s is not None:
-        result.status = FEASIBLE  # cannot happen with a valid start, kept for safety of reporting
     return StrategyResult(result, start_s, start_objective, tried, built, proven, probes)

@@ -8,19 +8,9 @@ from planner import FormulationOptions, PlannerData, SolveOptions, build_model, 
 from planner.diagnose import diagnose_infeasibility
 from planner.solve import INFEASIBLE
 
-from .tiny import flat_grid, flat_tin, relay_scenario, scenario
+from .tiny import relay_scenario, scenario
 
 QUIET = SolveOptions(time_limit_s=60.0, progress=False)
-
-
-@pytest.fixture(scope="module")
-def grid():
-    return flat_grid()
-
-
-@pytest.fixture(scope="module")
-def tin(grid):
-    return flat_tin(grid)
 
 
 def test_hand_computed_mission_time(grid, tin):

@@ -9,19 +9,9 @@ from planner.strategy.construct import constructed_plans
 from planner.strategy.solve import solve_with_strategy
 from terrain import BUILTIN_BOX, BUILTIN_FRAME, build_tin, builtin_dem_path, load_terrain
 
-from .tiny import flat_grid, flat_tin, relay_scenario, scenario
+from .tiny import relay_scenario, scenario
 
 QUIET = SolveOptions(time_limit_s=60.0, mip_gap=0.05, progress=False)
-
-
-@pytest.fixture(scope="module")
-def grid():
-    return flat_grid()
-
-
-@pytest.fixture(scope="module")
-def tin(grid):
-    return flat_tin(grid)
 
 
 def test_constructed_relay_plan_completes_into_a_checked_plan(grid, tin):

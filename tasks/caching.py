@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+import time
 from functools import lru_cache
 
 from prefect.cache_policies import CacheKeyFnPolicy
@@ -54,10 +55,37 @@ def _key_fn(context, parameters):
     return content_key(context.task.name, parameters)
 
 
+class SafeFileSystemLockManager(FileSystemLockManager):
+    """Prefect's file lock manager, robust to a lock file caught half-written.
+
+    Prefect creates the lock file, then writes its holder into it; a second run reading in between
+    sees an empty file and fails to parse it (seen in overlapping runs). Here such a read is retried
+    briefly, and a file still unreadable counts as held by someone else (so the reader waits).
+    """
+
+    def _get_lock_info(self, key, use_cache=True):
+        for _ in range(40):
+            try:
+                return super()._get_lock_info(key, use_cache=use_cache)
+            except ValueError:
+                time.sleep(0.05)
+        return {"holder": "<lock file being written>", "expiration": None, "path": self._lock_path_for_key(key)}
+
+    async def _aget_lock_info(self, key, use_cache=True):
+        import anyio
+
+        for _ in range(40):
+            try:
+                return await super()._aget_lock_info(key, use_cache=use_cache)
+            except ValueError:
+                await anyio.sleep(0.05)
+        return {"holder": "<lock file being written>", "expiration": None, "path": self._lock_path_for_key(key)}
+
+
 def content_policy():
     root = artifacts_root()
     return CacheKeyFnPolicy(cache_key_fn=_key_fn).configure(
-        isolation_level="SERIALIZABLE", lock_manager=FileSystemLockManager(lock_files_directory=root / "locks"))
+        isolation_level="SERIALIZABLE", lock_manager=SafeFileSystemLockManager(lock_files_directory=root / "locks"))
 
 
 def result_storage():

@@ -135,3 +135,16 @@ def test_schedule_builds_a_cron_deployment():
     assert deployment.name == "replan-paper-s2"
     assert deployment.parameters["scenario"] == "paper-s2"
     assert deployment.schedules[0].schedule.cron == "0 5 * * *"
+
+
+def test_lock_manager_survives_a_half_written_lock_file(tmp_path):
+    from tasks.caching import SafeFileSystemLockManager
+
+    manager = SafeFileSystemLockManager(lock_files_directory=tmp_path)
+    (tmp_path / "key.lock").write_bytes(b"")  # created, not yet written: what a racing reader sees
+    assert manager.is_locked("key", use_cache=False)
+    (tmp_path / "key.lock").unlink()
+    assert manager.acquire_lock("key", holder="me")
+    assert manager.is_lock_holder("key", "me")
+    manager.release_lock("key", holder="me")
+    assert not manager.is_locked("key")

@@ -11,6 +11,7 @@ from .constraints.acceleration import acceleration_cost, add_acceleration
 from .constraints.box import add_box
 from .constraints.collision import add_collision
 from .constraints.connectivity import add_connectivity
+from .constraints.cuts import add_travel_time_cuts
 from .constraints.dataflow import add_dataflow
 from .constraints.nofly import add_nofly
 from .constraints.sensing import add_sensing
@@ -25,6 +26,7 @@ GROUPS = (
     ("vehicle", add_vehicle, False),           # (1)-(5)
     ("acceleration", add_acceleration, False), # (7)-(9)
     ("tasks", add_tasks, False),               # (25)-(42)
+    ("cuts", add_travel_time_cuts, False),     # valid travel-time inequalities (an option)
     ("speed", add_speed_limits, False),        # (6)
     ("collision", add_collision, False),       # (13)-(16)
     ("terrain", add_terrain, False),           # (17)-(24)
@@ -60,7 +62,7 @@ def build_model(data: PlannerData, skip_groups: tuple[str, ...] = ()) -> BuiltMo
     for name, add, needs_comm in GROUPS:
         if needs_comm and not communication:
             continue
-        if name in skip_groups:
+        if name in skip_groups or (name == "cuts" and not data.options.travel_time_cuts):
             continue
         add(m, data)
         built.append(name)

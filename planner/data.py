@@ -26,11 +26,15 @@ class FormulationOptions:
         reach the landing cube by the horizon (|v_d| <= V_max per axis)
     fix_unreachable_visits : fix waypoint binaries to 0 where the cube is out of reach at that step
     inscribed_speed : scale V_max by 1 / (polytope factor) so the true speed never exceeds V_max
+    travel_time_cuts : valid inequalities from the speed limit between waypoints, from the start and to
+        the landing site (planner.constraints.cuts). Off by default: on paper-s0 with the constructed
+        start the bound after 60 s was 1915 with them against 1985 without (one run each).
     """
 
     reachable_bounds: bool = True
     fix_unreachable_visits: bool = True
     inscribed_speed: bool = False
+    travel_time_cuts: bool = False
 
 
 @dataclass(frozen=True)

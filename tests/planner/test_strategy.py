@@ -34,8 +34,9 @@ def test_every_strategy_gives_a_checked_plan(grid, tin, strategy):
 
 @pytest.mark.parametrize("formulation", [FormulationOptions(), FormulationOptions(reachable_bounds=False),
                                          FormulationOptions(fix_unreachable_visits=False),
-                                         FormulationOptions(inscribed_speed=True)],
-                         ids=["default", "box-bounds", "no-fixing", "inscribed-speed"])
+                                         FormulationOptions(inscribed_speed=True),
+                                         FormulationOptions(travel_time_cuts=True)],
+                         ids=["default", "box-bounds", "no-fixing", "inscribed-speed", "travel-time-cuts"])
 def test_every_formulation_option_gives_a_checked_plan(grid, tin, formulation):
     result = plan_once(scenario(), tin, grid=grid, solve_options=QUIET, formulation=formulation)
     assert result.solve.has_plan and result.checker_ok, result.violations
@@ -57,6 +58,14 @@ def test_paper_scenario_0_gives_a_checked_plan_within_its_time_limit(tmp_path):
     assert result.solve.has_plan and result.checker_ok, result.violations
     assert result.solve.first_plan_s < 15.0
     assert result.plan.mission_steps <= sc.n_steps
+
+
+def test_travel_time_cuts_keep_the_hand_computed_optimum(grid, tin):
+    # the cuts are valid: the 14-step optimum of the hand-computed case survives them
+    result = plan_once(scenario(), tin, grid=grid, solve_options=SolveOptions(time_limit_s=60.0, progress=False),
+                       formulation=FormulationOptions(travel_time_cuts=True))
+    assert result.checker_ok and result.plan.mission_steps == 14
+    assert result.built.model.find_component("cuts__from_start") is not None
 
 
 def test_mission_probe_proves_the_mission_time(grid, tin):

@@ -5,6 +5,8 @@ step: straight legs at 0.95 V_max, lifted over the TIN with a bounded climb grad
 reached exactly at a step, slow legs or zig-zag loiters (at least V_min) where a vehicle must wait.
 A task out of the base station's range (R_con) is served while another vehicle loiters at a relay
 point within range of both; the data then flow through it within the step (valid for any t_delay).
+With t_delay > 0 plans without relays are tried too: the data are stored and ferried into range,
+kept when every message can reach a base within t_delay (``ferry_deliverable``).
 Landings are spread t_separation apart. Candidates are checked for box, terrain, speed and collision
 and returned best first; the MILP then completes the binaries with the positions fixed.
 """
@@ -217,6 +219,7 @@ def _simulate(data: PlannerData, orders: tuple[tuple[int, ...], ...], relay_mode
     comm = s.communication is not None
     movers = [_Mover(data, p) for p in data.vehicles]
     heads = [0] * len(movers)
+    windows = []  # (vehicle, first sensing step, last sensing step)
     while any(h < len(o) for h, o in zip(heads, orders)):
         p = min((p for p in data.vehicles if heads[p] < len(orders[p])), key=lambda p: movers[p].step)
         t = orders[p][heads[p]]
@@ -246,8 +249,10 @@ def _simulate(data: PlannerData, orders: tuple[tuple[int, ...], ...], relay_mode
             start = max(a.step + probe.step, b.step)
             a.go(pts[0], min_steps=start - a.step)
             b.wait_until(start)
+        first = a.step
         for w in pts[1:]:
             a.go(w)
+        windows.append((p, first, a.step))
         if relay is not None:
             movers[relay[0]].wait_until(a.step)
     landing_centre = np.array(s.landing_m, dtype=float)
@@ -278,7 +283,46 @@ def _simulate(data: PlannerData, orders: tuple[tuple[int, ...], ...], relay_mode
     steps = [0] * len(movers)
     for p, st in landing_steps:
         steps[p] = st
-    return pos, steps
+    return pos, steps, windows
+
+
+def ferry_deliverable(data: PlannerData, pos: np.ndarray, windows) -> bool:
+    """Whether every message can reach a base station directly within t_delay (52), sending at most
+    min(C_max, C_max_out) while in range, earliest deadline first (the data are stored meanwhile)."""
+    s = data.scenario
+    comm = s.communication
+    delay = s.t_delay_steps
+    r = comm.r_con_initial_m - RANGE_MARGIN_M
+    per_step = min(comm.c_max_mbps, comm.c_max_out_mbps) * s.dt_s
+    size = comm.sensing_rate_mbps * s.dt_s
+    for p in data.vehicles:
+        sensing = sorted(i for q, a, b in windows if q == p for i in range(a, b + 1))
+        if not sensing:
+            continue
+        in_range = np.zeros(data.n + 1, dtype=bool)
+        for b in data.bases:
+            in_range |= polytope_range(pos[p] - data.base_position(b), data.con_directions) <= r
+        queue = []  # [deadline, remaining Mbit]
+        held = 0.0
+        for i in range(1, data.n + 1):
+            if i in sensing:
+                queue.append([i + delay, size])
+                held += size
+            if held > s.vehicles[p].buffer_mbit + size:
+                return False
+            if in_range[i]:
+                budget = per_step
+                for item in sorted(queue):
+                    sent = min(budget, item[1])
+                    item[1] -= sent
+                    budget -= sent
+                    held -= sent
+                queue = [q for q in queue if q[1] > 1e-9]
+            if any(dl <= i and amount > 1e-9 for dl, amount in queue):
+                return False
+        if queue:
+            return False
+    return True
 
 
 def _feasible(data: PlannerData, pos: np.ndarray, landing_steps: list[int]) -> bool:
@@ -312,15 +356,21 @@ def constructed_plans(data: PlannerData, limit: int = 6) -> list[Candidate]:
     """Feasible constructed plans (positions), shortest mission first, at most ``limit``."""
     n_tasks = len(data.scenario.tasks)
     P = list(data.vehicles)
+    comm = data.scenario.communication is not None
+    # relays always work; with t_delay > 0 a plan without relays may ferry the data instead
+    modes = (True, False) if comm and data.scenario.t_delay_steps > 0 else (True,)
     found = []
     for assign in itertools.product(P, repeat=n_tasks):
         per = [[t for t in range(n_tasks) if assign[t] == p] for p in P]
         for orders in itertools.product(*[list(itertools.permutations(ts)) for ts in per]):
-            out = _simulate(data, orders)
-            if out is None:
-                continue
-            pos, steps = out
-            found.append((max(steps), sum(steps), orders, pos, steps))
+            for relay_mode in modes:
+                out = _simulate(data, orders, relay_mode)
+                if out is None:
+                    continue
+                pos, steps, windows = out
+                if comm and not relay_mode and not ferry_deliverable(data, pos, windows):
+                    continue
+                found.append((max(steps), sum(steps), orders, pos, steps))
     found.sort(key=lambda c: (c[0], c[1]))
     result = []
     for mission, _, orders, pos, steps in found:

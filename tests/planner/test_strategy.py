@@ -78,3 +78,17 @@ def test_mission_probe_proves_the_mission_time(grid, tin):
     assert result.probes[-1][:2] == (13, "infeasible")
     assert round(result.built.model.tasks__eta.value) == 14
     assert result.solve.gap is not None and result.solve.gap <= 0.01
+
+
+def test_delay_tolerance_lets_the_construction_ferry(grid, tin):
+    # with t_delay 0 the far task needs the second UAV as a relay; with t_delay 30 s the serving UAV
+    # can store the data and carry them into range, which the construction now finds, no slower
+    relayed = constructed_plans(PlannerData(relay_scenario(0.0).model_copy(update={"horizon_s": 80.0}), tin))
+    ferried = constructed_plans(PlannerData(relay_scenario(30.0).model_copy(update={"horizon_s": 80.0}), tin))
+    assert relayed and ferried
+    assert ferried[0].mission_steps <= relayed[0].mission_steps
+    sc = relay_scenario(30.0, vehicles=1)
+    single = constructed_plans(PlannerData(sc, tin))
+    assert single, "one UAV alone can serve the far task by ferrying"
+    result = plan_once(sc, tin, grid=grid, solve_options=QUIET)
+    assert result.checker_ok and result.plan.buffers.stored_mbit.max() > 0

@@ -65,7 +65,8 @@ def plan_flow(scenario: str = "paper-s2", terrain: str | None = None, origin: li
     """Plan a scenario (name or file) over a DEM (default: the built-in terrain); returns the summary."""
     sc = load_scenario(scenario)
     if sc.communication is None:
-        raise ValueError(f"scenario {sc.name!r} has no communication section: there is no radio loop to run")
+        raise ValueError(f"scenario {sc.name!r} has no communication section, so there is no radio loop to run; "
+                         f"solve it once with `dtnplan plan {scenario}`")
     run_id = run_id or f"{dt.datetime.now(dt.timezone.utc):%Y%m%dT%H%M%SZ}-{uuid.uuid4().hex[:6]}"
     run_dir = artifacts_root() / "runs" / run_id
     run_dir.mkdir(parents=True, exist_ok=True)

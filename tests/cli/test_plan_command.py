@@ -19,3 +19,10 @@ def test_plan_paper_s0_prints_a_checked_plan_and_writes_tables(tmp_path, monkeyp
 def test_plan_unknown_scenario_is_a_clear_error(capsys):
     assert main(["plan", "nosuch"]) == 2
     assert "no scenario named 'nosuch'" in capsys.readouterr().err
+
+
+def test_run_refuses_bad_input_before_starting_prefect(tmp_path, capsys):
+    assert main(["run", "paper-s0"]) == 2
+    assert "no communication section" in capsys.readouterr().err
+    assert main(["run", str(tmp_path / "missing.toml")]) == 2
+    assert "missing.toml: scenario file not found" in capsys.readouterr().err

@@ -145,6 +145,13 @@ class _Mover:
         for _ in range(steps // 2):
             self.track += [centre + hop, centre.copy()]
 
+    def steps_to(self, target) -> int:
+        """How many steps ``go(target)`` would take from here (nothing is flown)."""
+        probe = _Mover(self.data, self.p)
+        probe.track = [self.here.copy()]
+        probe.go(target)
+        return probe.step
+
     def wait_until(self, step: int) -> None:
         if step > self.step:
             self.loiter(step - self.step)
@@ -243,10 +250,7 @@ def _simulate(data: PlannerData, orders: tuple[tuple[int, ...], ...], relay_mode
             q, point = relay
             b = movers[q]
             b.go(point)
-            probe = _Mover(data, p)
-            probe.track = [a.here.copy()]
-            probe.go(pts[0])
-            start = max(a.step + probe.step, b.step)
+            start = max(a.step + a.steps_to(pts[0]), b.step)
             a.go(pts[0], min_steps=start - a.step)
             b.wait_until(start)
         first = a.step
@@ -257,12 +261,8 @@ def _simulate(data: PlannerData, orders: tuple[tuple[int, ...], ...], relay_mode
             movers[relay[0]].wait_until(a.step)
     landing_centre = np.array(s.landing_m, dtype=float)
     half = s.waypoint_tolerance_m - 0.5
-    arrivals = []
-    for p in data.vehicles:
-        probe = _Mover(data, p)
-        probe.track = [movers[p].here.copy()]
-        probe.go(_toward(landing_centre, movers[p].here, half))
-        arrivals.append(movers[p].step + probe.step)
+    arrivals = [movers[p].step + movers[p].steps_to(_toward(landing_centre, movers[p].here, half))
+                for p in data.vehicles]
     order = sorted(data.vehicles, key=lambda p: arrivals[p])
     sep = s.t_separation_steps
     landing_steps = []

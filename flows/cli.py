@@ -5,7 +5,6 @@ from __future__ import annotations
 import argparse
 import sys
 
-from planner.scenario import ScenarioError
 from terrain.errors import TerrainError
 
 from .commands import audit, export, inspect, plan, run, schedule, tin

@@ -27,8 +27,8 @@ from planner import load_scenario
 from planner.reports import trajectory_with_ground, write_table
 from tasks.caching import code_version
 from tasks.settings import artifacts_root
-from tasks.stages import (analyse_plan_links, build_milp, build_tin_stage, ingest_dem, load_array, load_plan,
-                          save_array, scenario_of, solve_milp, tighten_rcon)
+from tasks.stages import (analyse_plan_links, build_milp, build_tin_stage, ingest_dem, load_plan, save_array,
+                          scenario_of, solve_milp, tighten_rcon)
 from tasks.store import ArtifactRef, store_file
 from terrain.atomic import atomic_path
 

@@ -49,7 +49,6 @@ def verify_plan(scenario: Scenario, plan, tin=None, grid=None, r_con_m=None, *, 
     rep = _Report()
     s = scenario
     N = s.n_steps
-    dt = s.dt_s
     pos = _positions(plan, s)
     traj = plan.trajectory
     names = [v.name for v in s.vehicles]

@@ -16,7 +16,7 @@ import pandas as pd
 import pyomo.environ as pyo
 from prefect import task
 
-from planner import PlannerData, SolveOptions, StrategyOptions, build_model, extract_plan, verify_plan, write_mps
+from planner import PlannerData, SolveOptions, build_model, extract_plan, verify_plan, write_mps
 from planner.rcon import link_report, tighten_r_con
 from planner.scenario import Scenario
 from planner.solution import Plan

@@ -5,7 +5,6 @@ import json
 import threading
 from pathlib import Path
 
-import pandas as pd
 import pytest
 from prefect.testing.utilities import prefect_test_harness
 

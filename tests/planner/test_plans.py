@@ -1,7 +1,6 @@
 """Tiny scenarios solved end to end with HiGHS, checked by the independent checker."""
 
 import highspy
-import numpy as np
 import pytest
 
 from planner import FormulationOptions, PlannerData, SolveOptions, build_model, plan_once, write_mps

@@ -6,7 +6,6 @@ where that bug has no effect.
 """
 
 import numpy as np
-import pytest
 
 from propagation.itm import p2p_loss
 

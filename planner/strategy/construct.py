@@ -222,6 +222,9 @@ def needs_relay(data, t) -> bool:
 
 
 def _simulate(data: PlannerData, orders: tuple[tuple[int, ...], ...], relay_mode: bool = True):
+    """Simulate the vehicles' task lists ``orders``, the vehicle whose itinerary ends earliest
+    planning its next task first. Returns (positions, landing steps, sensing windows) or None (no
+    relay point, or beyond the horizon)."""
     s = data.scenario
     comm = s.communication is not None
     movers = [_Mover(data, p) for p in data.vehicles]
@@ -284,6 +287,24 @@ def _simulate(data: PlannerData, orders: tuple[tuple[int, ...], ...], relay_mode
     for p, st in landing_steps:
         steps[p] = st
     return pos, steps, windows
+
+
+def relay_deliverable(data: PlannerData, pos: np.ndarray, windows, margin_m: float = 1.0) -> bool:
+    """Whether at every sensing step the serving vehicle reaches a base directly, or through one
+    other vehicle in range of both (eq. (57) with the initial R_con)."""
+    r = data.scenario.communication.r_con_initial_m - margin_m
+    xi = data.con_directions
+    bases = [data.base_position(b) for b in data.bases]
+    for p, first, last in windows:
+        for i in range(first, last + 1):
+            here = pos[p, i]
+            if any(polytope_range(here - b, xi)[0] <= r for b in bases):
+                continue
+            if not any(polytope_range(here - pos[q, i], xi)[0] <= r
+                       and any(polytope_range(pos[q, i] - b, xi)[0] <= r for b in bases)
+                       for q in data.vehicles if q != p):
+                return False
+    return True
 
 
 def ferry_deliverable(data: PlannerData, pos: np.ndarray, windows) -> bool:
@@ -368,7 +389,8 @@ def constructed_plans(data: PlannerData, limit: int = 6) -> list[Candidate]:
                 if out is None:
                     continue
                 pos, steps, windows = out
-                if comm and not relay_mode and not ferry_deliverable(data, pos, windows):
+                if comm and not (relay_deliverable(data, pos, windows) if relay_mode
+                                 else ferry_deliverable(data, pos, windows)):
                     continue
                 found.append((max(steps), sum(steps), orders, pos, steps))
     found.sort(key=lambda c: (c[0], c[1]))

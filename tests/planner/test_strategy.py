@@ -92,3 +92,17 @@ def test_delay_tolerance_lets_the_construction_ferry(grid, tin):
     assert single, "one UAV alone can serve the far task by ferrying"
     result = plan_once(sc, tin, grid=grid, solve_options=QUIET)
     assert result.checker_ok and result.plan.buffers.stored_mbit.max() > 0
+
+
+def test_relay_check_rejects_a_plan_whose_relay_is_out_of_place(tin):
+    from planner.strategy.construct import relay_deliverable
+
+    data = PlannerData(relay_scenario(0.0).model_copy(update={"horizon_s": 80.0}), tin)
+    best = constructed_plans(data)[0]
+    windows = [(p, s, s) for p in data.vehicles for s in range(1, data.n + 1)
+               if np.min(np.abs(best.positions[p, s, 0] - 1000.0)) < 11.0]  # steps at the far task
+    assert windows and relay_deliverable(data, best.positions, windows)
+    moved = best.positions.copy()
+    relay = 1 - windows[0][0]
+    moved[relay, :, 0] = 1900.0  # the relay flown away: the far task has no link home
+    assert not relay_deliverable(data, moved, windows)

@@ -24,6 +24,7 @@ from prefect.artifacts import create_markdown_artifact, create_table_artifact
 
 import terrain as terrain_lib
 from planner import load_scenario
+from planner.exports.contacts import node_numbers
 from planner.reports import trajectory_with_ground, write_table
 from tasks.caching import code_version
 from tasks.settings import artifacts_root
@@ -82,7 +83,8 @@ def plan_flow(scenario: str = "paper-s2", terrain: str | None = None, origin: li
                 "inputs": {"dem": {"path": str(dem_path), "sha256": dem.sha256, "frame": frame,
                                    "local_metric": local_metric}},
                 "code_version": code_version(), "versions": versions(), "solver": solver,
-                "parameters": {"max_iterations": max_iterations}, "stages": {}, "iterations": []}
+                "parameters": {"max_iterations": max_iterations}, "node_numbers": node_numbers(sc),
+                "stages": {}, "iterations": []}
 
     lim = sc.limits
     box = (lim.x_min_m, lim.x_max_m, lim.y_min_m, lim.y_max_m)

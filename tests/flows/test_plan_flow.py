@@ -73,6 +73,7 @@ def test_loop_iterates_and_reports_read_back(first):
     assert (d / "scenario.json").exists() and (d / "terrain.tif").exists()
     assert len(list((d / "figures").glob("*.png"))) >= 6
     m = manifest(result)
+    assert m["node_numbers"] == {"base": 1, "uav1": 2, "uav2": 3}  # stable ipn numbers for the contact plans
     for key in ("run_id", "created", "scenario_sha256", "code_version", "versions", "solver", "inputs"):
         assert key in m
     assert m["inputs"]["dem"]["sha256"] == sha256_file(inputs[1])

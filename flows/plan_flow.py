@@ -17,6 +17,8 @@ import shutil
 import uuid
 from pathlib import Path
 
+import numpy as np
+
 import tasks  # noqa: F401  (Prefect settings first)
 from prefect import flow, task
 from prefect.cache_policies import NO_CACHE
@@ -99,8 +101,6 @@ def plan_flow(scenario: str = "paper-s2", terrain: str | None = None, origin: li
     shutil.copyfile(grid.path, run_dir / "terrain.tif")
 
     n_nodes = len(sc.node_names)
-    import numpy as np
-
     r_con = save_array(np.full((n_nodes, n_nodes, sc.n_steps + 1), sc.communication.r_con_initial_m), "r-con")
     start: ArtifactRef | None = None
     status = "iteration_limit"

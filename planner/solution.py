@@ -13,6 +13,13 @@ from .build import BuiltModel
 TOL = 1e-6
 
 
+def vehicle_positions(trajectory: pd.DataFrame, vehicles=None) -> dict[str, np.ndarray]:
+    """Vehicle name -> its (steps, 3) ENU positions [m] in step order, from a trajectory table."""
+    names = list(dict.fromkeys(trajectory.vehicle)) if vehicles is None else list(vehicles)
+    return {name: trajectory[trajectory.vehicle == name].sort_values("step")[["x_m", "y_m", "z_m"]].to_numpy(dtype=float)
+            for name in names}
+
+
 @dataclass
 class Plan:
     """Tables of a plan. Node names: the scenario's vehicle and base-station names."""

@@ -15,6 +15,7 @@ import pandas as pd
 
 from .directions import unit_directions
 from .scenario import Scenario
+from .solution import vehicle_positions
 
 COLUMNS = ["group", "check", "subject", "step", "value", "limit", "detail"]
 
@@ -32,11 +33,7 @@ class _Report:
 
 
 def _positions(plan, scenario) -> dict[str, np.ndarray]:
-    out = {}
-    for v in scenario.vehicles:
-        rows = plan.trajectory[plan.trajectory.vehicle == v.name].sort_values("step")
-        out[v.name] = rows[["x_m", "y_m", "z_m"]].to_numpy(dtype=float)
-    return out
+    return vehicle_positions(plan.trajectory, [v.name for v in scenario.vehicles])
 
 
 def verify_plan(scenario: Scenario, plan, tin=None, grid=None, r_con_m=None, *, tol_m: float = 1e-3,

@@ -19,7 +19,7 @@ from prefect import task
 from planner import PlannerData, SolveOptions, build_model, extract_plan, verify_plan, write_mps
 from planner.rcon import link_report, tighten_r_con
 from planner.scenario import Scenario
-from planner.solution import Plan
+from planner.solution import Plan, vehicle_positions
 from planner.solve import apply_start, solve_model
 from planner.strategy.solve import solve_with_strategy
 from propagation import RadioConfig, analyse_links
@@ -150,8 +150,7 @@ def analyse_plan_links(scenario_json: str, plan: ArtifactRef, grid: ArtifactRef,
     """ITM over the terrain for every ordered pair and step, merged with the plan's flows and R_con."""
     scenario = scenario_of(scenario_json)
     p = load_plan(plan)
-    positions = {v.name: p.trajectory[p.trajectory.vehicle == v.name].sort_values("step")[["x_m", "y_m", "z_m"]]
-                 .to_numpy() for v in scenario.vehicles}
+    positions = vehicle_positions(p.trajectory, [v.name for v in scenario.vehicles])
     for b in scenario.base_stations:
         positions[b.name] = np.asarray(b.position_m, dtype=float)
     radio = scenario.radio

@@ -16,15 +16,14 @@ from terrain.atomic import atomic_path
 
 from tasks.settings import artifacts_root
 
+from .common import add_scenario_and_terrain
+
 
 def add_parser(sub) -> None:
     p = sub.add_parser("plan", help="solve a scenario's MILP once and check the plan",
                        description="Build the paper's MILP for a scenario over the terrain, solve it with HiGHS "
                                    "and pass the plan through the independent checker.")
-    p.add_argument("scenario", nargs="?", default="paper-s2", help="scenario name or file (default paper-s2)")
-    p.add_argument("--terrain", help="DEM file (default: the built-in terrain)")
-    p.add_argument("--origin", nargs=3, type=float, metavar=("LAT", "LON", "H"),
-                   help="ENU origin of the DEM (default: the built-in origin)")
+    add_scenario_and_terrain(p)
     p.add_argument("--time-limit", type=float, help="seconds (default: the scenario's solver.time_limit_s)")
     p.add_argument("--threads", type=int)
     p.add_argument("--plain", action="store_true", help="cold solve, without the constructed start")

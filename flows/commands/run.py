@@ -6,14 +6,14 @@ import argparse
 
 import pandas as pd
 
+from .common import add_scenario_and_terrain
+
 
 def add_parser(sub) -> None:
     p = sub.add_parser("run", help="plan a scenario: MILP and radio loop, reports, figures (the main job)",
                        description="Run the plan flow: DEM ingest, TIN, then MILP solve, ITM link analysis and "
                                    "R_con tightening until every data-carrying link meets L_max.")
-    p.add_argument("scenario", nargs="?", default="paper-s2", help="scenario name or file (default paper-s2)")
-    p.add_argument("--terrain", help="DEM file (default: the built-in terrain)")
-    p.add_argument("--origin", nargs=3, type=float, metavar=("LAT", "LON", "H"), help="ENU origin of the DEM")
+    add_scenario_and_terrain(p)
     p.add_argument("--local-metric", action="store_true", help="the DEM has no CRS: its coordinates are ENU metres")
     p.add_argument("--max-iterations", type=int, default=6)
     p.add_argument("--time-limit", type=float, help="seconds per MILP solve (default: the scenario's)")

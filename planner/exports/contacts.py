@@ -15,6 +15,7 @@ import numpy as np
 import pandas as pd
 
 from ..directions import unit_directions
+from ..solution import vehicle_positions
 
 
 def node_numbers(scenario) -> dict[str, int]:
@@ -26,7 +27,7 @@ def node_numbers(scenario) -> dict[str, int]:
 def contact_table(scenario, trajectory: pd.DataFrame, links: pd.DataFrame, used_only: bool = False) -> pd.DataFrame:
     """Contacts: tx, rx, first_step, last_step, start_s, stop_s, rate_mbps, used (the plan sends data)."""
     xi = unit_directions(scenario.communication.d_con)
-    pos = {v: rows.sort_values("step")[["x_m", "y_m", "z_m"]].to_numpy() for v, rows in trajectory.groupby("vehicle")}
+    pos = vehicle_positions(trajectory)
     for b in scenario.base_stations:
         pos[b.name] = np.tile(np.asarray(b.position_m, dtype=float), (scenario.n_steps + 1, 1))
     dt = scenario.dt_s

@@ -13,6 +13,7 @@ from planner import SolveOptions, plan_once
 from planner.exports import contacts, missions, tracks
 from planner.exports.geo import to_enu, to_geodetic
 from planner.rcon import link_report
+from planner.solution import vehicle_positions
 from planner.reports import trajectory_with_ground, write_table
 from propagation import RadioConfig, analyse_links
 from terrain import EnuFrame, TerrainGrid, build_tin, write_grid_geotiff
@@ -37,8 +38,7 @@ def run_folder(tmp_path_factory):
     d.mkdir()
     (d / "scenario.json").write_text(sc.model_dump_json())
     write_grid_geotiff(grid, d / "terrain.tif")
-    positions = {v.name: plan.trajectory[plan.trajectory.vehicle == v.name].sort_values("step")[["x_m", "y_m", "z_m"]]
-                 .to_numpy() for v in sc.vehicles}
+    positions = vehicle_positions(plan.trajectory)
     positions["base"] = np.array(sc.base_stations[0].position_m)
     steps = np.arange(sc.n_steps + 1)
     analysis = analyse_links(positions, grid, RadioConfig(), t_s=steps * sc.dt_s, steps=steps)

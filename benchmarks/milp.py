@@ -29,7 +29,7 @@ import pandas as pd  # noqa: E402
 import pyarrow as pa  # noqa: E402
 import pyarrow.parquet as pq  # noqa: E402
 
-from planner import PlannerData, SolveOptions, StrategyOptions, build_model, extract_plan, load_scenario, verify_plan  # noqa: E402
+from planner import FormulationOptions, PlannerData, SolveOptions, StrategyOptions, build_model, extract_plan, load_scenario, verify_plan  # noqa: E402
 from planner.strategy.solve import solve_with_strategy  # noqa: E402
 from planner.terrain_setup import scenario_terrain  # noqa: E402
 from terrain import BUILTIN_FRAME, builtin_dem_path  # noqa: E402
@@ -37,6 +37,8 @@ from terrain.atomic import atomic_path  # noqa: E402
 
 SCENARIOS = ("paper-s0", "paper-s1", "paper-s2")
 METHODS = {"plain": StrategyOptions.plain(), "strategy": StrategyOptions()}
+#: the plain method is the straightforward formulation: no mission-bound cut either
+FORMULATIONS = {"plain": FormulationOptions(mission_bound_cut=False), "strategy": FormulationOptions()}
 KEYS = ("scenario", "method", "binaries", "continuous", "constraints", "build_s", "first_feasible_s", "gap_1pct_s",
         "incumbent", "bound", "gap", "mission_s", "checker_ok")
 
@@ -51,7 +53,7 @@ def gap_time(trace, target=0.01):
 def run(name, method, time_limit_s, threads, progress, directory):
     scenario = load_scenario(name)
     grid, tin = scenario_terrain(scenario, builtin_dem_path(directory), BUILTIN_FRAME)
-    data = PlannerData(scenario, tin)
+    data = PlannerData(scenario, tin, options=FORMULATIONS[method])
     built = build_model(data)
     size = built.size()
     options = SolveOptions(time_limit_s=time_limit_s, mip_gap=scenario.solver.mip_gap, threads=threads,

@@ -26,6 +26,9 @@ class FormulationOptions:
         reach the landing cube by the horizon (|v_d| <= V_max per axis)
     fix_unreachable_visits : fix waypoint binaries to 0 where the cube is out of reach at that step
     inscribed_speed : scale V_max by 1 / (polytope factor) so the true speed never exceeds V_max
+    mission_bound_cut : eta >= the least mission of a relaxation (planner.mission_bound): speed (2)
+        between the waypoint cubes, every assignment and interleaving, landings t_separation apart; a
+        valid inequality. On the paper's scenarios it lifts the bound from ~20 steps to 25
     travel_time_cuts : valid inequalities from the speed limit between waypoints, from the start and to
         the landing site (planner.constraints.cuts). Off by default: on paper-s0 with the constructed
         start the bound after 60 s was 1915 with them against 1985 without (one run each).
@@ -34,6 +37,7 @@ class FormulationOptions:
     reachable_bounds: bool = True
     fix_unreachable_visits: bool = True
     inscribed_speed: bool = False
+    mission_bound_cut: bool = True
     travel_time_cuts: bool = False
 
 
@@ -99,6 +103,13 @@ class PlannerData:
 
     def task_waypoints(self, t: int) -> list[Waypoint]:
         return [w for w in self.waypoints if w.task == t]
+
+    @cached_property
+    def mission_bound(self):
+        """The least mission of the relaxation in planner.mission_bound (a MissionBound)."""
+        from .mission_bound import mission_lower_bound
+
+        return mission_lower_bound(self)
 
     @cached_property
     def speed_directions(self) -> np.ndarray:

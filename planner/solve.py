@@ -15,6 +15,7 @@ import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
+import highspy
 import pyomo.environ as pyo
 from pyomo.contrib.appsi.base import TerminationCondition
 from pyomo.common.timing import HierarchicalTimer
@@ -163,6 +164,10 @@ def solve_model(model, options: SolveOptions = SolveOptions(), start: dict | str
     highs.cbMipInterrupt.subscribe(progress.on_interrupt)
     progress.t0 = time.perf_counter()
     try:
+        # HiGHS keeps one thread pool per process, sized by the first run; another HiGHS run in the
+        # process (an LP of the strategy) may have sized it differently, and a run asking for other
+        # ``threads`` then fails, so the pool is rebuilt for this run
+        highspy.Highs.resetGlobalScheduler(True)
         highs.run()
         res = opt._postsolve(HierarchicalTimer())
     except Exception as exc:

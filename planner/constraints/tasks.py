@@ -70,7 +70,9 @@ def add_tasks(m, data) -> None:
     m.tasks__order = pyo.Constraint(order, rule=lambda _, a, b: theta(b) >= theta(a) + 1)  # (35)
 
     m.tasks__theta_finish = pyo.Var(P, bounds=(1, N))
-    m.tasks__eta = pyo.Var(bounds=(1, N))
+    # eta >= the least mission of a relaxation (planner.mission_bound): a valid inequality
+    least = data.mission_bound.eta_steps if data.options.mission_bound_cut else 1
+    m.tasks__eta = pyo.Var(bounds=(least, N))
 
     def landed(p, i):
         return m.tasks__bland[p, i] if i >= 1 else 0

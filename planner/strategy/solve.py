@@ -14,24 +14,38 @@ from ..build import build_model
 from ..data import PlannerData
 from ..solve import FEASIBLE, SolveOptions, SolveResult, solve_model
 from .construct import constructed_plans
+from .timed import bound_guided_plans, compress
 
 
 @dataclass(frozen=True)
 class StrategyOptions:
-    """constructed_start : build candidate plans (planner.strategy.construct), fix their positions and
+    """bound_guided_start : plans built on the mission bound's routes (planner.strategy.timed): each
+        route timed with its least steps per leg, positions and acceleration cost from the trajectory
+        LP, relays inserted where the data need them; tried first, least mission first
+    bound_guided_time_s : time for building those plans
+    constructed_start : build candidate plans (planner.strategy.construct), fix their positions and
         let HiGHS complete the binaries and flows; the first that completes is the MIP start
-    candidates : how many constructed plans to try, best first
+    compress_constructed : shorten a constructed plan step by step with the trajectory LP
+        (planner.strategy.timed.compress) before it is completed
+    compress_time_s : time for shortening each constructed plan
+    candidates : how many plans of each kind to try, best first
     completion_time_limit_s : time for each completion solve
     mission_probes : after the start, solve the model with the horizon N = eta - 1 for feasibility: a
         plan found there is a shorter mission (completed as the new start), a proof of infeasibility
         makes eta optimal; then the full model is solved with eta fixed (acceleration cost only left)
     probe_time_limit_s : time for each probe
 
-    Measured on the paper's Scenario 0 (benchmarks/milp.py): the constructed start completes in ~2 s;
-    the probe at eta - 1 found neither a plan nor a proof in 30 s, so probes are off by default.
+    Measured on the paper's scenarios (benchmarks/milp.py): the bound-guided start gives 25-step
+    plans for Scenarios 0 and 2 in ~1 s, equal to the mission bound, so eta is optimal; for Scenario 1
+    (relays only) it finds none and the compressed constructed plan is the start. The probe at
+    eta - 1 found neither a plan nor a proof in 30 s, so probes are off by default.
     """
 
+    bound_guided_start: bool = True
+    bound_guided_time_s: float = 3.0
     constructed_start: bool = True
+    compress_constructed: bool = True
+    compress_time_s: float = 5.0
     candidates: int = 4
     completion_time_limit_s: float = 15.0
     mission_probes: bool = False
@@ -39,7 +53,8 @@ class StrategyOptions:
 
     @classmethod
     def plain(cls) -> "StrategyOptions":
-        return cls(constructed_start=False, mission_probes=False)
+        return cls(bound_guided_start=False, constructed_start=False, compress_constructed=False,
+                   mission_probes=False)
 
 
 @dataclass
@@ -108,21 +123,32 @@ def solve_with_strategy(data: PlannerData, options: SolveOptions, strategy: Stra
     start = None
     start_s = start_objective = None
     tried = 0
-    if strategy.constructed_start:
-        for candidate in constructed_plans(data, strategy.candidates):
-            tried += 1
-            left = options.time_limit_s - (time.perf_counter() - t0)
-            if left <= 1.0:
-                break
-            done = complete_candidate(built, candidate, min(strategy.completion_time_limit_s, left))
-            if done.has_plan:
-                start = "model"
-                start_s = time.perf_counter() - t0
-                start_objective = done.objective
-                if options.progress:
-                    print(f"  start: constructed plan {tried} completed in {start_s:.1f} s, objective "
-                          f"{done.objective:.2f} ({candidate.mission_steps} steps)", flush=True)
-                break
+
+    def starts():
+        if strategy.bound_guided_start:
+            yield from bound_guided_plans(data, strategy.candidates, time_budget_s=strategy.bound_guided_time_s)
+        if strategy.constructed_start:
+            for candidate in constructed_plans(data, strategy.candidates):
+                if strategy.compress_constructed:
+                    shorter = compress(data, candidate, strategy.compress_time_s)
+                    if shorter is not None:
+                        yield shorter
+                yield candidate
+
+    for candidate in starts():
+        tried += 1
+        left = options.time_limit_s - (time.perf_counter() - t0)
+        if left <= 1.0:
+            break
+        done = complete_candidate(built, candidate, min(strategy.completion_time_limit_s, left))
+        if done.has_plan:
+            start = "model"
+            start_s = time.perf_counter() - t0
+            start_objective = done.objective
+            if options.progress:
+                print(f"  start: plan {tried} completed in {start_s:.1f} s, objective "
+                      f"{done.objective:.2f} ({candidate.mission_steps} steps)", flush=True)
+            break
     probes = []
     proven = False
     if strategy.mission_probes and start is not None:

@@ -1,0 +1,362 @@
+"""Plans built on the mission bound's routes: timing first, then positions by linear programming.
+
+For each assignment of tasks to vehicles, least mission first (planner.strategy.mission_bound), and
+each mission time from the bound upwards:
+
+1. every vehicle's route gets its least steps per leg, the slack spread over the legs nearest their
+   speed limit, landing at the steps (40) allows;
+2. the positions come from the trajectory LP (planner.strategy.trajectory), which also minimises the
+   acceleration cost for that timing;
+3. with communication, the data must reach a base station: at each sensing step the server is kept in
+   range of a base where it already is; where it is not and the data cannot be ferried into range
+   within t_delay (``ferry_deliverable``), another vehicle relays: its route gets fixed-time visits to
+   points between the server and the base station, inserted wherever its timing allows, and the LP
+   holds both links (57) at those steps.
+
+Each plan is returned as a :class:`Candidate` whose binaries and flows HiGHS then completes.
+"""
+
+from __future__ import annotations
+
+import itertools
+import time
+
+import numpy as np
+
+from ..data import PlannerData
+from ..mission_bound import Legs, assignment_bounds, best_route, gauge_distance_m, landing_steps
+from .construct import Candidate, ferry_deliverable, polytope_range
+from .trajectory import Link, TimedRoute, Visit, plan_trajectories
+
+RANGE_MARGIN_M = 20.0   # inside R_con when deciding whether a server is in range
+
+
+def _spread(steps: list[int], need: list[float], extra: int, movable: list[bool]) -> list[int]:
+    """Give ``extra`` steps, one at a time, to the movable leg nearest its speed limit."""
+    steps = list(steps)
+    choices = [k for k in range(len(steps)) if movable[k]]
+    for _ in range(extra):
+        if not choices:
+            return None
+        k = max(choices, key=lambda j: need[j] / steps[j])
+        steps[k] += 1
+    return steps
+
+
+def _box_steps(legs: Legs, a_box, b_box) -> tuple[int, float]:
+    """Least steps (L1) between two boxes, and the fractional need."""
+    key = tuple(np.concatenate([*a_box, *b_box]).round(6))
+    cache = legs.__dict__.setdefault("_boxes_cache", {})
+    if key not in cache:
+        cache[key] = gauge_distance_m(legs.xi, b_box[0] - a_box[1], b_box[1] - a_box[0]) / legs.step_m
+    need = cache[key]
+    return int(np.ceil(need - 1e-6)), need
+
+
+def _centre(data, point) -> np.ndarray:
+    if point == "land":
+        return np.asarray(data.scenario.landing_m, dtype=float)
+    return np.asarray(data.waypoints[point].position_m, dtype=float)
+
+
+def _route(data: PlannerData, p: int, timed: list[tuple[object, int]]) -> TimedRoute:
+    d = data.scenario.waypoint_tolerance_m
+    visits = [Visit(i, tuple(_centre(data, point)), d) for point, i in timed if point != "land"]
+    return TimedRoute(visits, timed[-1][1])
+
+
+def _reference(data: PlannerData, p: int, events: list[tuple[int, np.ndarray]]) -> np.ndarray:
+    """Positions (N + 1, 3) interpolated between (step, point) events, held after the last."""
+    N = data.n
+    pts = [(0, np.asarray(data.scenario.vehicles[p].initial_position_m, dtype=float))] + sorted(
+        events, key=lambda e: e[0])
+    out = np.empty((N + 1, 3))
+    for (i0, a), (i1, b) in zip(pts, pts[1:]):
+        for i in range(i0, min(i1, N) + 1):
+            out[i] = a + (b - a) * (i - i0) / max(i1 - i0, 1)
+    out[min(pts[-1][0], N):] = pts[-1][1]
+    return out
+
+
+def timed_route(data: PlannerData, p: int, tasks: tuple[int, ...], land_step: int):
+    """Vehicle p's least route for ``tasks``, landing at ``land_step``: [(point, step)] or None."""
+    legs = Legs(data, p)
+    least, route = best_route(data, p, tasks, legs)
+    if least > land_step:
+        return None
+    prev = ["start"] + [point for point, _ in route[:-1]]
+    need = [_box_steps(legs, legs.boxes[a], legs.boxes[b])[1] for a, (b, _) in zip(prev, route)]
+    steps = _spread([k for _, k in route], need, land_step - least, [True] * len(route))
+    return [(point, int(i)) for (point, _), i in zip(route, np.cumsum(steps))]
+
+
+def sensing_steps(timed: list[tuple[object, int]], data: PlannerData) -> list[int]:
+    """Steps at which a vehicle with this timed route senses (44): first to last waypoint of each task."""
+    by_task: dict = {}
+    for point, i in timed:
+        if point != "land":
+            by_task.setdefault(data.waypoints[point].task, []).append(i)
+    return sorted({i for steps in by_task.values() for i in range(min(steps), max(steps) + 1)})
+
+
+def _nearest_base_in_range(data, p, here, step, margin):
+    for b in data.bases:
+        r = data.r_con_m[p, b, step]
+        if polytope_range(here - data.base_position(b), data.con_directions)[0] <= r - margin:
+            return b
+    return None
+
+
+def _relay_route(data, q, tasks, land_step, blocks):
+    """Vehicle q's route for ``tasks`` with fixed-time relay visits ``blocks`` ([(step, point)], step
+    order) inserted wherever its timing allows; returns ([(point or ('relay', step), step)], events)
+    with q landing at ``land_step``, or None."""
+    legs = Legs(data, q)
+    _, route = best_route(data, q, tasks, legs)
+    points = [point for point, _ in route]
+    runs = []  # consecutive relay steps are visited one after the other
+    for block in blocks:
+        if runs and runs[-1][-1][0] == block[0] - 1:
+            runs[-1].append(block)
+        else:
+            runs.append([block])
+    for gaps in itertools.combinations_with_replacement(range(len(points)), len(runs)):
+        seq = []
+        k = 0
+        for g, pt in enumerate(points):
+            while k < len(runs) and gaps[k] == g:
+                seq += [("relay", block) for block in runs[k]]
+                k += 1
+            seq.append(("point", pt))
+        t = 0
+        box_prev = legs.boxes["start"]
+        out = []
+        ok = True
+        steps, need, movable = [], [], []
+        for kind, item in seq:
+            if kind == "relay":
+                step, where = item
+                box = (where, where)
+                least, frac = _box_steps(legs, box_prev, box)
+                if t + least > step:
+                    ok = False
+                    break
+                steps.append(step - t)
+                movable.append(False)
+                t = step
+            else:
+                box = legs.boxes[item]
+                least, frac = _box_steps(legs, box_prev, box)
+                least = max(least, 1)
+                steps.append(least)
+                movable.append(True)
+                t += least
+            need.append(frac)
+            out.append((item if kind == "point" else ("relay", item[0]), t, box))
+            box_prev = box
+        if not ok or t > land_step:
+            continue
+        last_fixed = max([j for j, m in enumerate(movable) if not m], default=-1)
+        movable = [m and j > last_fixed for j, m in enumerate(movable)]
+        steps = _spread(steps, need, land_step - t, movable)
+        if steps is None:
+            continue
+        at = np.cumsum(steps)
+        timed = [(item, int(i)) for (item, _, _), i in zip(out, at)]
+        events = [(int(i), (box[0] + box[1]) / 2) for (_, _, box), i in zip(out, at)]
+        return timed, events
+    return None
+
+
+def bound_guided_plans(data: PlannerData, limit: int = 4, extra_steps: int = 2, time_budget_s: float = 10.0):
+    """Candidates built on the mission bound's routes (module docstring), least mission first."""
+    t0 = time.perf_counter()
+    s = data.scenario
+    comm = s.communication is not None
+    bounds = assignment_bounds(data)
+    lowest = bounds[0].eta_steps
+    found = []
+    for eta in range(lowest, min(lowest + extra_steps, data.n) + 1):
+        for bound in bounds:
+            if bound.eta_steps > eta or time.perf_counter() - t0 > time_budget_s:
+                continue
+            lands = landing_steps(list(bound.route_steps), eta, s.t_separation_steps)
+            if lands is None or max(lands) > data.n:
+                continue
+            timed = [timed_route(data, p, bound.assignment[p], lands[p]) for p in data.vehicles]
+            if any(t is None for t in timed):
+                continue
+            routes = [_route(data, p, timed[p]) for p in data.vehicles]
+            reference = np.stack([_reference(data, p, [(i, _centre(data, pt)) for pt, i in timed[p]])
+                                  for p in data.vehicles])
+            plan = plan_trajectories(data, routes, reference)
+            if plan is None:
+                continue
+            if comm:
+                plan = _with_links(data, bound, timed, routes, plan, lands)
+                if plan is None:
+                    continue
+            found.append(Candidate(plan.positions_m, lands, max(lands), bound.assignment))
+            if len(found) >= limit:
+                return found
+        if found:
+            return found
+    return found
+
+
+def _with_links(data, bound, timed, routes, plan, lands):
+    """Keep servers in range of a base station where they are; ferry or relay where they are not."""
+    s = data.scenario
+    pos = plan.positions_m
+    windows = []
+    direct, out_of_range = [], {}
+    for p in data.vehicles:
+        for i in sensing_steps(timed[p], data):
+            b = _nearest_base_in_range(data, p, pos[p, i], i, RANGE_MARGIN_M)
+            if b is None:
+                out_of_range.setdefault(p, []).append(i)
+            else:
+                direct.append(Link(i, p, b))
+        steps = sensing_steps(timed[p], data)
+        if steps:
+            windows.append((p, steps[0], steps[-1]))
+    if not out_of_range:
+        return plan_trajectories(data, routes, pos, direct)
+    if s.t_delay_steps > 0 and ferry_deliverable(data, pos, windows):
+        return plan  # HiGHS completes the flows (stored and carried into range)
+    if len(out_of_range) > 1 or len(data.vehicles) < 2:
+        return None
+    (p, steps), = out_of_range.items()
+    for q in data.vehicles:
+        if q == p:
+            continue
+        blocks = []
+        for i in steps:
+            base = min(data.bases, key=lambda b: np.linalg.norm(pos[p, i] - data.base_position(b)))
+            blocks.append((i, (pos[p, i] + data.base_position(base)) / 2))
+        got = _relay_route(data, q, bound.assignment[q], lands[q], blocks)
+        if got is None:
+            continue
+        timed_q, events = got
+        new_routes = list(routes)
+        new_routes[q] = TimedRoute([Visit(i, tuple(_centre(data, pt)), s.waypoint_tolerance_m)
+                                    for pt, i in timed_q if not isinstance(pt, tuple) and pt != "land"], lands[q])
+        reference = pos.copy()
+        reference[q] = _reference(data, q, events)
+        links = [lk for lk in direct if lk.a != q]
+        own = [(pt, i) for pt, i in timed_q if not isinstance(pt, tuple)]
+        for i in sensing_steps(own, data):
+            b = _nearest_base_in_range(data, q, reference[q, i], i, RANGE_MARGIN_M)
+            if b is None:
+                break
+            links.append(Link(i, q, b))
+        else:
+            b = None
+        if b is None and sensing_steps(own, data):
+            continue
+        for i in steps:
+            base = min(data.bases, key=lambda b: np.linalg.norm(pos[p, i] - data.base_position(b)))
+            links += [Link(i, p, q), Link(i, q, base)]
+        relayed = plan_trajectories(data, new_routes, reference, links)
+        if relayed is not None:
+            return relayed
+    return None
+
+
+def candidate_timing(data: PlannerData, candidate: Candidate):
+    """The timed routes of a constructed plan and the links (57) its data use at each sensing step:
+    (routes, links) or None where a visit is not found or a sensing step has no link."""
+    s = data.scenario
+    pos = candidate.positions
+    d = s.waypoint_tolerance_m
+    routes, links = [], []
+    for p, tasks in enumerate(candidate.assignment):
+        timed, after = [], 0
+        for t in tasks:
+            for w in data.task_waypoints(t):
+                inside = [i for i in range(after + 1, data.n + 1)
+                          if np.all(np.abs(pos[p, i] - np.asarray(w.position_m)) <= d + 1e-6)]
+                if not inside:
+                    return None
+                timed.append((w.index, inside[0]))
+                after = inside[0]
+        timed.append(("land", candidate.landing_steps[p]))
+        routes.append(_route(data, p, timed))
+        if s.communication is None:
+            continue
+        for i in sensing_steps(timed, data):
+            b = _nearest_base_in_range(data, p, pos[p, i], i, 1.0)
+            if b is not None:
+                links.append(Link(i, p, b))
+                continue
+            relay = None
+            for q in data.vehicles:
+                if q == p:
+                    continue
+                r = min(data.r_con_m[p, q, i], data.r_con_m[q, p, i])
+                bq = _nearest_base_in_range(data, q, pos[q, i], i, 1.0)
+                if bq is not None and polytope_range(pos[p, i] - pos[q, i], data.con_directions)[0] <= r - 1.0:
+                    relay = (q, bq)
+                    break
+            if relay is None:
+                if s.t_delay_steps > 0:
+                    continue  # stored and ferried; ferry_deliverable checked the construction
+                return None
+            links += [Link(i, p, relay[0]), Link(i, relay[0], relay[1])]
+    return routes, links
+
+
+def _drop_step(data, routes, links, k, only=None):
+    """Routes and links with step k removed: every event from step k on comes one step earlier, for
+    every vehicle or ``only`` one (then no link of it with another vehicle may lie from k on)."""
+    def moves(p):
+        return only is None or p == only
+
+    def shift(i, p=None):
+        return i - 1 if i >= k and (p is None or moves(p)) else i
+    if only is not None and any(lk.step >= k and data.is_vehicle(lk.b) and only in (lk.a, lk.b) for lk in links):
+        return None
+    out = []
+    for p, r in enumerate(routes):
+        steps = [shift(v.step, p) for v in r.visits] + [shift(r.landing_step, p)]
+        if len(set(steps)) < len(steps) or min(steps) < 1:
+            return None
+        out.append(TimedRoute([Visit(shift(v.step, p), v.centre_m, v.half_m) for v in r.visits],
+                              shift(r.landing_step, p)))
+    kept = [Link(shift(lk.step, lk.a), lk.a, lk.b) for lk in links if not (lk.step == k and moves(lk.a))]
+    return out, kept
+
+
+def compress(data: PlannerData, candidate: Candidate, time_budget_s: float = 10.0) -> Candidate | None:
+    """A constructed plan made shorter step by step: remove one step of the schedule (every later
+    event one step earlier) wherever the trajectory LP still finds positions, then re-optimise the
+    acceleration cost. None if even the plan's own timing fails the LP."""
+    t0 = time.perf_counter()
+    timing = candidate_timing(data, candidate)
+    if timing is None:
+        return None
+    routes, links = timing
+    plan = plan_trajectories(data, routes, candidate.positions, links)
+    if plan is None:
+        return None
+    sep = data.scenario.t_separation_steps
+    for only in [None, *data.vehicles]:
+        k = 1
+        while k < max(r.landing_step for r in routes) and time.perf_counter() - t0 < time_budget_s:
+            dropped = _drop_step(data, routes, links, k, only)
+            lands = None if dropped is None else sorted(r.landing_step for r in dropped[0])
+            if dropped is None or any(b - a < sep for a, b in zip(lands, lands[1:])):
+                k += 1
+                continue
+            reference = plan.positions_m.copy()
+            for p in data.vehicles:
+                if only is None or p == only:
+                    reference[p, k:-1] = plan.positions_m[p, k + 1:]
+            shorter = plan_trajectories(data, dropped[0], reference, dropped[1], passes=1)
+            if shorter is None:
+                k += 1
+                continue
+            routes, links, plan = dropped[0], dropped[1], shorter
+    plan = plan_trajectories(data, routes, plan.positions_m, links) or plan
+    lands = [r.landing_step for r in routes]
+    return Candidate(plan.positions_m, lands, max(lands), candidate.assignment)

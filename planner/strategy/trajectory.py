@@ -1,0 +1,269 @@
+"""Trajectories for a fixed timing: a linear programme over the vehicles' positions.
+
+Given when each vehicle visits each of its waypoints and when it lands (a :class:`TimedRoute`), the
+positions, velocities and acceleration slacks of every vehicle follow from a linear programme that
+is a restriction of the MILP (every solution of it extends to a solution of the MILP, whose binaries
+HiGHS then completes with the positions fixed):
+
+- dynamics (1), speed polytope (2) with V_max, zero velocity once landed (6);
+- the waypoint and landing cubes (25)-(30), (32)-(33) at the given steps, shrunk by a margin;
+- the box (10)-(12);
+- minimum speed (3)-(6): the MILP admits a velocity v exactly when max_kl xi_kl . v >= V_min / alpha
+  (take the maximising direction and V between max xi . v and alpha max xi . v); the LP asks for it
+  along one direction chosen from a reference velocity, xi_ref . v >= V_min / alpha (a restriction);
+- terrain (17)-(24): inside a trust square around a reference position the TIN lies below the highest
+  plane of the triangles that meet the square, so z >= that plane + d_TIN for each of them, with the
+  position kept inside the square, implies clearance over the TIN (a restriction);
+- collision (13)-(16): separation along one axis and side chosen from the reference;
+- connectivity (57) where a route asks for a link: |chi . xi| <= R_con for every direction.
+
+The objective is the acceleration cost (7)-(9). Re-linearising around the last solution and solving
+again (sequential linear programming) lowers it further; each pass is a few milliseconds.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import highspy
+import numpy as np
+from scipy.sparse import coo_matrix
+
+from ..data import PlannerData
+
+CUBE_MARGIN_M = 0.5        # inside the waypoint cubes
+TERRAIN_MARGIN_M = 1.0     # above TIN + d_TIN
+SPEED_MARGIN = 1e-3        # relative, below V_max and above V_min / alpha
+SEPARATION_MARGIN_M = 1.0  # beyond the safety distance
+RANGE_MARGIN_M = 1.0       # inside R_con
+
+
+@dataclass(frozen=True)
+class Visit:
+    step: int
+    centre_m: tuple[float, float, float]
+    half_m: float
+
+
+@dataclass
+class TimedRoute:
+    """One vehicle's visits (step, cube) in step order and its landing step (from then on it stays)."""
+
+    visits: list[Visit]
+    landing_step: int
+
+
+@dataclass(frozen=True)
+class Link:
+    """At ``step`` vehicle ``a`` must be within R_con of node ``b`` (a vehicle or a base station)."""
+
+    step: int
+    a: int
+    b: int
+
+
+@dataclass
+class Trajectories:
+    positions_m: np.ndarray       # (vehicles, N + 1, 3)
+    acceleration_cost: float      # J_acc of (7)
+    passes: int
+    history: list = field(default_factory=list)
+
+
+class _Lp:
+    """A sparse LP assembled row by row: lower <= A x <= upper, bounds on x, minimise c . x."""
+
+    def __init__(self):
+        self.lb: list[float] = []
+        self.ub: list[float] = []
+        self.cost: list[float] = []
+        self.rows: list[int] = []
+        self.cols: list[int] = []
+        self.vals: list[float] = []
+        self.lower: list[float] = []
+        self.upper: list[float] = []
+
+    def variables(self, shape, lb=-np.inf, ub=np.inf, cost=0.0) -> np.ndarray:
+        n = int(np.prod(shape))
+        start = len(self.lb)
+        self.lb += list(np.broadcast_to(lb, (n,)).astype(float))
+        self.ub += list(np.broadcast_to(ub, (n,)).astype(float))
+        self.cost += list(np.broadcast_to(cost, (n,)).astype(float))
+        return np.arange(start, start + n).reshape(shape)
+
+    def row(self, cols, vals, lower=-np.inf, upper=np.inf) -> None:
+        r = len(self.lower)
+        self.rows += [r] * len(cols)
+        self.cols += [int(c) for c in cols]
+        self.vals += [float(v) for v in vals]
+        self.lower.append(float(lower))
+        self.upper.append(float(upper))
+
+    def bound(self, col, lb=None, ub=None) -> None:
+        col = int(col)
+        if lb is not None:
+            self.lb[col] = max(self.lb[col], float(lb))
+        if ub is not None:
+            self.ub[col] = min(self.ub[col], float(ub))
+
+    def solve(self) -> np.ndarray | None:
+        lp = highspy.HighsLp()
+        n, m = len(self.lb), len(self.lower)
+        lp.num_col_, lp.num_row_ = n, m
+        lp.col_cost_ = np.array(self.cost)
+        lp.col_lower_ = np.array(self.lb)
+        lp.col_upper_ = np.array(self.ub)
+        lp.row_lower_ = np.array(self.lower)
+        lp.row_upper_ = np.array(self.upper)
+        a = coo_matrix((self.vals, (self.rows, self.cols)), shape=(m, n)).tocsc()
+        lp.a_matrix_.format_ = highspy.MatrixFormat.kColwise
+        lp.a_matrix_.start_ = a.indptr
+        lp.a_matrix_.index_ = a.indices
+        lp.a_matrix_.value_ = a.data
+        h = highspy.Highs()
+        h.silent()
+        h.passModel(lp)
+        h.run()
+        if h.getModelStatus() != highspy.HighsModelStatus.kOptimal:
+            return None
+        return np.array(h.getSolution().col_value)
+
+
+def _triangle_planes(tin) -> tuple[np.ndarray, np.ndarray]:
+    """Per triangle: plane coefficients (a, b, c) with h = a x + b y + c, and the corners' xy (T, 3, 2)."""
+    v = tin.vertices_m[tin.triangles]  # (T, 3, 3)
+    ones = np.ones((len(v), 3, 1))
+    coef = np.linalg.solve(np.concatenate([v[:, :, :2], ones], axis=2), v[:, :, 2:])[:, :, 0]
+    return coef, v[:, :, :2]
+
+
+def triangles_meeting_square(corners: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+    """Which triangles (T, 3, 2) meet the axis-aligned square [lo, hi] (separating-axis test: the
+    two axes and the three edge normals of each triangle)."""
+    meets = np.all(corners.min(axis=1) <= hi, axis=1) & np.all(corners.max(axis=1) >= lo, axis=1)
+    square = np.array([[lo[0], lo[1]], [hi[0], lo[1]], [hi[0], hi[1]], [lo[0], hi[1]]])
+    for e in range(3):
+        edge = corners[:, (e + 1) % 3] - corners[:, e]
+        normal = np.stack([-edge[:, 1], edge[:, 0]], axis=1)
+        tri = np.einsum("tk,tvk->tv", normal, corners)
+        sq = normal @ square.T
+        meets &= (tri.min(axis=1) <= sq.max(axis=1)) & (tri.max(axis=1) >= sq.min(axis=1))
+    return meets
+
+
+def plan_trajectories(data: PlannerData, routes: list[TimedRoute], reference_m: np.ndarray, links: list[Link] = (),
+                      trust_m: float = 60.0, passes: int = 4, tolerance: float = 0.05) -> Trajectories | None:
+    """Positions for ``routes`` near ``reference_m`` (vehicles, N + 1, 3), or None when the LP is
+    infeasible. Re-linearised ``passes`` times at most, until J_acc falls by less than ``tolerance``."""
+    reference = np.array(reference_m, dtype=float)
+    best = None
+    history = []
+    for k in range(passes):
+        out = _solve_once(data, routes, reference, links, trust_m)
+        if out is None:
+            break
+        positions, cost = out
+        history.append(cost)
+        improved = best is None or cost < best.acceleration_cost - tolerance
+        if best is None or cost < best.acceleration_cost:
+            best = Trajectories(positions, cost, k + 1, history)
+        if not improved:
+            break
+        reference = positions
+    if best is not None:
+        best.history = history
+    return best
+
+
+def _solve_once(data, routes, reference, links, trust_m, skip=()):
+    s = data.scenario
+    N, dt = data.n, s.dt_s
+    P = list(data.vehicles)
+    xi = data.speed_directions
+    lim = s.limits
+    box_lo = np.array([lim.x_min_m, lim.y_min_m, lim.z_min_m])
+    box_hi = np.array([lim.x_max_m, lim.y_max_m, lim.z_max_m])
+    planes, corners = _triangle_planes(data.tin)
+    clearance = s.terrain_clearance_m + TERRAIN_MARGIN_M
+
+    lp = _Lp()
+    x = {p: lp.variables((N + 1, 3)) for p in P}
+    v = {p: lp.variables((N, 3), lb=-data.v_max(p), ub=data.v_max(p)) for p in P}
+    w = {p: lp.variables((N - 1, 3), lb=0.0, cost=np.tile(s.vehicles[p].acceleration_weights, N - 1)) for p in P}
+    for p in P:
+        land = routes[p].landing_step
+        start = np.array(s.vehicles[p].initial_position_m, dtype=float)
+        vmax = data.v_max(p) * (1 - SPEED_MARGIN)
+        vmin = data.v_min(p) / s.alpha_vel * (1 + SPEED_MARGIN)
+        for d in range(3):
+            lp.bound(x[p][0, d], start[d], start[d])
+            for i in range(1, N + 1):
+                lp.bound(x[p][i, d], box_lo[d], box_hi[d])
+        for i in range(N):
+            for d in range(3):  # (1)
+                lp.row([x[p][i + 1, d], x[p][i, d], v[p][i, d]], [1.0, -1.0, -dt], 0.0, 0.0)
+            if i >= land:  # landed: (6) gives V = 0
+                for d in range(3):
+                    lp.bound(v[p][i, d], 0.0, 0.0)
+                continue
+            for k in range(len(xi)):  # (2)
+                lp.row(v[p][i], xi[k], upper=vmax)
+            if vmin > 0 and "speed" not in skip:  # (3)-(6), along the reference's direction
+                ref_v = (reference[p, i + 1] - reference[p, i]) / dt
+                k = int(np.argmax(xi @ ref_v))
+                lp.row(v[p][i], xi[k], lower=vmin)
+        for i in range(N - 1):  # (8)-(9)
+            for d in range(3):
+                lp.row([w[p][i, d], v[p][i + 1, d], v[p][i, d]], [1.0, -1.0, 1.0], lower=0.0)
+                lp.row([w[p][i, d], v[p][i + 1, d], v[p][i, d]], [1.0, 1.0, -1.0], lower=0.0)
+        for visit in routes[p].visits:  # (25)-(30)
+            c = np.asarray(visit.centre_m, dtype=float)
+            half = visit.half_m - CUBE_MARGIN_M
+            for d in range(3):
+                lp.bound(x[p][visit.step, d], c[d] - half, c[d] + half)
+        landing = np.asarray(s.landing_m, dtype=float)
+        half = s.waypoint_tolerance_m - CUBE_MARGIN_M
+        for d in range(3):
+            lp.bound(x[p][land, d], landing[d] - half, landing[d] + half)
+        for i in range(1, N + 1):  # (17)-(24) inside the trust square
+            ref = reference[p, i, :2]
+            lo = np.maximum(ref - trust_m, box_lo[:2])
+            hi = np.minimum(ref + trust_m, box_hi[:2])
+            for d in range(2):
+                lp.bound(x[p][i, d], lo[d], hi[d])
+            meets = triangles_meeting_square(corners, lo, hi)
+            for a, b, c in (planes[meets] if "terrain" not in skip else []):
+                lp.row([x[p][i, 2], x[p][i, 0], x[p][i, 1]], [1.0, -a, -b], lower=c + clearance)
+    dist = np.asarray(s.safety_distance_m, dtype=float) + SEPARATION_MARGIN_M
+    for p in P:  # (13)-(16) while both fly
+        for q in P:
+            if q <= p:
+                continue
+            for i in (range(1, min(routes[p].landing_step, routes[q].landing_step)) if "collision" not in skip else []):
+                diff = reference[p, i] - reference[q, i]
+                d = int(np.argmax(np.abs(diff) - dist))
+                sign = 1.0 if diff[d] >= 0 else -1.0
+                lp.row([x[p][i, d], x[q][i, d]], [sign, -sign], lower=dist[d])
+    if links:
+        chi = data.con_directions
+        for link in links:  # (57)
+            if data.is_vehicle(link.b):
+                r = min(data.r_con_m[link.a, link.b, link.step], data.r_con_m[link.b, link.a, link.step])
+                cols = lambda d: [x[link.a][link.step, d], x[link.b][link.step, d]]  # noqa: E731
+                for k in range(len(chi)):
+                    idx = [c for d in range(3) if chi[k, d] != 0 for c in cols(d)]
+                    val = [sgn * chi[k, d] for d in range(3) if chi[k, d] != 0 for sgn in (1.0, -1.0)]
+                    lp.row(idx, val, upper=r - RANGE_MARGIN_M)
+            else:
+                r = data.r_con_m[link.a, link.b, link.step]
+                base = data.base_position(link.b)
+                for k in range(len(chi)):
+                    idx = [x[link.a][link.step, d] for d in range(3) if chi[k, d] != 0]
+                    val = [chi[k, d] for d in range(3) if chi[k, d] != 0]
+                    lp.row(idx, val, upper=r - RANGE_MARGIN_M + float(chi[k] @ base))
+    sol = lp.solve()
+    if sol is None:
+        return None
+    positions = np.stack([sol[x[p]] for p in P])
+    cost = float(sum(np.dot(sol[w[p]].ravel(), np.tile(s.vehicles[p].acceleration_weights, N - 1)) for p in P))
+    return positions, cost

@@ -66,14 +66,24 @@ def _route(data: PlannerData, p: int, timed: list[tuple[object, int]]) -> TimedR
 
 
 def _reference(data: PlannerData, p: int, events: list[tuple[int, np.ndarray]]) -> np.ndarray:
-    """Positions (N + 1, 3) interpolated between (step, point) events, held after the last."""
+    """Positions (N + 1, 3) through (step, point) events, held after the last. A leg too slow for the
+    minimum speed zig-zags across its line (a step of at least 1.5 V_min dt), so that the trajectory
+    LP's minimum-speed directions alternate."""
     N = data.n
-    pts = [(0, np.asarray(data.scenario.vehicles[p].initial_position_m, dtype=float))] + sorted(
-        events, key=lambda e: e[0])
+    s = data.scenario
+    hop = 1.5 * data.v_min(p) * s.dt_s
+    pts = [(0, np.asarray(s.vehicles[p].initial_position_m, dtype=float))] + sorted(events, key=lambda e: e[0])
     out = np.empty((N + 1, 3))
     for (i0, a), (i1, b) in zip(pts, pts[1:]):
+        n = max(i1 - i0, 1)
+        line = b - a
+        across = np.array([-line[1], line[0], 0.0])
+        across = across / np.linalg.norm(across) if np.linalg.norm(across) > 1e-9 else np.array([1.0, 0.0, 0.0])
+        slow = np.linalg.norm(line) / n < hop
         for i in range(i0, min(i1, N) + 1):
-            out[i] = a + (b - a) * (i - i0) / max(i1 - i0, 1)
+            out[i] = a + line * (i - i0) / n
+            if slow and i0 < i < i1:
+                out[i] += across * (hop / 2) * (1 if (i - i0) % 2 else -1)
     out[min(pts[-1][0], N):] = pts[-1][1]
     return out
 

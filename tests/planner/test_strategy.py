@@ -57,7 +57,8 @@ def test_paper_scenario_0_gives_a_checked_plan_within_its_time_limit(tmp_path):
     result = plan_once(sc, tin, grid=grid, solve_options=SolveOptions(time_limit_s=15.0, progress=False))
     assert result.solve.has_plan and result.checker_ok, result.violations
     assert result.solve.first_plan_s < 15.0
-    assert result.plan.mission_steps <= sc.n_steps
+    # the bound-guided start reaches the mission bound: eta is proven optimal (25 steps)
+    assert result.plan.mission_steps == PlannerData(sc, tin).mission_bound.eta_steps
 
 
 def test_travel_time_cuts_keep_the_hand_computed_optimum(grid, tin):

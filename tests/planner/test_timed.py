@@ -1,0 +1,105 @@
+"""The mission-time bound, the trajectory LP and the plans built on them (tiny scenarios)."""
+
+import numpy as np
+import pytest
+
+from planner import PlannerData, SolveOptions, build_model, extract_plan, verify_plan
+from planner.directions import unit_directions
+from planner.mission_bound import gauge_distance_m, landing_spread, landing_steps, mission_lower_bound
+from planner.strategy.construct import Candidate
+from planner.strategy.solve import complete_candidate
+from planner.strategy.timed import _centre, _reference, _route, bound_guided_plans, compress, timed_route
+from planner.strategy.trajectory import plan_trajectories
+
+from .tiny import relay_scenario, scenario
+
+XI = unit_directions(8)
+
+
+def along(data, timed):
+    """A reference through the timed route's points (vehicle 0), shaped (1, N + 1, 3)."""
+    return _reference(data, 0, [(step, _centre(data, point)) for point, step in timed])[None]
+
+
+def completed(data, candidate, grid):
+    """HiGHS completes the candidate with its positions fixed; the independent checker judges it."""
+    built = build_model(data)
+    done = complete_candidate(built, candidate, 30.0)
+    assert done.has_plan, done.message
+    plan = extract_plan(built)
+    violations = verify_plan(data.scenario, plan, tin=data.tin, grid=grid, r_con_m=data.r_con_m)
+    assert violations.empty, violations
+    return done, plan
+
+
+@pytest.mark.parametrize("delta, expected", [((700.0, 0.0, 0.0), 700.0), ((300.0, 300.0, 0.0), 300.0 * np.sqrt(2)),
+                                             ((0.0, 0.0, -50.0), 50.0)])
+def test_gauge_distance_between_points_is_the_polytope_norm(delta, expected):
+    d = np.asarray(delta)
+    assert gauge_distance_m(XI, d, d) == pytest.approx(expected, rel=1e-9)
+    assert gauge_distance_m(XI, d, d) == pytest.approx(np.max(XI @ d), rel=1e-9)
+
+
+def test_gauge_distance_between_boxes_uses_their_nearest_points():
+    # cubes of half-side 10 m 700 m apart on x: the nearest points are 680 m apart; overlapping: 0
+    assert gauge_distance_m(XI, np.array([680.0, -20.0, -20.0]), np.array([720.0, 20.0, 20.0])) == pytest.approx(680.0)
+    assert gauge_distance_m(XI, np.array([-5.0, -5.0, -5.0]), np.array([5.0, 5.0, 5.0])) == 0.0
+
+
+def test_landing_spread_and_steps():
+    assert landing_spread([10, 10], 1) == 11
+    assert landing_spread([10, 3], 2) == 10
+    assert sorted(landing_steps([10, 10], 11, 1)) == [10, 11]
+    assert landing_steps([10, 10], 10, 1) is None  # one must land a step later
+    assert landing_steps([10, 4], 12, 1) == [12, 11]
+
+
+def test_mission_bound_equals_the_hand_computed_optimum(tin):
+    # 900 m out and back, the cubes 10 m: 890 m per leg at 140 m per step = 7 steps each, 14 in all:
+    # the MILP's proven optimum of this case (test_plans), so the bound is tight here
+    data = PlannerData(scenario(), tin)
+    bound = mission_lower_bound(data)
+    assert bound.eta_steps == 14 and bound.route_steps == (14,)
+    assert build_model(data).model.tasks__eta.lb == 14  # the cut is in the model
+
+
+def test_mission_bound_is_below_a_checked_relay_plan_within_a_step(grid, tin):
+    data = PlannerData(relay_scenario(0.0).model_copy(update={"horizon_s": 80.0}), tin)
+    bound = mission_lower_bound(data)
+    plans = bound_guided_plans(data)
+    assert plans, "the second UAV relays while the first serves the far task"
+    done, plan = completed(data, plans[0], grid)
+    assert plan.mission_steps >= bound.eta_steps
+    assert plan.mission_steps <= bound.eta_steps + 1
+
+
+def test_bound_guided_plan_attains_the_bound_and_its_cost_is_the_lp_cost(grid, tin):
+    data = PlannerData(scenario(), tin)
+    candidate = bound_guided_plans(data)[0]
+    assert candidate.mission_steps == 14
+    done, plan = completed(data, candidate, grid)
+    assert plan.mission_steps == 14
+    # J = gamma eta + J_acc: the completion keeps the LP's positions, so J_acc is the LP's
+    timed = timed_route(data, 0, (0,), 14)
+    lp = plan_trajectories(data, [_route(data, 0, timed)], along(data, timed))
+    assert lp is not None
+    assert done.objective == pytest.approx(100.0 * 14 + lp.acceleration_cost, abs=1e-4)
+
+
+def test_trajectory_lp_is_infeasible_when_the_timing_is_too_short(tin):
+    data = PlannerData(scenario(), tin)
+    timed = timed_route(data, 0, (0,), 14)
+    too_short = [(point, step - 1 if point == 0 else step) for point, step in timed]  # 6 steps out: 840 m < 890 m
+    assert plan_trajectories(data, [_route(data, 0, too_short)], along(data, too_short)) is None
+    assert plan_trajectories(data, [_route(data, 0, timed)], along(data, timed)) is not None
+
+
+def test_compress_shortens_a_slow_plan_to_the_bound(grid, tin):
+    data = PlannerData(scenario(), tin)
+    timed = timed_route(data, 0, (0,), 17)  # three steps too slow
+    slow = plan_trajectories(data, [_route(data, 0, timed)], along(data, timed))
+    candidate = Candidate(slow.positions_m, [17], 17, ((0,),))
+    shorter = compress(data, candidate)
+    assert shorter is not None and shorter.mission_steps == 14
+    done, plan = completed(data, shorter, grid)
+    assert plan.mission_steps == 14

@@ -159,3 +159,60 @@ def landing_steps(route: list[int], eta_steps: int, separation_steps: int) -> li
             return None
         out[k] = nxt
     return out
+
+
+def visit_windows(data: PlannerData, p: int, tasks: tuple[int, ...], land_by: int, legs: Legs | None = None):
+    """Steps at which vehicle p can visit each waypoint of ``tasks`` in a plan where it serves exactly
+    these tasks and lands by step ``land_by``: {waypoint index or "land": (earliest, latest)}, or None
+    when no interleaving fits. By (L1) over every interleaving (a state is the tasks' progress and the
+    last point): a visit of w at step i needs a state ending in w with least steps from the start
+    f <= i <= land_by - g, g the least steps from that state to landing."""
+    legs = legs or Legs(data, p)
+    seqs = [[w.index for w in data.task_waypoints(t)] for t in tasks]
+
+    def after(progress, last):
+        """(next state, least steps of the leg) for each waypoint that can come next, and landing."""
+        first = last == "start"
+        out = []
+        for k, seq in enumerate(seqs):
+            if progress[k] < len(seq):
+                nxt = seq[progress[k]]
+                same_task = progress[k] > 0 and last == seq[progress[k] - 1]
+                out.append(((progress[:k] + (progress[k] + 1,) + progress[k + 1:], nxt),
+                            legs.steps(last, nxt, at_least=1 if (same_task or first) else 0)))
+        return out
+
+    @lru_cache(maxsize=None)
+    def to_land(progress, last) -> int:
+        nxt = after(progress, last)
+        if not nxt:
+            return legs.steps(last, "land", at_least=1 if last == "start" else 0)
+        return min(k + to_land(*state) for state, k in nxt)
+
+    start = (tuple(0 for _ in seqs), "start")
+    if to_land(*start) > land_by:
+        return None
+    reach = {start: 0}  # least steps from the start to each state, in order of total progress
+    frontier = [start]
+    while frontier:
+        nxt_frontier = {}
+        for state in frontier:
+            for nxt, k in after(*state):
+                f = reach[state] + k
+                if f < reach.get(nxt, 10 ** 9):
+                    reach[nxt] = f
+                    nxt_frontier[nxt] = True
+        frontier = list(nxt_frontier)
+    windows: dict = {}
+    for (progress, last), f in reach.items():
+        if last == "start":
+            continue
+        g = to_land(progress, last)
+        if f + g > land_by:
+            continue
+        lo, hi = windows.get(last, (10 ** 9, -1))
+        windows[last] = (min(lo, f), max(hi, land_by - g))
+    done = tuple(len(s) for s in seqs)
+    finals = [reach[(done, last)] + to_land(done, last) for (prog, last) in reach if prog == done]
+    windows["land"] = (min(finals), land_by)
+    return windows

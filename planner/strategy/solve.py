@@ -7,6 +7,7 @@ Each lever is a named option of :class:`StrategyOptions` and can be switched off
 
 from __future__ import annotations
 
+import itertools
 import time
 from dataclasses import dataclass, replace
 
@@ -14,6 +15,7 @@ from ..build import build_model
 from ..data import PlannerData
 from ..solve import FEASIBLE, SolveOptions, SolveResult, solve_model
 from .construct import constructed_plans
+from .probes import probe_missions
 from .timed import bound_guided_plans, compress
 
 
@@ -30,6 +32,11 @@ class StrategyOptions:
     compress_time_s : time for shortening each constructed plan
     candidates : how many plans of each kind to try, best first
     completion_time_limit_s : time for each completion solve
+    assignment_probes : after the start, prove "no plan lands by step E" for E from the mission bound
+        up, one task assignment at a time (planner.strategy.probes); each proof raises the model's
+        bound on eta, a probe that finds a plan gives a shorter mission
+    assignment_probe_time_s : time for each assignment probe
+    assignment_probes_budget_s : time for all of them
     mission_probes : after the start, solve the model with the horizon N = eta - 1 for feasibility: a
         plan found there is a shorter mission (completed as the new start), a proof of infeasibility
         makes eta optimal; then the full model is solved with eta fixed (acceleration cost only left)
@@ -42,19 +49,22 @@ class StrategyOptions:
     """
 
     bound_guided_start: bool = True
-    bound_guided_time_s: float = 3.0
+    bound_guided_time_s: float = 10.0
     constructed_start: bool = True
     compress_constructed: bool = True
     compress_time_s: float = 5.0
     candidates: int = 4
     completion_time_limit_s: float = 15.0
+    assignment_probes: bool = True
+    assignment_probe_time_s: float = 10.0
+    assignment_probes_budget_s: float = 40.0
     mission_probes: bool = False
     probe_time_limit_s: float = 30.0
 
     @classmethod
     def plain(cls) -> "StrategyOptions":
         return cls(bound_guided_start=False, constructed_start=False, compress_constructed=False,
-                   mission_probes=False)
+                   assignment_probes=False, mission_probes=False)
 
 
 @dataclass
@@ -64,7 +74,7 @@ class StrategyResult:
     start_objective: float | None
     candidates_tried: int
     built: object
-    mission_proven: bool = False   # the mission time eta is proven optimal by a probe
+    mission_proven: bool = False   # the start's mission time eta is proven optimal (bound or probes)
     probes: list = None            # (horizon steps, outcome, seconds)
 
 
@@ -126,7 +136,8 @@ def solve_with_strategy(data: PlannerData, options: SolveOptions, strategy: Stra
 
     def starts():
         if strategy.bound_guided_start:
-            yield from bound_guided_plans(data, strategy.candidates, time_budget_s=strategy.bound_guided_time_s)
+            yield from itertools.islice(bound_guided_plans(data, time_budget_s=strategy.bound_guided_time_s),
+                                        strategy.candidates)
         if strategy.constructed_start:
             for candidate in constructed_plans(data, strategy.candidates):
                 if strategy.compress_constructed:
@@ -151,6 +162,17 @@ def solve_with_strategy(data: PlannerData, options: SolveOptions, strategy: Stra
             break
     probes = []
     proven = False
+    eta_proven = False  # by the mission bound or the assignment probes: the model's bound on eta
+    if strategy.assignment_probes and start is not None:
+        eta = int(round(built.model.tasks__eta.value))
+        left = options.time_limit_s - (time.perf_counter() - t0)
+        outcomes = probe_missions(built, eta, min(strategy.assignment_probes_budget_s, 0.5 * left),
+                                  strategy.assignment_probe_time_s, options.progress)
+        probes += [(o.mission_steps, o.outcome, o.seconds) for o in outcomes]
+        if outcomes and outcomes[-1].outcome == "plan":
+            start_objective = float(built.model.objective.expr())
+    if start is not None:
+        eta_proven = int(built.model.tasks__eta.lb) >= int(round(built.model.tasks__eta.value))
     if strategy.mission_probes and start is not None:
         from .construct import Candidate
 
@@ -198,4 +220,4 @@ def solve_with_strategy(data: PlannerData, options: SolveOptions, strategy: Stra
         result.trace.insert(0, (start_s, start_objective, None))
     elif result.first_plan_s is not None:
         result.first_plan_s += offset
-    return StrategyResult(result, start_s, start_objective, tried, built, proven, probes)
+    return StrategyResult(result, start_s, start_objective, tried, built, proven or eta_proven, probes)

@@ -22,6 +22,7 @@ import itertools
 import time
 
 import numpy as np
+from scipy.optimize import linprog
 
 from ..data import PlannerData
 from ..mission_bound import Legs, assignment_bounds, best_route, gauge_distance_m, landing_steps
@@ -178,18 +179,20 @@ def _relay_route(data, q, tasks, land_step, blocks):
     return None
 
 
-def bound_guided_plans(data: PlannerData, limit: int = 4, extra_steps: int = 2, time_budget_s: float = 10.0):
-    """Candidates built on the mission bound's routes (module docstring), least mission first."""
+def bound_guided_plans(data: PlannerData, extra_steps: int = 3, time_budget_s: float = 10.0):
+    """Candidates built on the mission bound's routes (module docstring), least mission first; a
+    generator, so that the caller can stop at the first that completes."""
     t0 = time.perf_counter()
     s = data.scenario
     comm = s.communication is not None
     bounds = assignment_bounds(data)
     lowest = bounds[0].eta_steps
-    found = []
     for eta in range(lowest, min(lowest + extra_steps, data.n) + 1):
         for bound in bounds:
-            if bound.eta_steps > eta or time.perf_counter() - t0 > time_budget_s:
-                continue
+            if bound.eta_steps > eta:
+                break
+            if time.perf_counter() - t0 > time_budget_s:
+                return
             lands = landing_steps(list(bound.route_steps), eta, s.t_separation_steps)
             if lands is None or max(lands) > data.n:
                 continue
@@ -203,15 +206,13 @@ def bound_guided_plans(data: PlannerData, limit: int = 4, extra_steps: int = 2, 
             if plan is None:
                 continue
             if comm:
-                plan = _with_links(data, bound, timed, routes, plan, lands)
-                if plan is None:
+                linked = _with_links(data, bound, timed, routes, plan, lands)
+                if linked is None and len(data.vehicles) == 2:
+                    linked = mutual_relays(data, bound, lands, deadline=t0 + time_budget_s)
+                if linked is None:
                     continue
-            found.append(Candidate(plan.positions_m, lands, max(lands), bound.assignment))
-            if len(found) >= limit:
-                return found
-        if found:
-            return found
-    return found
+                plan = linked
+            yield Candidate(plan.positions_m, lands, max(lands), bound.assignment)
 
 
 def _with_links(data, bound, timed, routes, plan, lands):
@@ -370,3 +371,155 @@ def compress(data: PlannerData, candidate: Candidate, time_budget_s: float = 10.
     plan = plan_trajectories(data, routes, plan.positions_m, links) or plan
     lands = [r.landing_step for r in routes]
     return Candidate(plan.positions_m, lands, max(lands), candidate.assignment)
+
+
+def _compositions(total: int, parts: int):
+    """Every way to split ``total`` extra steps over ``parts`` legs."""
+    if parts == 1:
+        yield (total,)
+        return
+    for first in range(total + 1):
+        for rest in _compositions(total - first, parts - 1):
+            yield (first,) + rest
+
+
+def mutual_relays(data: PlannerData, bound, lands, deadline: float):
+    """Two vehicles that relay for each other: every way of spreading each vehicle's slack over its
+    legs is tried; where one senses out of range, the other must reach a point between it and a base
+    station at that step between its own visits (least steps (L1)); the first timing whose LP, with
+    both links (57) at those steps, has a solution is returned (Trajectories) or None."""
+    s = data.scenario
+    P = list(data.vehicles)
+    legs = [Legs(data, p) for p in P]
+    orders = [list(itertools.permutations(bound.assignment[p])) for p in P]
+    for order0, order1 in itertools.product(*orders):
+        plan = _mutual_relays_in_order(data, legs, (order0, order1), lands, deadline)
+        if plan is not None or time.perf_counter() > deadline:
+            return plan
+    return None
+
+
+def _task_route(data, legs: Legs, order) -> list[tuple[object, int]]:
+    """The route through ``order``'s tasks one after the other: [(point, least steps of the leg)]."""
+    out, last = [], "start"
+    for t in order:
+        for k, w in enumerate(data.task_waypoints(t)):
+            out.append((w.index, legs.steps(last, w.index, at_least=1 if (k > 0 or last == "start") else 0)))
+            last = w.index
+    out.append(("land", legs.steps(last, "land", at_least=1 if last == "start" else 0)))
+    return out
+
+
+def _mutual_relays_in_order(data, legs, orders, lands, deadline):
+    P = list(data.vehicles)
+    routes0 = [_task_route(data, legs[p], orders[p]) for p in P]
+    least = [[k for _, k in r] for r in routes0]
+    slack = [lands[p] - sum(least[p]) for p in P]
+    if min(slack) < 0:
+        return None
+    choices = [list(_compositions(slack[p], len(least[p]))) for p in P]
+    cache: dict = {}
+    for extra0 in choices[0]:
+        for extra1 in choices[1]:
+            if time.perf_counter() > deadline:
+                return None
+            timed = []
+            for p, extra in zip(P, (extra0, extra1)):
+                at = np.cumsum([a + b for a, b in zip(least[p], extra)])
+                timed.append([(point, int(i)) for (point, _), i in zip(routes0[p], at)])
+            reference = np.stack([_reference(data, p, [(i, _centre(data, pt)) for pt, i in timed[p]]) for p in P])
+            links, relays, ok = [], {p: [] for p in P}, True
+            for p in P:
+                q = 1 - p
+                out = []
+                for i in sensing_steps(timed[p], data):
+                    b = _nearest_base_in_range(data, p, reference[p, i], i, RANGE_MARGIN_M)
+                    if b is not None:
+                        links.append(Link(i, p, b))
+                    else:
+                        out.append(i)
+                for block in _runs(out):
+                    base = min(data.bases, key=lambda k: np.linalg.norm(reference[p, block[0]] - data.base_position(k)))
+                    points = _relay_points(data, legs[q], timed[q], block, reference[p], base, cache)
+                    if points is None:
+                        ok = False
+                        break
+                    relays[q] += list(zip(block, points))
+                    links += [lk for i in block for lk in (Link(i, p, q), Link(i, q, base))]
+                if not ok:
+                    break
+            if not ok:
+                continue
+            busy = {q: {i for i, _ in relays[q]} for q in P}
+            if any(i in busy[p] for p in P for i in sensing_steps(timed[p], data)
+                   if _nearest_base_in_range(data, p, reference[p, i], i, RANGE_MARGIN_M) is None):
+                continue  # a vehicle out of range cannot relay
+            for q in P:
+                if relays[q]:
+                    events = [(i, _centre(data, pt)) for pt, i in timed[q]] + relays[q]
+                    reference[q] = _reference(data, q, events)
+            routes = [_route(data, p, timed[p]) for p in P]
+            plan = plan_trajectories(data, routes, reference, links)
+            if plan is not None:
+                return plan
+    return None
+
+
+def _runs(steps: list[int]) -> list[list[int]]:
+    """Consecutive runs of sorted steps."""
+    runs: list[list[int]] = []
+    for i in steps:
+        if runs and runs[-1][-1] == i - 1:
+            runs[-1].append(i)
+        else:
+            runs.append([i])
+    return runs
+
+
+def _relay_points(data, legs: Legs, timed, block, server_m, base: int, cache: dict):
+    """Where a vehicle on ``timed`` can relay at the consecutive steps ``block`` for a server at
+    ``server_m`` (N + 1, 3): points within R_con of both the server and base station ``base`` (57),
+    reachable between the vehicle's own visits by (L1). One LP; None if there are none."""
+    before = [("start", 0)] + [(pt, i) for pt, i in timed if i <= block[0]]
+    after = [(pt, i) for pt, i in timed if i >= block[-1]]
+    prev, t_prev = before[-1]
+    nxt, t_next = after[0] if after else (None, None)
+    if any(block[0] < i < block[-1] for _, i in timed):
+        return None  # an own visit in the middle of the block: split blocks are not tried
+    key = (prev, t_prev, nxt, t_next, tuple(block), tuple(server_m[block].round(3).ravel()), base)
+    if key in cache:
+        return cache[key]
+    s = data.scenario
+    xi, chi = legs.xi, data.con_directions
+    r = s.communication.r_con_initial_m - RANGE_MARGIN_M
+    n = len(block)
+    nv = 3 * (n + 2)  # a, x_1..x_n, b
+    rows, rhs = [], []
+
+    def diff(i_to, i_from, coef):
+        row = np.zeros(nv)
+        row[3 * i_to:3 * i_to + 3] += coef
+        row[3 * i_from:3 * i_from + 3] -= coef
+        return row
+
+    gaps = [block[0] - t_prev] + [1] * (n - 1) + ([t_next - block[-1]] if nxt is not None else [])
+    for j, gap in enumerate(gaps):  # (L1) between consecutive positions
+        for k in range(len(xi)):
+            rows.append(diff(j + 1, j, xi[k]))
+            rhs.append(gap * legs.step_m)
+    basepos = data.base_position(base)
+    for j, i in enumerate(block):  # (57) to the server and to the base
+        for k in range(len(chi)):
+            for other in (server_m[i], basepos):
+                row = np.zeros(nv)
+                row[3 * (j + 1):3 * (j + 1) + 3] = chi[k]
+                rows.append(row)
+                rhs.append(r + float(chi[k] @ other))
+    lim = s.limits
+    box = list(zip([lim.x_min_m, lim.y_min_m, lim.z_min_m], [lim.x_max_m, lim.y_max_m, lim.z_max_m]))
+    bounds = list(zip(*legs.boxes[prev])) + box * n
+    bounds += list(zip(*legs.boxes[nxt])) if nxt is not None else box
+    res = linprog(np.zeros(nv), A_ub=np.array(rows), b_ub=np.array(rhs), bounds=bounds, method="highs")
+    out = None if res.status != 0 else [res.x[3 * (j + 1):3 * (j + 1) + 3] for j in range(n)]
+    cache[key] = out
+    return out

@@ -66,7 +66,7 @@ def test_mission_bound_equals_the_hand_computed_optimum(tin):
 def test_mission_bound_is_below_a_checked_relay_plan_within_a_step(grid, tin):
     data = PlannerData(relay_scenario(0.0).model_copy(update={"horizon_s": 80.0}), tin)
     bound = mission_lower_bound(data)
-    plans = bound_guided_plans(data)
+    plans = list(bound_guided_plans(data))
     assert plans, "the second UAV relays while the first serves the far task"
     done, plan = completed(data, plans[0], grid)
     assert plan.mission_steps >= bound.eta_steps
@@ -75,7 +75,7 @@ def test_mission_bound_is_below_a_checked_relay_plan_within_a_step(grid, tin):
 
 def test_bound_guided_plan_attains_the_bound_and_its_cost_is_the_lp_cost(grid, tin):
     data = PlannerData(scenario(), tin)
-    candidate = bound_guided_plans(data)[0]
+    candidate = next(bound_guided_plans(data))
     assert candidate.mission_steps == 14
     done, plan = completed(data, candidate, grid)
     assert plan.mission_steps == 14

@@ -1,0 +1,103 @@
+"""Assignment probes: prove that no plan lands by step E, one task assignment at a time.
+
+Every plan with eta <= E serves the tasks under some assignment (41)-(42), and under it each visit
+lies in the window the relaxation of planner.mission_bound allows (``visit_windows``). So for each
+assignment whose least mission is at most E, the model is solved for feasibility with that assignment
+fixed, the visit binaries outside their windows fixed to 0 and every vehicle landed from step E on.
+If every such probe is infeasible, eta >= E + 1 is a valid inequality; a probe that finds a plan has
+found a mission of at most E steps (the values stay in the model as the next start). The communication
+constraints stay in, so the probes see what the relaxation cannot: a relay needed where none can be.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+from ..mission_bound import assignment_bounds, visit_windows
+from ..solve import SolveOptions, solve_model
+
+
+@dataclass
+class ProbeOutcome:
+    mission_steps: int      # E: "no plan lands by E" or "a plan lands by E"
+    outcome: str            # "infeasible" (all assignments), "plan", or "unknown"
+    probes: int
+    seconds: float
+
+
+def probe_assignment(built, assignment, land_by: int, time_limit_s: float):
+    """Feasibility of ``built``'s model with ``assignment`` fixed and every vehicle landed by step
+    ``land_by``: "infeasible", "plan" (loaded into the model) or "unknown". Unfixes after."""
+    m, data = built.model, built.data
+    N = data.n
+    fixed = []
+    found = False
+
+    def fix(var, value):
+        if not var.fixed:
+            fixed.append((var, var.value))
+            var.fix(value)
+
+    try:
+        for p in data.vehicles:
+            windows = visit_windows(data, p, assignment[p], land_by)
+            if windows is None:
+                return "infeasible"
+            for t in range(len(data.scenario.tasks)):
+                fix(m.tasks__btask[p, t], 1 if t in assignment[p] else 0)
+            for w in data.waypoints:
+                lo, hi = windows.get(w.index, (N + 1, -1))
+                for i in range(1, N + 1):
+                    if not lo <= i <= hi:
+                        fix(m.tasks__bwp[p, i, w.index], 0)
+            lo, _ = windows["land"]
+            for i in range(1, N + 1):
+                if i < lo:
+                    fix(m.tasks__bland[p, i], 0)
+                elif i >= land_by:
+                    fix(m.tasks__bland[p, i], 1)
+        result = solve_model(m, SolveOptions(time_limit_s=time_limit_s, mip_gap=1.0, progress=False,
+                                             highs_options={"mip_max_improving_sols": 1}))
+        found = result.has_plan
+    finally:
+        for var, value in fixed:
+            var.unfix()
+            if not found:  # the start's values stay for the next solve
+                var.set_value(value, skip_validation=True)
+    if result.status == "infeasible":
+        return "infeasible"
+    return "plan" if result.has_plan else "unknown"
+
+
+def probe_missions(built, below: int, time_limit_s: float, probe_time_limit_s: float, progress: bool = False):
+    """Raise the model's lower bound on eta from the mission bound towards ``below`` (an incumbent's
+    eta) by assignment probes, within ``time_limit_s``. Returns the outcomes, one per E tried."""
+    t0 = time.perf_counter()
+    m, data = built.model, built.data
+    bounds = assignment_bounds(data)
+    outcomes = []
+    E = max(int(m.tasks__eta.lb), bounds[0].eta_steps)
+    while E < below:
+        tried, result = 0, "infeasible"
+        tE = time.perf_counter()
+        for bound in bounds:
+            if bound.eta_steps > E:
+                break
+            left = time_limit_s - (time.perf_counter() - t0)
+            if left < 1.0:
+                result = "unknown"
+                break
+            tried += 1
+            result = probe_assignment(built, bound.assignment, E, min(probe_time_limit_s, left))
+            if result != "infeasible":
+                break
+        outcomes.append(ProbeOutcome(E, result, tried, time.perf_counter() - tE))
+        if progress:
+            print(f"  probes: land by step {E}: {result} ({tried} assignments, "
+                  f"{time.perf_counter() - tE:.1f} s)", flush=True)
+        if result != "infeasible":
+            break
+        m.tasks__eta.setlb(E + 1)  # valid: no plan lands by E
+        E += 1
+    return outcomes

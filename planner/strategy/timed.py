@@ -29,7 +29,8 @@ from ..mission_bound import Legs, assignment_bounds, best_route, gauge_distance_
 from .construct import Candidate, ferry_deliverable, polytope_range
 from .trajectory import Link, TimedRoute, Visit, plan_trajectories
 
-RANGE_MARGIN_M = 20.0   # inside R_con when deciding whether a server is in range
+RANGE_MARGIN_M = 1.0    # inside R_con when deciding whether a server is in range
+LENS_MARGIN_M = 2.0     # inside R_con for relay points (the trajectory LP keeps 1 m)
 
 
 def _spread(steps: list[int], need: list[float], extra: int, movable: list[bool]) -> list[int]:
@@ -491,7 +492,7 @@ def _relay_points(data, legs: Legs, timed, block, server_m, base: int, cache: di
         return cache[key]
     s = data.scenario
     xi, chi = legs.xi, data.con_directions
-    r = s.communication.r_con_initial_m - RANGE_MARGIN_M
+    r = float(np.min(data.r_con_m[:, :, block])) - LENS_MARGIN_M
     n = len(block)
     nv = 3 * (n + 2)  # a, x_1..x_n, b
     rows, rhs = [], []

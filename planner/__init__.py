@@ -44,7 +44,8 @@ def plan_once(scenario: Scenario, tin, *, r_con_m=None, grid=None, solve_options
               strategy: StrategyOptions | None = None) -> PlanResult:
     """Build the model, solve it, extract the plan and pass it through the independent checker.
 
-    ``strategy`` defaults to :class:`planner.strategy.solve.StrategyOptions` (a constructed start);
+    ``strategy`` defaults to :class:`planner.strategy.solve.StrategyOptions` (bound-guided or
+    constructed start, assignment probes);
     ``StrategyOptions.plain()`` solves cold. A given MIP ``start`` (e.g. the previous iteration's plan)
     takes the place of the constructed one.
     """
@@ -53,7 +54,7 @@ def plan_once(scenario: Scenario, tin, *, r_con_m=None, grid=None, solve_options
     options = solve_options or SolveOptions(time_limit_s=scenario.solver.time_limit_s, mip_gap=scenario.solver.mip_gap,
                                             threads=scenario.solver.threads, seed=scenario.solver.seed)
     strategy = strategy or StrategyOptions()
-    if start is not None or not strategy.constructed_start:
+    if start is not None or strategy == StrategyOptions.plain():
         result = solve_model(built.model, options, start=start)
     else:
         result = solve_with_strategy(data, options, strategy, built=built).solve

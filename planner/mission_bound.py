@@ -77,6 +77,25 @@ class Legs:
         return max(self._cache[key], at_least)
 
 
+def _next_visits(seqs, legs: Legs, progress: tuple[int, ...], last):
+    """The states an itinerary can move to from (``progress``, ``last``): ((progress, waypoint), least
+    steps of the leg) for the next waypoint of each unfinished task; at least one step after the start
+    and between waypoints of one task (35)."""
+    first = last == "start"
+    out = []
+    for k, seq in enumerate(seqs):
+        if progress[k] < len(seq):
+            nxt = seq[progress[k]]
+            same_task = progress[k] > 0 and last == seq[progress[k] - 1]
+            out.append(((progress[:k] + (progress[k] + 1,) + progress[k + 1:], nxt),
+                        legs.steps(last, nxt, at_least=1 if (same_task or first) else 0)))
+    return out
+
+
+def _landing_leg(legs: Legs, last) -> int:
+    return legs.steps(last, "land", at_least=1 if last == "start" else 0)
+
+
 def best_route(data: PlannerData, p: int, tasks: tuple[int, ...], legs: Legs | None = None):
     """The least landing step of vehicle p serving ``tasks`` (over every interleaving that keeps each
     task's waypoint order), by (L1) leg by leg; visits come at step 1 at the earliest. Returns
@@ -88,17 +107,12 @@ def best_route(data: PlannerData, p: int, tasks: tuple[int, ...], legs: Legs | N
     @lru_cache(maxsize=None)
     def best(progress: tuple[int, ...], last) -> tuple[int, tuple]:
         # least steps from visiting ``last`` (with ``progress`` done) to landing, and the rest of the route
-        first = last == "start"
         options = []
-        for k, seq in enumerate(seqs):
-            if progress[k] < len(seq):
-                nxt = seq[progress[k]]
-                same_task = progress[k] > 0 and last == seq[progress[k] - 1]
-                step = legs.steps(last, nxt, at_least=1 if (same_task or first) else 0)
-                rest, tail = best(progress[:k] + (progress[k] + 1,) + progress[k + 1:], nxt)
-                options.append((step + rest, ((nxt, step),) + tail))
+        for state, step in _next_visits(seqs, legs, progress, last):
+            rest, tail = best(*state)
+            options.append((step + rest, ((state[1], step),) + tail))
         if not options:
-            step = legs.steps(last, "land", at_least=1 if first else 0)
+            step = _landing_leg(legs, last)
             return step, (("land", step),)
         return min(options, key=lambda o: o[0])
 
@@ -171,22 +185,13 @@ def visit_windows(data: PlannerData, p: int, tasks: tuple[int, ...], land_by: in
     seqs = [[w.index for w in data.task_waypoints(t)] for t in tasks]
 
     def after(progress, last):
-        """(next state, least steps of the leg) for each waypoint that can come next, and landing."""
-        first = last == "start"
-        out = []
-        for k, seq in enumerate(seqs):
-            if progress[k] < len(seq):
-                nxt = seq[progress[k]]
-                same_task = progress[k] > 0 and last == seq[progress[k] - 1]
-                out.append(((progress[:k] + (progress[k] + 1,) + progress[k + 1:], nxt),
-                            legs.steps(last, nxt, at_least=1 if (same_task or first) else 0)))
-        return out
+        return _next_visits(seqs, legs, progress, last)
 
     @lru_cache(maxsize=None)
     def to_land(progress, last) -> int:
         nxt = after(progress, last)
         if not nxt:
-            return legs.steps(last, "land", at_least=1 if last == "start" else 0)
+            return _landing_leg(legs, last)
         return min(k + to_land(*state) for state, k in nxt)
 
     start = (tuple(0 for _ in seqs), "start")

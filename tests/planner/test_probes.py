@@ -1,0 +1,53 @@
+"""Visit windows of the relaxation and the assignment probes that raise the bound on eta."""
+
+from planner import PlannerData, build_model, extract_plan, verify_plan
+from planner.mission_bound import visit_windows
+from planner.strategy.probes import probe_assignment, probe_missions
+
+from .tiny import relay_scenario, scenario
+
+
+def test_visit_windows_follow_the_slack(tin):
+    # 7 steps out, 7 back (test_timed): landing by 14 leaves no slack, by 16 two steps either way
+    data = PlannerData(scenario(), tin)
+    assert visit_windows(data, 0, (0,), 14) == {0: (7, 7), "land": (14, 14)}
+    assert visit_windows(data, 0, (0,), 16) == {0: (7, 9), "land": (14, 16)}
+    assert visit_windows(data, 0, (0,), 13) is None
+
+
+def test_probe_proves_one_step_less_infeasible_and_finds_the_optimum(tin):
+    built = build_model(PlannerData(scenario(), tin, options=scenario_options()))
+    assert probe_assignment(built, ((0,),), 13, 20.0) == "infeasible"
+    assert probe_assignment(built, ((0,),), 14, 20.0) == "plan"
+    assert round(built.model.tasks__eta.value) == 14
+    # the probe's fixings are undone
+    assert not any(v.fixed for v in built.model.tasks__btask.values())
+
+
+def scenario_options():
+    from planner import FormulationOptions
+
+    return FormulationOptions(mission_bound_cut=False)  # the probe, not the cut, must see 13 fail
+
+
+def test_probes_find_a_shorter_relay_mission_than_the_start(grid, tin):
+    # the bound-guided start relays in 13 steps; the probe at the bound (12) finds a 12-step plan
+    data = PlannerData(relay_scenario(0.0).model_copy(update={"horizon_s": 80.0}), tin)
+    built = build_model(data)
+    outcomes = probe_missions(built, below=13, time_limit_s=60.0, probe_time_limit_s=20.0)
+    assert [(o.mission_steps, o.outcome) for o in outcomes] == [(12, "plan")]
+    plan = extract_plan(built)
+    assert plan.mission_steps == 12
+    violations = verify_plan(data.scenario, plan, tin=tin, grid=grid, r_con_m=data.r_con_m)
+    assert violations.empty, violations
+
+
+def test_probes_raise_the_bound_where_no_relay_exists(tin):
+    # one UAV and t_delay 0: the far task can never reach the base, which the relaxation cannot see;
+    # each probe proves "no plan lands by E" and raises the model's bound on eta
+    data = PlannerData(relay_scenario(0.0, vehicles=1).model_copy(update={"horizon_s": 80.0}), tin)
+    built = build_model(data)
+    first = data.mission_bound.eta_steps
+    outcomes = probe_missions(built, below=first + 3, time_limit_s=60.0, probe_time_limit_s=20.0)
+    assert [o.outcome for o in outcomes] == ["infeasible"] * 3
+    assert built.model.tasks__eta.lb == first + 3

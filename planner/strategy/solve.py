@@ -37,15 +37,19 @@ class StrategyOptions:
         bound on eta, a probe that finds a plan gives a shorter mission
     assignment_probe_time_s : time for each assignment probe
     assignment_probes_budget_s : time for all of them
+    fix_proven_eta : once the start's eta equals the bound on eta, solve with eta fixed (the model's
+        bound then covers the acceleration cost only; gamma (eta + 1) bounds the longer missions).
+        Off: seconds to the 1 % gap went 44.9 -> 71.4 (S0), 73.3 -> 49.4 (S1), 34.7 -> 47.1 (S2)
     mission_probes : after the start, solve the model with the horizon N = eta - 1 for feasibility: a
         plan found there is a shorter mission (completed as the new start), a proof of infeasibility
         makes eta optimal; then the full model is solved with eta fixed (acceleration cost only left)
     probe_time_limit_s : time for each probe
 
-    Measured on the paper's scenarios (benchmarks/milp.py): the bound-guided start gives 25-step
-    plans for Scenarios 0 and 2 in ~1 s, equal to the mission bound, so eta is optimal; for Scenario 1
-    (relays only) it finds none and the compressed constructed plan is the start. The probe at
-    eta - 1 found neither a plan nor a proof in 30 s, so probes are off by default.
+    Measured on the paper's scenarios (benchmarks/milp.py, 120 s, 1 thread): the bound-guided start
+    gives checked plans in 1.0-2.8 s with the optimal mission (25, 26, 25 steps: the mission bound,
+    and for Scenario 1 the bound raised by the probes, which prove 25 steps infeasible in ~2 s); the
+    1 % gap follows in 35-75 s. The horizon-cut probe (mission_probes) found neither a plan nor a proof
+    in 30 s, so it is off.
     """
 
     bound_guided_start: bool = True
@@ -58,13 +62,14 @@ class StrategyOptions:
     assignment_probes: bool = True
     assignment_probe_time_s: float = 10.0
     assignment_probes_budget_s: float = 40.0
+    fix_proven_eta: bool = False
     mission_probes: bool = False
     probe_time_limit_s: float = 30.0
 
     @classmethod
     def plain(cls) -> "StrategyOptions":
         return cls(bound_guided_start=False, constructed_start=False, compress_constructed=False,
-                   assignment_probes=False, mission_probes=False)
+                   assignment_probes=False, fix_proven_eta=False, mission_probes=False)
 
 
 @dataclass
@@ -173,6 +178,12 @@ def solve_with_strategy(data: PlannerData, options: SolveOptions, strategy: Stra
             start_objective = float(built.model.objective.expr())
     if start is not None:
         eta_proven = int(built.model.tasks__eta.lb) >= int(round(built.model.tasks__eta.value))
+        if eta_proven and strategy.fix_proven_eta and not strategy.mission_probes:
+            # plans with a longer mission cost at least gamma (eta + 1) (J_acc >= 0); fixing eta leaves
+            # the acceleration cost, and the bound below accounts for the longer missions
+            eta = int(round(built.model.tasks__eta.value))
+            built.model.tasks__eta.fix(eta)
+            proven = True
     if strategy.mission_probes and start is not None:
         from .construct import Candidate
 
@@ -207,6 +218,7 @@ def solve_with_strategy(data: PlannerData, options: SolveOptions, strategy: Stra
         from ..solve import OPTIMAL, relative_gap
 
         longer = data.scenario.gamma_finish * (eta + 1)
+        result.trace = [(t, inc, None if bnd is None else min(bnd, longer)) for t, inc, bnd in result.trace]
         if result.bound is not None:
             result.bound = min(result.bound, longer)
             result.gap = relative_gap(result.objective, result.bound)

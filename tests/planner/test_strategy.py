@@ -24,8 +24,13 @@ def test_constructed_relay_plan_completes_into_a_checked_plan(grid, tin):
     assert result.solve.has_plan and result.solve.first_plan_s <= result.start_s + 1e-9
 
 
-@pytest.mark.parametrize("strategy", [StrategyOptions(), StrategyOptions.plain(), StrategyOptions(candidates=1)],
-                         ids=["default", "plain", "one-candidate"])
+@pytest.mark.parametrize("strategy", [StrategyOptions(), StrategyOptions.plain(), StrategyOptions(candidates=1),
+                                      StrategyOptions(bound_guided_start=False),
+                                      StrategyOptions(bound_guided_start=False, compress_constructed=False),
+                                      StrategyOptions(assignment_probes=False),
+                                      StrategyOptions(fix_proven_eta=True)],
+                         ids=["default", "plain", "one-candidate", "constructed", "uncompressed", "no-probes",
+                              "fixed-eta"])
 def test_every_strategy_gives_a_checked_plan(grid, tin, strategy):
     sc = relay_scenario(0.0).model_copy(update={"horizon_s": 80.0})
     result = plan_once(sc, tin, grid=grid, solve_options=QUIET, strategy=strategy)
@@ -33,10 +38,12 @@ def test_every_strategy_gives_a_checked_plan(grid, tin, strategy):
 
 
 @pytest.mark.parametrize("formulation", [FormulationOptions(), FormulationOptions(reachable_bounds=False),
+                                         FormulationOptions(mission_bound_cut=False),
                                          FormulationOptions(fix_unreachable_visits=False),
                                          FormulationOptions(inscribed_speed=True),
                                          FormulationOptions(travel_time_cuts=True)],
-                         ids=["default", "box-bounds", "no-fixing", "inscribed-speed", "travel-time-cuts"])
+                         ids=["default", "box-bounds", "no-bound-cut", "no-fixing", "inscribed-speed",
+                              "travel-time-cuts"])
 def test_every_formulation_option_gives_a_checked_plan(grid, tin, formulation):
     result = plan_once(scenario(), tin, grid=grid, solve_options=QUIET, formulation=formulation)
     assert result.solve.has_plan and result.checker_ok, result.violations

@@ -20,7 +20,7 @@ from planner import PlannerData, SolveOptions, build_model, extract_plan, verify
 from planner.rcon import link_report, tighten_r_con
 from planner.scenario import Scenario
 from planner.solution import Plan, vehicle_positions
-from planner.solve import apply_start, solve_model
+from planner.solve import solve_model
 from planner.strategy.solve import solve_with_strategy
 from propagation import RadioConfig, analyse_links
 from terrain import EnuFrame, build_tin, load_terrain, read_grid_geotiff, write_grid_geotiff
@@ -126,21 +126,22 @@ def solve_milp(scenario_json: str, tin: ArtifactRef, grid: ArtifactRef, r_con: A
 
 def warm_solve(data, built, values: dict, options: SolveOptions):
     """Solve from the previous iteration's plan, repaired for the tighter R_con: its positions are
-    kept and HiGHS re-completes the binaries and flows; if that fails, its values are only a hint.
-    Returns None when no plan came out of either."""
-    import numpy as np
-
-    from planner.strategy.construct import Candidate
+    kept and HiGHS re-completes the binaries and flows; where that fails, the trajectory LP moves the
+    positions until the links the plan used fit the new R_con, keeping its timing
+    (planner.strategy.timed.repair). Returns None when neither gives a plan."""
     from planner.strategy.solve import complete_candidate
+    from planner.strategy.timed import candidate_from_values, repair
 
-    N = data.n
-    pos = np.array([[[values.get(f"vehicle__pos[{p},{i},{d}]", 0.0) for d in range(3)] for i in range(N + 1)]
-                    for p in data.vehicles])
-    repaired = complete_candidate(built, Candidate(pos, [], 0, ()), min(15.0, options.time_limit_s / 2))
-    if repaired.has_plan:
-        result = solve_model(built.model, options, start="model")
-        return result if result.has_plan else None
-    apply_start(built.model, values)
+    previous = candidate_from_values(data, values)
+    limit = min(15.0, options.time_limit_s / 2)
+    repaired = complete_candidate(built, previous, limit)
+    if not repaired.has_plan:
+        moved = repair(data, previous)
+        if moved is None:
+            return None
+        repaired = complete_candidate(built, moved, limit)
+        if not repaired.has_plan:
+            return None
     result = solve_model(built.model, options, start="model")
     return result if result.has_plan else None
 

@@ -111,9 +111,10 @@ def sensing_steps(timed: list[tuple[object, int]], data: PlannerData) -> list[in
     return sorted({i for steps in by_task.values() for i in range(min(steps), max(steps) + 1)})
 
 
-def _nearest_base_in_range(data, p, here, step, margin):
+def _nearest_base_in_range(data, p, here, step, margin, r_con_m=None):
+    r_con_m = data.r_con_m if r_con_m is None else r_con_m
     for b in data.bases:
-        r = data.r_con_m[p, b, step]
+        r = r_con_m[p, b, step]
         if polytope_range(here - data.base_position(b), data.con_directions)[0] <= r - margin:
             return b
     return None
@@ -275,10 +276,12 @@ def _with_links(data, bound, timed, routes, plan, lands):
     return None
 
 
-def candidate_timing(data: PlannerData, candidate: Candidate):
-    """The timed routes of a constructed plan and the links (57) its data use at each sensing step:
-    (routes, links) or None where a visit is not found or a sensing step has no link."""
+def candidate_timing(data: PlannerData, candidate: Candidate, r_con_m=None):
+    """The timed routes of a plan and the links (57) its data use at each sensing step, judged with
+    ``r_con_m`` (the data's by default): (routes, links) or None where a visit is not found or a
+    sensing step has no link."""
     s = data.scenario
+    r_con_m = data.r_con_m if r_con_m is None else r_con_m
     pos = candidate.positions
     d = s.waypoint_tolerance_m
     routes, links = [], []
@@ -297,7 +300,7 @@ def candidate_timing(data: PlannerData, candidate: Candidate):
         if s.communication is None:
             continue
         for i in sensing_steps(timed, data):
-            b = _nearest_base_in_range(data, p, pos[p, i], i, 1.0)
+            b = _nearest_base_in_range(data, p, pos[p, i], i, 1.0, r_con_m)
             if b is not None:
                 links.append(Link(i, p, b))
                 continue
@@ -305,8 +308,8 @@ def candidate_timing(data: PlannerData, candidate: Candidate):
             for q in data.vehicles:
                 if q == p:
                     continue
-                r = min(data.r_con_m[p, q, i], data.r_con_m[q, p, i])
-                bq = _nearest_base_in_range(data, q, pos[q, i], i, 1.0)
+                r = min(r_con_m[p, q, i], r_con_m[q, p, i])
+                bq = _nearest_base_in_range(data, q, pos[q, i], i, 1.0, r_con_m)
                 if bq is not None and polytope_range(pos[p, i] - pos[q, i], data.con_directions)[0] <= r - 1.0:
                     relay = (q, bq)
                     break
@@ -524,3 +527,39 @@ def _relay_points(data, legs: Legs, timed, block, server_m, base: int, cache: di
     out = None if res.status != 0 else [res.x[3 * (j + 1):3 * (j + 1) + 3] for j in range(n)]
     cache[key] = out
     return out
+
+
+def repair(data: PlannerData, candidate: Candidate, previous_r_con_m=None) -> Candidate | None:
+    """A plan made feasible again for the data's (tighter) R_con: its timing, and the links its data
+    used under ``previous_r_con_m`` (the initial R_con everywhere by default), kept; the trajectory
+    LP moves the positions until every such link fits the new R_con (57). None if it cannot."""
+    if previous_r_con_m is None and data.r_con_m is not None:
+        previous_r_con_m = np.full_like(data.r_con_m, data.scenario.communication.r_con_initial_m)
+    timing = candidate_timing(data, candidate, previous_r_con_m)
+    if timing is None:
+        return None
+    routes, links = timing
+    plan = plan_trajectories(data, routes, candidate.positions, links)
+    if plan is None:
+        return None
+    lands = [r.landing_step for r in routes]
+    return Candidate(plan.positions_m, lands, max(lands), candidate.assignment)
+
+
+def candidate_from_values(data: PlannerData, values: dict) -> Candidate:
+    """A plan's Candidate from the MILP's variable values (name -> value): positions, landing steps,
+    and each vehicle's tasks in the order of their first visits."""
+    N = data.n
+    pos = np.array([[[values.get(f"vehicle__pos[{p},{i},{d}]", 0.0) for d in range(3)] for i in range(N + 1)]
+                    for p in data.vehicles])
+    lands, orders = [], []
+    for p in data.vehicles:
+        landed = [i for i in range(1, N + 1) if values.get(f"tasks__bland[{p},{i}]", 0.0) > 0.5]
+        lands.append(min(landed) if landed else N)
+        first = {}
+        for w in data.waypoints:
+            for i in range(1, N + 1):
+                if values.get(f"tasks__bwp[{p},{i},{w.index}]", 0.0) > 0.5:
+                    first[w.task] = min(first.get(w.task, N + 1), i)
+        orders.append(tuple(sorted(first, key=first.get)))
+    return Candidate(pos, lands, max(lands), tuple(orders))

@@ -103,3 +103,25 @@ def test_compress_shortens_a_slow_plan_to_the_bound(grid, tin):
     assert shorter is not None and shorter.mission_steps == 14
     done, plan = completed(data, shorter, grid)
     assert plan.mission_steps == 14
+
+
+def test_repair_moves_a_relay_plan_into_a_tighter_radius(grid, tin):
+    from planner.strategy.timed import candidate_timing, repair
+
+    sc = relay_scenario(0.0).model_copy(update={"horizon_s": 80.0})
+    loose = PlannerData(sc, tin)
+    plan = next(bound_guided_plans(loose))
+    _, links = candidate_timing(loose, plan)
+    used = {lk.step for lk in links if loose.is_vehicle(lk.b)}  # the relay steps
+    assert used
+    r_con = loose.r_con_m.copy()
+    for i in used:  # shrink the server-relay radius below what the plan uses at the relay steps
+        for a, b in [(lk.a, lk.b) for lk in links if lk.step == i and loose.is_vehicle(lk.b)]:
+            chi = plan.positions[a, i] - plan.positions[b, i]
+            need = float(np.max(np.abs(XI @ chi)))
+            r_con[a, b, i] = r_con[b, a, i] = need - 30.0
+    tight = PlannerData(sc, tin, r_con_m=r_con)
+    assert not complete_candidate(build_model(tight), plan, 20.0).has_plan  # the old positions fail
+    moved = repair(tight, plan)
+    assert moved is not None and moved.mission_steps == plan.mission_steps
+    completed(tight, moved, grid)

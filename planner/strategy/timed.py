@@ -27,10 +27,11 @@ from scipy.optimize import linprog
 from ..data import PlannerData
 from ..mission_bound import Legs, assignment_bounds, best_route, gauge_distance_m, landing_steps
 from .construct import Candidate, ferry_deliverable, polytope_range
-from .trajectory import Link, TimedRoute, Visit, plan_trajectories
+from .trajectory import Link, TimedRoute, Visit, plan_trajectories, triangles_meeting_square
 
 RANGE_MARGIN_M = 1.0    # inside R_con when deciding whether a server is in range
 LENS_MARGIN_M = 2.0     # inside R_con for relay points (the trajectory LP keeps 1 m)
+TRUST_M = 60.0          # half-side of the squares the relay points may move in on the terrain's account
 
 
 def _spread(steps: list[int], need: list[float], extra: int, movable: list[bool]) -> list[int]:
@@ -525,8 +526,25 @@ def _relay_points(data, legs: Legs, timed, block, server_m, base: int, cache: di
     bounds += list(zip(*legs.boxes[nxt])) if nxt is not None else box
     res = linprog(np.zeros(nv), A_ub=np.array(rows), b_ub=np.array(rhs), bounds=bounds, method="highs")
     out = None if res.status != 0 else [res.x[3 * (j + 1):3 * (j + 1) + 3] for j in range(n)]
+    if out is not None:  # terrain: above the highest TIN vertex near each point, or a second try
+        floors = [_floor_near(data, x[:2]) for x in out]
+        if any(x[2] < f for x, f in zip(out, floors)):
+            for j, (x, f) in enumerate(zip(out, floors)):
+                k = 3 * (j + 1)
+                bounds[k:k + 3] = [(x[0] - TRUST_M, x[0] + TRUST_M), (x[1] - TRUST_M, x[1] + TRUST_M), (f, box[2][1])]
+            res = linprog(np.zeros(nv), A_ub=np.array(rows), b_ub=np.array(rhs), bounds=bounds, method="highs")
+            out = None if res.status != 0 else [res.x[3 * (j + 1):3 * (j + 1) + 3] for j in range(n)]
     cache[key] = out
     return out
+
+
+def _floor_near(data, xy) -> float:
+    """The highest TIN vertex of the triangles within TRUST_M of ``xy``, plus the clearance [m]."""
+    tin = data.tin
+    corners = tin.vertices_m[tin.triangles]
+    meets = triangles_meeting_square(corners[:, :, :2], np.asarray(xy) - TRUST_M, np.asarray(xy) + TRUST_M)
+    top = corners[meets][:, :, 2].max() if meets.any() else tin.vertices_m[:, 2].max()
+    return float(top) + data.scenario.terrain_clearance_m + 2.0
 
 
 def repair(data: PlannerData, candidate: Candidate, previous_r_con_m=None) -> Candidate | None:
@@ -540,10 +558,48 @@ def repair(data: PlannerData, candidate: Candidate, previous_r_con_m=None) -> Ca
         return None
     routes, links = timing
     plan = plan_trajectories(data, routes, candidate.positions, links)
+    if plan is None and len(data.vehicles) == 2:
+        plan = _relay_where_out_of_range(data, candidate, routes, links)
     if plan is None:
         return None
     lands = [r.landing_step for r in routes]
     return Candidate(plan.positions_m, lands, max(lands), candidate.assignment)
+
+
+def _relay_where_out_of_range(data, candidate, routes, links):
+    """The repair's second try: a direct link (server to base) that no longer fits is replaced by a
+    relay through the other vehicle, at points within the new R_con of both (one LP per run)."""
+    pos = candidate.positions
+    legs = [Legs(data, p) for p in data.vehicles]
+    timed = [[(v_point, v.step) for v_point, v in zip(_visit_points(data, r), r.visits)] + [("land", r.landing_step)]
+             for r in routes]
+    kept, out = [], {}
+    for lk in links:
+        if not data.is_vehicle(lk.b) and _nearest_base_in_range(data, lk.a, pos[lk.a, lk.step], lk.step, 1.0) is None:
+            out.setdefault(lk.a, []).append((lk.step, lk.b))
+        else:
+            kept.append(lk)
+    if not out:
+        return None
+    reference = pos.copy()
+    cache: dict = {}
+    for p, items in out.items():
+        q = 1 - p
+        for block in _runs(sorted(i for i, _ in items)):
+            base = dict(items)[block[0]]
+            points = _relay_points(data, legs[q], timed[q], block, pos[p], base, cache)
+            if points is None:
+                return None
+            for i, point in zip(block, points):
+                reference[q, i] = point
+                kept += [Link(i, p, q), Link(i, q, base)]
+    return plan_trajectories(data, routes, reference, kept)
+
+
+def _visit_points(data, route: TimedRoute) -> list[int]:
+    """The waypoint index of each visit of a timed route (by its cube's centre)."""
+    by_centre = {tuple(np.round(w.position_m, 6)): w.index for w in data.waypoints}
+    return [by_centre[tuple(np.round(v.centre_m, 6))] for v in route.visits]
 
 
 def candidate_from_values(data: PlannerData, values: dict) -> Candidate:

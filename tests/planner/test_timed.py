@@ -125,3 +125,27 @@ def test_repair_moves_a_relay_plan_into_a_tighter_radius(grid, tin):
     moved = repair(tight, plan)
     assert moved is not None and moved.mission_steps == plan.mission_steps
     completed(tight, moved, grid)
+
+
+def test_repair_relays_a_direct_link_that_no_longer_fits(grid, tin):
+    from planner.strategy.timed import candidate_timing, repair
+
+    base = relay_scenario(0.0)
+    sc = scenario(landing_m=base.landing_m, horizon_s=80.0, vehicles=[v.model_dump() for v in base.vehicles],
+                  base_stations=[b.model_dump() for b in base.base_stations],
+                  tasks=[dict(name="A", waypoints_m=[[700.0, 500.0, 200.0]])],  # in range: a direct link
+                  communication=dict(t_delay_s=0.0, r_con_initial_m=750.0))
+    loose = PlannerData(sc, tin)
+    plan = next(bound_guided_plans(loose))
+    _, links = candidate_timing(loose, plan)
+    assert links and all(not loose.is_vehicle(lk.b) for lk in links)
+    r_con = loose.r_con_m.copy()
+    for lk in links:  # the base out of the server's reach, and the other UAV too far away as it is
+        r_con[lk.a, lk.b, lk.step] = r_con[lk.b, lk.a, lk.step] = 450.0
+        r_con[0, 1, lk.step] = r_con[1, 0, lk.step] = 400.0
+    tight = PlannerData(sc, tin, r_con_m=r_con)
+    assert not complete_candidate(build_model(tight), plan, 20.0).has_plan
+    moved = repair(tight, plan)
+    assert moved is not None
+    done, fixed = completed(tight, moved, grid)
+    assert fixed.mission_steps == plan.mission_steps

@@ -1,7 +1,11 @@
 """The paper's Scenarios 0, 1 and 2 on the built-in terrain: the plain formulation and the default
 strategy side by side, in the same run.
 
-    python benchmarks/milp.py [--scenario paper-s1] [--time-limit 120] [--threads 1] [--out DIR]
+    python benchmarks/milp.py [--scenario paper-s1] [--method plain] [--time-limit 120] [--threads 1] [--out DIR]
+
+Methods: plain and strategy (the default pair); no-bound-cut, constructed-start and no-probes are the
+strategy with one lever off (FormulationOptions.mission_bound_cut, StrategyOptions.bound_guided_start,
+StrategyOptions.assignment_probes), to measure it.
 
 Per scenario and method: binaries, continuous variables, constraints, build seconds, seconds to the
 first checked plan, seconds to a 1 % gap, final incumbent, bound, gap, mission time and the checker's
@@ -36,9 +40,13 @@ from terrain import BUILTIN_FRAME, builtin_dem_path  # noqa: E402
 from terrain.atomic import atomic_path  # noqa: E402
 
 SCENARIOS = ("paper-s0", "paper-s1", "paper-s2")
-METHODS = {"plain": StrategyOptions.plain(), "strategy": StrategyOptions()}
+#: plain and strategy run by default; the others switch one lever of the strategy off (--method)
+METHODS = {"plain": StrategyOptions.plain(), "strategy": StrategyOptions(),
+           "no-bound-cut": StrategyOptions(), "constructed-start": StrategyOptions(bound_guided_start=False),
+           "no-probes": StrategyOptions(assignment_probes=False)}
 #: the plain method is the straightforward formulation: no mission-bound cut either
-FORMULATIONS = {"plain": FormulationOptions(mission_bound_cut=False), "strategy": FormulationOptions()}
+FORMULATIONS = {"plain": FormulationOptions(mission_bound_cut=False), "no-bound-cut": FormulationOptions(mission_bound_cut=False)}
+DEFAULT_METHODS = ("plain", "strategy")
 KEYS = ("scenario", "method", "binaries", "continuous", "constraints", "build_s", "first_feasible_s", "gap_1pct_s",
         "incumbent", "bound", "gap", "mission_s", "checker_ok")
 
@@ -53,7 +61,7 @@ def gap_time(trace, target=0.01):
 def run(name, method, time_limit_s, threads, progress, directory):
     scenario = load_scenario(name)
     grid, tin = scenario_terrain(scenario, builtin_dem_path(directory), BUILTIN_FRAME)
-    data = PlannerData(scenario, tin, options=FORMULATIONS[method])
+    data = PlannerData(scenario, tin, options=FORMULATIONS.get(method, FormulationOptions()))
     built = build_model(data)
     size = built.size()
     options = SolveOptions(time_limit_s=time_limit_s, mip_gap=scenario.solver.mip_gap, threads=threads,
@@ -108,7 +116,7 @@ def main() -> None:
     rows, traces = [], []
     with tempfile.TemporaryDirectory() as tmp:
         for name in args.scenario or SCENARIOS:
-            for method in args.method or METHODS:
+            for method in args.method or DEFAULT_METHODS:
                 print(f"{name} / {method}: solving (time limit {args.time_limit:g} s) ...", flush=True)
                 row, trace = run(name, method, args.time_limit, args.threads, not args.quiet, tmp)
                 rows.append(row)

@@ -391,9 +391,9 @@ def _compositions(total: int, parts: int):
 def mutual_relays(data: PlannerData, bound, lands, deadline: float):
     """Two vehicles that relay for each other: every way of spreading each vehicle's slack over its
     legs is tried; where one senses out of range, the other must reach a point between it and a base
-    station at that step between its own visits (least steps (L1)); the first timing whose LP, with
+    station at that step between its own visits (least steps (L1), ``_relay_points``), with every
+    order of each vehicle's tasks; the first timing whose LP, with
     both links (57) at those steps, has a solution is returned (Trajectories) or None."""
-    s = data.scenario
     P = list(data.vehicles)
     legs = [Legs(data, p) for p in P]
     orders = [list(itertools.permutations(bound.assignment[p])) for p in P]

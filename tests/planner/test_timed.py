@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from planner import PlannerData, SolveOptions, build_model, extract_plan, verify_plan
+from planner import PlannerData, build_model, extract_plan, verify_plan
 from planner.directions import unit_directions
 from planner.mission_bound import gauge_distance_m, landing_spread, landing_steps, mission_lower_bound
 from planner.strategy.construct import Candidate

@@ -66,15 +66,23 @@ class Legs:
             self.boxes[w.index] = (c - d, c + d)
         land = np.asarray(s.landing_m, dtype=float)
         self.boxes["land"] = (land - d, land + d)
-        self._cache: dict = {}
+        self._need: dict = {}
+
+    def need(self, a_box, b_box) -> float:
+        """Steps at V_max between the nearest points of two boxes ((lo, hi) each), as a fraction."""
+        key = tuple(np.concatenate([*a_box, *b_box]).round(6))
+        if key not in self._need:
+            (a_lo, a_hi), (b_lo, b_hi) = a_box, b_box
+            self._need[key] = gauge_distance_m(self.xi, b_lo - a_hi, b_hi - a_lo) / self.step_m
+        return self._need[key]
+
+    def box_steps(self, a_box, b_box) -> int:
+        """Least steps (L1) between two boxes."""
+        return int(math.ceil(self.need(a_box, b_box) - _TOL))
 
     def steps(self, a, b, at_least: int = 0) -> int:
-        key = (a, b)
-        if key not in self._cache:
-            (a_lo, a_hi), (b_lo, b_hi) = self.boxes[a], self.boxes[b]
-            dist = gauge_distance_m(self.xi, b_lo - a_hi, b_hi - a_lo)
-            self._cache[key] = int(math.ceil(dist / self.step_m - _TOL))
-        return max(self._cache[key], at_least)
+        """Least steps (L1) between two named points of the itinerary ("start", a waypoint, "land")."""
+        return max(self.box_steps(self.boxes[a], self.boxes[b]), at_least)
 
 
 def _next_visits(seqs, legs: Legs, progress: tuple[int, ...], last):

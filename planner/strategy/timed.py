@@ -25,7 +25,7 @@ import numpy as np
 from scipy.optimize import linprog
 
 from ..data import PlannerData
-from ..mission_bound import Legs, assignment_bounds, best_route, gauge_distance_m, landing_steps
+from ..mission_bound import Legs, assignment_bounds, best_route, landing_steps
 from .construct import Candidate, ferry_deliverable, polytope_range
 from .trajectory import Link, TimedRoute, Visit, plan_trajectories, triangles_meeting_square
 
@@ -44,16 +44,6 @@ def _spread(steps: list[int], need: list[float], extra: int, movable: list[bool]
         k = max(choices, key=lambda j: need[j] / steps[j])
         steps[k] += 1
     return steps
-
-
-def _box_steps(legs: Legs, a_box, b_box) -> tuple[int, float]:
-    """Least steps (L1) between two boxes, and the fractional need."""
-    key = tuple(np.concatenate([*a_box, *b_box]).round(6))
-    cache = legs.__dict__.setdefault("_boxes_cache", {})
-    if key not in cache:
-        cache[key] = gauge_distance_m(legs.xi, b_box[0] - a_box[1], b_box[1] - a_box[0]) / legs.step_m
-    need = cache[key]
-    return int(np.ceil(need - 1e-6)), need
 
 
 def _centre(data, point) -> np.ndarray:
@@ -98,7 +88,7 @@ def timed_route(data: PlannerData, p: int, tasks: tuple[int, ...], land_step: in
     if least > land_step:
         return None
     prev = ["start"] + [point for point, _ in route[:-1]]
-    need = [_box_steps(legs, legs.boxes[a], legs.boxes[b])[1] for a, (b, _) in zip(prev, route)]
+    need = [legs.need(legs.boxes[a], legs.boxes[b]) for a, (b, _) in zip(prev, route)]
     steps = _spread([k for _, k in route], need, land_step - least, [True] * len(route))
     return [(point, int(i)) for (point, _), i in zip(route, np.cumsum(steps))]
 
@@ -121,6 +111,24 @@ def _nearest_base_in_range(data, p, here, step, margin, r_con_m=None):
     return None
 
 
+def _closest_base(data, here) -> int:
+    """The base station nearest to ``here`` (Euclidean)."""
+    return min(data.bases, key=lambda b: np.linalg.norm(here - data.base_position(b)))
+
+
+def split_links(data, p: int, timed, positions_m):
+    """Vehicle p's sensing steps on ``timed``: the direct links (57) to a base in range at
+    ``positions_m`` (N + 1, 3), and the steps with no base in range."""
+    direct, out = [], []
+    for i in sensing_steps(timed, data):
+        b = _nearest_base_in_range(data, p, positions_m[i], i, RANGE_MARGIN_M)
+        if b is None:
+            out.append(i)
+        else:
+            direct.append(Link(i, p, b))
+    return direct, out
+
+
 def _relay_route(data, q, tasks, land_step, blocks):
     """Vehicle q's route for ``tasks`` with fixed-time relay visits ``blocks`` ([(step, point)], step
     order) inserted wherever its timing allows; returns ([(point or ('relay', step), step)], events)
@@ -128,12 +136,8 @@ def _relay_route(data, q, tasks, land_step, blocks):
     legs = Legs(data, q)
     _, route = best_route(data, q, tasks, legs)
     points = [point for point, _ in route]
-    runs = []  # consecutive relay steps are visited one after the other
-    for block in blocks:
-        if runs and runs[-1][-1][0] == block[0] - 1:
-            runs[-1].append(block)
-        else:
-            runs.append([block])
+    at = dict(blocks)  # consecutive relay steps are visited one after the other
+    runs = [[(i, at[i]) for i in run] for run in _runs([i for i, _ in blocks])]
     for gaps in itertools.combinations_with_replacement(range(len(points)), len(runs)):
         seq = []
         k = 0
@@ -151,7 +155,7 @@ def _relay_route(data, q, tasks, land_step, blocks):
             if kind == "relay":
                 step, where = item
                 box = (where, where)
-                least, frac = _box_steps(legs, box_prev, box)
+                least, frac = legs.box_steps(box_prev, box), legs.need(box_prev, box)
                 if t + least > step:
                     ok = False
                     break
@@ -160,8 +164,7 @@ def _relay_route(data, q, tasks, land_step, blocks):
                 t = step
             else:
                 box = legs.boxes[item]
-                least, frac = _box_steps(legs, box_prev, box)
-                least = max(least, 1)
+                least, frac = max(legs.box_steps(box_prev, box), 1), legs.need(box_prev, box)
                 steps.append(least)
                 movable.append(True)
                 t += least
@@ -225,12 +228,10 @@ def _with_links(data, bound, timed, routes, plan, lands):
     windows = []
     direct, out_of_range = [], {}
     for p in data.vehicles:
-        for i in sensing_steps(timed[p], data):
-            b = _nearest_base_in_range(data, p, pos[p, i], i, RANGE_MARGIN_M)
-            if b is None:
-                out_of_range.setdefault(p, []).append(i)
-            else:
-                direct.append(Link(i, p, b))
+        links, out = split_links(data, p, timed[p], pos[p])
+        direct += links
+        if out:
+            out_of_range[p] = out
         steps = sensing_steps(timed[p], data)
         if steps:
             windows.append((p, steps[0], steps[-1]))
@@ -244,10 +245,7 @@ def _with_links(data, bound, timed, routes, plan, lands):
     for q in data.vehicles:
         if q == p:
             continue
-        blocks = []
-        for i in steps:
-            base = min(data.bases, key=lambda b: np.linalg.norm(pos[p, i] - data.base_position(b)))
-            blocks.append((i, (pos[p, i] + data.base_position(base)) / 2))
+        blocks = [(i, (pos[p, i] + data.base_position(_closest_base(data, pos[p, i]))) / 2) for i in steps]
         got = _relay_route(data, q, bound.assignment[q], lands[q], blocks)
         if got is None:
             continue
@@ -257,20 +255,13 @@ def _with_links(data, bound, timed, routes, plan, lands):
                                     for pt, i in timed_q if not isinstance(pt, tuple) and pt != "land"], lands[q])
         reference = pos.copy()
         reference[q] = _reference(data, q, events)
-        links = [lk for lk in direct if lk.a != q]
-        own = [(pt, i) for pt, i in timed_q if not isinstance(pt, tuple)]
-        for i in sensing_steps(own, data):
-            b = _nearest_base_in_range(data, q, reference[q, i], i, RANGE_MARGIN_M)
-            if b is None:
-                break
-            links.append(Link(i, q, b))
-        else:
-            b = None
-        if b is None and sensing_steps(own, data):
-            continue
+        own_links, own_out = split_links(data, q, [(pt, i) for pt, i in timed_q if not isinstance(pt, tuple)],
+                                         reference[q])
+        if own_out:
+            continue  # the relay's own data would need a relay too
+        links = [lk for lk in direct if lk.a != q] + own_links
         for i in steps:
-            base = min(data.bases, key=lambda b: np.linalg.norm(pos[p, i] - data.base_position(b)))
-            links += [Link(i, p, q), Link(i, q, base)]
+            links += [Link(i, p, q), Link(i, q, _closest_base(data, pos[p, i]))]
         relayed = plan_trajectories(data, new_routes, reference, links)
         if relayed is not None:
             return relayed
@@ -434,17 +425,13 @@ def _mutual_relays_in_order(data, legs, orders, lands, deadline):
                 timed.append([(point, int(i)) for (point, _), i in zip(routes0[p], at)])
             reference = np.stack([_reference(data, p, [(i, _centre(data, pt)) for pt, i in timed[p]]) for p in P])
             links, relays, ok = [], {p: [] for p in P}, True
+            outs = {}
             for p in P:
                 q = 1 - p
-                out = []
-                for i in sensing_steps(timed[p], data):
-                    b = _nearest_base_in_range(data, p, reference[p, i], i, RANGE_MARGIN_M)
-                    if b is not None:
-                        links.append(Link(i, p, b))
-                    else:
-                        out.append(i)
-                for block in _runs(out):
-                    base = min(data.bases, key=lambda k: np.linalg.norm(reference[p, block[0]] - data.base_position(k)))
+                direct, outs[p] = split_links(data, p, timed[p], reference[p])
+                links += direct
+                for block in _runs(outs[p]):
+                    base = _closest_base(data, reference[p, block[0]])
                     points = _relay_points(data, legs[q], timed[q], block, reference[p], base, cache)
                     if points is None:
                         ok = False
@@ -456,8 +443,7 @@ def _mutual_relays_in_order(data, legs, orders, lands, deadline):
             if not ok:
                 continue
             busy = {q: {i for i, _ in relays[q]} for q in P}
-            if any(i in busy[p] for p in P for i in sensing_steps(timed[p], data)
-                   if _nearest_base_in_range(data, p, reference[p, i], i, RANGE_MARGIN_M) is None):
+            if any(i in busy[p] for p in P for i in outs[p]):
                 continue  # a vehicle out of range cannot relay
             for q in P:
                 if relays[q]:

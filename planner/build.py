@@ -19,6 +19,7 @@ from .constraints.tasks import add_tasks
 from .constraints.terrain import add_terrain
 from .constraints.vehicle import add_speed_limits, add_vehicle
 from .data import PlannerData
+from .scenario import ScenarioError
 
 #: the groups in build order; (name, function, needs communication)
 GROUPS = (
@@ -53,8 +54,25 @@ def objective_expression(m, data):
     return acceleration_cost(m, data) + data.scenario.gamma_finish * m.tasks__eta
 
 
+def check_horizon(data: PlannerData) -> None:
+    """A horizon shorter than the least mission of the relaxation (planner.mission_bound) is bad
+    input, not a solve: it raises ScenarioError naming horizon_s (only with mission_bound_cut)."""
+    if not data.options.mission_bound_cut:
+        return
+    bound = data.mission_bound
+    if bound.eta_steps > data.n:
+        s = data.scenario
+        names = "; ".join(f"{s.vehicles[p].name}: " + (", ".join(s.tasks[t].name for t in tasks) or "no task")
+                          for p, tasks in enumerate(bound.assignment))
+        raise ScenarioError(f"horizon {s.horizon_s:g} s ({data.n} steps) is too short for the tasks: at V_max the "
+                            f"least mission is {bound.eta_steps} steps ({bound.eta_steps * s.dt_s:g} s), "
+                            f"with {names}", field="horizon_s", value=s.horizon_s)
+
+
 def build_model(data: PlannerData, skip_groups: tuple[str, ...] = ()) -> BuiltModel:
-    """The full model for ``data``; ``skip_groups`` leaves groups out (for diagnosis only)."""
+    """The full model for ``data``; ``skip_groups`` leaves groups out (for diagnosis only). Raises
+    ScenarioError where the horizon cannot hold the tasks (:func:`check_horizon`)."""
+    check_horizon(data)
     t0 = time.perf_counter()
     m = pyo.ConcreteModel(name=data.scenario.name)
     communication = data.scenario.communication is not None

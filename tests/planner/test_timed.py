@@ -149,3 +149,14 @@ def test_repair_relays_a_direct_link_that_no_longer_fits(grid, tin):
     assert moved is not None
     done, fixed = completed(tight, moved, grid)
     assert fixed.mission_steps == plan.mission_steps
+
+
+def test_a_horizon_shorter_than_the_mission_bound_is_bad_input(tin):
+    from planner import FormulationOptions, ScenarioError
+
+    sc = scenario(horizon_s=65.0)  # 13 steps; the task needs 14 (70 s)
+    with pytest.raises(ScenarioError, match=r"horizon 65 s \(13 steps\) is too short.*14 steps \(70 s\)") as err:
+        build_model(PlannerData(sc, tin))
+    assert err.value.field == "horizon_s" and err.value.value == 65.0
+    # without the cut the model is built, and the solver has to find out
+    assert build_model(PlannerData(sc, tin, options=FormulationOptions(mission_bound_cut=False))).model is not None

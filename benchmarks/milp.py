@@ -1,17 +1,22 @@
-"""The paper's Scenarios 0, 1 and 2 on the built-in terrain: the plain formulation and the default
-strategy side by side, in the same run.
+"""MILP solves of any scenario: the plain formulation and the default strategy side by side, in the
+same run. By default the paper's Scenarios 0, 1 and 2 and dtnplan's own example scenarios
+(scenarios/*.toml: three and four UAVs, two base stations, a no-fly zone, a mixed fleet, a 60-step
+horizon, a real DEM), each over its own terrain (its ``[terrain]`` table; the built-in one by default).
 
-    python benchmarks/milp.py [--scenario paper-s1] [--method plain] [--time-limit 120] [--threads 1] [--out DIR]
+    python benchmarks/milp.py [--scenario NAME-OR-FILE ...] [--method plain] [--time-limit 120] [--threads 1] [--out DIR]
 
 Methods: plain and strategy (the default pair); no-bound-cut, constructed-start and no-probes are the
 strategy with one lever off (FormulationOptions.mission_bound_cut, StrategyOptions.bound_guided_start,
 StrategyOptions.assignment_probes), to measure it.
 
 Per scenario and method: binaries, continuous variables, constraints, build seconds, seconds to the
-first checked plan, seconds to a 1 % gap, final incumbent, bound, gap, mission time and the checker's
-verdict; then the ratios strategy / plain. One JSON line per scenario and method follows, with the
-keys scenario, method, binaries, continuous, constraints, build_s, first_feasible_s, gap_1pct_s,
-incumbent, bound, gap, mission_s, checker_ok (null where there is no plan). The incumbent and bound
+first checked plan, seconds to a 1 % gap, final incumbent, bound, gap, mission time, the checker's
+verdict, the seconds from the start of the build to the end of the solve (``total_s``, the time
+limit's promise covers it) and its share of the time limit, and the share each phase of the strategy
+used (build, bound, starts, probes, final); then the ratios strategy / plain. One JSON line per
+scenario and method follows, with the keys scenario, method, binaries, continuous, constraints,
+build_s, first_feasible_s, gap_1pct_s, incumbent, bound, gap, mission_s, checker_ok, total_s,
+limit_share, phases (null where there is no plan). The incumbent and bound
 over time are written to DIR/milp_trace.parquet and DIR/milp_trace.png.
 """
 
@@ -21,6 +26,7 @@ import argparse
 import json
 import sys
 import tempfile
+import time
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
@@ -35,11 +41,11 @@ import pyarrow.parquet as pq  # noqa: E402
 
 from planner import FormulationOptions, PlannerData, SolveOptions, StrategyOptions, build_model, extract_plan, load_scenario, verify_plan  # noqa: E402
 from planner.strategy.solve import solve_with_strategy  # noqa: E402
-from planner.terrain_setup import scenario_terrain  # noqa: E402
-from terrain import BUILTIN_FRAME, builtin_dem_path  # noqa: E402
+from planner.terrain_setup import scenario_dem, scenario_terrain  # noqa: E402
 from terrain.atomic import atomic_path  # noqa: E402
 
-SCENARIOS = ("paper-s0", "paper-s1", "paper-s2")
+SCENARIOS = ("paper-s0", "paper-s1", "paper-s2", "three-uav", "four-uav", "two-bases", "no-fly", "mixed-fleet",
+             "long-horizon", "ridge-valley")
 #: plain and strategy run by default; the others switch one lever of the strategy off (--method)
 METHODS = {"plain": StrategyOptions.plain(), "strategy": StrategyOptions(),
            "no-bound-cut": StrategyOptions(), "constructed-start": StrategyOptions(bound_guided_start=False),
@@ -48,7 +54,7 @@ METHODS = {"plain": StrategyOptions.plain(), "strategy": StrategyOptions(),
 FORMULATIONS = {"plain": FormulationOptions(mission_bound_cut=False), "no-bound-cut": FormulationOptions(mission_bound_cut=False)}
 DEFAULT_METHODS = ("plain", "strategy")
 KEYS = ("scenario", "method", "binaries", "continuous", "constraints", "build_s", "first_feasible_s", "gap_1pct_s",
-        "incumbent", "bound", "gap", "mission_s", "checker_ok")
+        "incumbent", "bound", "gap", "mission_s", "checker_ok", "total_s", "limit_share", "phases")
 
 
 def gap_time(trace, target=0.01):
@@ -60,25 +66,30 @@ def gap_time(trace, target=0.01):
 
 def run(name, method, time_limit_s, threads, progress, directory):
     scenario = load_scenario(name)
-    grid, tin = scenario_terrain(scenario, builtin_dem_path(directory), BUILTIN_FRAME)
+    grid, tin = scenario_terrain(scenario, *scenario_dem(scenario, directory))
     data = PlannerData(scenario, tin, options=FORMULATIONS.get(method, FormulationOptions()))
+    started = time.perf_counter()  # the time limit covers the build too
     built = build_model(data)
     size = built.size()
     options = SolveOptions(time_limit_s=time_limit_s, mip_gap=scenario.solver.mip_gap, threads=threads,
                            seed=scenario.solver.seed, progress=progress)
-    result = solve_with_strategy(data, options, METHODS[method], built=built).solve
+    strategy = solve_with_strategy(data, options, METHODS[method], built=built, started_at=started)
+    total_s = time.perf_counter() - started
+    result = strategy.solve
     checker_ok = mission_s = None
     if result.has_plan:
         plan = extract_plan(built)
         checker_ok = bool(verify_plan(scenario, plan, tin=tin, grid=grid, r_con_m=data.r_con_m).empty)
         mission_s = plan.mission_s
-    row = {"scenario": name, "method": method, **size, "build_s": round(built.build_s, 3),
+    phases = {"build": built.build_s, **strategy.phases}
+    row = {"scenario": scenario.name, "method": method, **size, "build_s": round(built.build_s, 3),
            "first_feasible_s": result.first_plan_s, "gap_1pct_s": gap_time(result.trace) if result.has_plan else None,
            "incumbent": result.objective, "bound": result.bound, "gap": result.gap, "mission_s": mission_s,
-           "checker_ok": checker_ok}
+           "checker_ok": checker_ok, "total_s": round(total_s, 2), "limit_share": round(total_s / time_limit_s, 3),
+           "phases": {k: round(v / time_limit_s, 3) for k, v in phases.items()}}
     if result.status == "optimal" and row["gap_1pct_s"] is None:
         row["gap_1pct_s"] = result.solve_s
-    trace = pd.DataFrame(result.trace, columns=["t_s", "incumbent", "bound"]).assign(scenario=name, method=method)
+    trace = pd.DataFrame(result.trace, columns=["t_s", "incumbent", "bound"]).assign(scenario=scenario.name, method=method)
     return row, trace
 
 
@@ -106,7 +117,7 @@ def write_trace(traces: pd.DataFrame, out: Path) -> None:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--scenario", choices=SCENARIOS, action="append", help="run only this scenario (repeatable)")
+    parser.add_argument("--scenario", action="append", help="a scenario name or file (repeatable; default: all of SCENARIOS)")
     parser.add_argument("--method", choices=tuple(METHODS), action="append", help="run only this method")
     parser.add_argument("--time-limit", type=float, default=120.0, help="seconds per solve (default 120)")
     parser.add_argument("--threads", type=int, default=1)
@@ -123,13 +134,15 @@ def main() -> None:
                 traces.append(trace)
     write_trace(pd.concat(traces, ignore_index=True), args.out)
     f = lambda v, spec: "-" if v is None else format(v, spec)  # noqa: E731
-    print(f"\n{'scenario':9} {'method':8} {'bin':>5} {'cont':>5} {'cons':>6} {'build':>6} {'1st plan':>8} {'1% gap':>7} "
-          f"{'incumbent':>9} {'bound':>8} {'gap %':>6} {'mission':>7} {'checker':>7}")
+    print(f"\n{'scenario':13} {'method':8} {'bin':>6} {'cont':>6} {'cons':>6} {'build':>6} {'1st plan':>8} {'1% gap':>7} "
+          f"{'incumbent':>9} {'bound':>8} {'gap %':>6} {'mission':>7} {'checker':>7} {'total':>6} {'limit':>6}  phases")
     for r in rows:
-        print(f"{r['scenario']:9} {r['method']:8} {r['binaries']:5d} {r['continuous']:5d} {r['constraints']:6d} "
+        phases = " ".join(f"{k} {100 * v:.0f}%" for k, v in r["phases"].items())
+        print(f"{r['scenario']:13} {r['method']:8} {r['binaries']:6d} {r['continuous']:6d} {r['constraints']:6d} "
               f"{r['build_s']:6.2f} {f(r['first_feasible_s'], '8.1f')} {f(r['gap_1pct_s'], '7.1f')} "
               f"{f(r['incumbent'], '9.1f')} {f(r['bound'], '8.1f')} {f(None if r['gap'] is None else 100 * r['gap'], '6.1f')} "
-              f"{f(r['mission_s'], '7.0f')} {'-' if r['checker_ok'] is None else ('ok' if r['checker_ok'] else 'FAIL'):>7}")
+              f"{f(r['mission_s'], '7.0f')} {'-' if r['checker_ok'] is None else ('ok' if r['checker_ok'] else 'FAIL'):>7} "
+              f"{r['total_s']:6.1f} {100 * r['limit_share']:5.0f}%  {phases}")
     by = {(r["scenario"], r["method"]): r for r in rows}
     for name in dict.fromkeys(r["scenario"] for r in rows):
         a, b = by.get((name, "plain")), by.get((name, "strategy"))

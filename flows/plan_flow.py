@@ -28,6 +28,7 @@ import terrain as terrain_lib
 from planner import load_scenario
 from planner.exports.contacts import node_numbers
 from planner.reports import trajectory_with_ground, write_table
+from planner.terrain_setup import scenario_dem
 from tasks.caching import code_version
 from tasks.settings import artifacts_root
 from tasks.stages import (analyse_plan_links, build_milp, build_tin_stage, ingest_dem, load_plan, save_array,
@@ -75,8 +76,8 @@ def plan_flow(scenario: str = "paper-s2", terrain: str | None = None, origin: li
     run_dir.mkdir(parents=True, exist_ok=True)
     scenario_json = sc.model_dump_json()
     write_json(run_dir / "scenario.json", json.loads(scenario_json))
-    dem_path = Path(terrain) if terrain else terrain_lib.builtin_dem_path(artifacts_root() / "builtin")
-    frame = (terrain_lib.EnuFrame(*origin) if origin else terrain_lib.BUILTIN_FRAME).as_dict()
+    dem_path, enu = scenario_dem(sc, artifacts_root() / "builtin", terrain, origin)
+    frame = enu.as_dict()
     dem = store_file(dem_path, "dem")
     solver = {"time_limit_s": time_limit_s or sc.solver.time_limit_s, "mip_gap": sc.solver.mip_gap,
               "threads": sc.solver.threads, "seed": sc.solver.seed, "progress": True}

@@ -8,6 +8,7 @@ A plain library: it knows nothing of Prefect.
 
 from __future__ import annotations
 
+import time
 from dataclasses import dataclass
 
 import pandas as pd
@@ -49,6 +50,7 @@ def plan_once(scenario: Scenario, tin, *, r_con_m=None, grid=None, solve_options
     ``StrategyOptions.plain()`` solves cold. A given MIP ``start`` (e.g. the previous iteration's plan)
     takes the place of the constructed one.
     """
+    started = time.perf_counter()  # the time limit covers the build too
     data = PlannerData(scenario, tin, r_con_m=r_con_m, options=formulation or FormulationOptions())
     built = build_model(data)
     options = solve_options or SolveOptions(time_limit_s=scenario.solver.time_limit_s, mip_gap=scenario.solver.mip_gap,
@@ -57,7 +59,7 @@ def plan_once(scenario: Scenario, tin, *, r_con_m=None, grid=None, solve_options
     if start is not None or strategy == StrategyOptions.plain():
         result = solve_model(built.model, options, start=start)
     else:
-        result = solve_with_strategy(data, options, strategy, built=built).solve
+        result = solve_with_strategy(data, options, strategy, built=built, started_at=started).solve
     if not result.has_plan:
         return PlanResult(result, None, None, built)
     plan = extract_plan(built)

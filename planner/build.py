@@ -19,6 +19,7 @@ from .constraints.tasks import add_tasks
 from .constraints.terrain import add_terrain
 from .constraints.vehicle import add_speed_limits, add_vehicle
 from .data import PlannerData
+from .mission_bound import mission_lower_bound
 from .scenario import ScenarioError
 
 #: the groups in build order; (name, function, needs communication)
@@ -59,7 +60,7 @@ def check_horizon(data: PlannerData) -> None:
     input, not a solve: it raises ScenarioError naming horizon_s (only with mission_bound_cut)."""
     if not data.options.mission_bound_cut:
         return
-    bound = data.mission_bound
+    bound = mission_lower_bound(data)
     if bound.eta_steps > data.n:
         s = data.scenario
         names = "; ".join(f"{s.vehicles[p].name}: " + (", ".join(s.tasks[t].name for t in tasks) or "no task")

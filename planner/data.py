@@ -57,6 +57,9 @@ class PlannerData:
     tin: Tin
     r_con_m: np.ndarray | None = None  # (nodes, nodes, N + 1) [m]
     options: FormulationOptions = field(default_factory=FormulationOptions)
+    #: results other modules derive from these data once (the mission bound's ranking, leg lengths);
+    #: kept here so that this module imports none of them
+    derived: dict = field(default_factory=dict, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         s = self.scenario
@@ -103,13 +106,6 @@ class PlannerData:
 
     def task_waypoints(self, t: int) -> list[Waypoint]:
         return [w for w in self.waypoints if w.task == t]
-
-    @cached_property
-    def mission_bound(self):
-        """The least mission of the relaxation in planner.mission_bound (a MissionBound)."""
-        from .mission_bound import mission_lower_bound
-
-        return mission_lower_bound(self)
 
     @cached_property
     def speed_directions(self) -> np.ndarray:

@@ -135,6 +135,32 @@ class Radio(_Strict):
     profile_spacing_m: float = 10.0
 
 
+class TerrainSource(_Strict):
+    """The DEM a scenario is planned over and the geodetic origin of its ENU frame.
+
+    ``dem`` is "builtin" (the seeded synthetic terrain), "sample:jacksboro" (the real DEM matplotlib
+    ships, terrain.samples) or a DEM file (a path relative to the scenario file, or absolute). The
+    origin defaults to the built-in one for "builtin" and to the sample's for "sample:jacksboro"; a
+    file needs it. ``dtnplan --terrain/--origin`` override both.
+    """
+
+    dem: str = "builtin"
+    origin_lat_deg: float | None = Field(None, ge=-90, le=90)
+    origin_lon_deg: float | None = Field(None, ge=-180, le=180)
+    origin_h_m: float = 0.0
+
+    @model_validator(mode="after")
+    def _origin(self):
+        if (self.origin_lat_deg is None) != (self.origin_lon_deg is None):
+            raise ValueError("give both origin_lat_deg and origin_lon_deg, or neither")
+        special = self.dem == "builtin" or self.dem.startswith("sample:")
+        if not special and self.origin_lat_deg is None:
+            raise ValueError(f"the DEM file {self.dem!r} needs origin_lat_deg and origin_lon_deg")
+        if self.dem.startswith("sample:") and self.dem != "sample:jacksboro":
+            raise ValueError(f"unknown sample DEM {self.dem!r}; known: sample:jacksboro")
+        return self
+
+
 class TinOptions(_Strict):
     max_triangles: int = Field(32, ge=2)
     max_error_m: float = Field(1.0, gt=0)
@@ -172,6 +198,7 @@ class Scenario(_Strict):
     radio: Radio = Radio()
     tin: TinOptions = TinOptions()
     solver: SolverOptions = SolverOptions()
+    terrain: TerrainSource = TerrainSource()
     no_fly_zones: list[NoFlyZone] = Field(default_factory=list)
 
     # derived, in steps
@@ -293,4 +320,7 @@ def load_scenario(name_or_path: str | Path) -> Scenario:
         raise ScenarioError(f"cannot be read ({exc})", path=path) from None
     if not isinstance(data, dict):
         raise ScenarioError("must hold a mapping of fields", path=path)
+    dem = data.get("terrain", {}).get("dem") if isinstance(data.get("terrain"), dict) else None
+    if isinstance(dem, str) and dem != "builtin" and not dem.startswith("sample:") and not Path(dem).is_absolute():
+        data["terrain"]["dem"] = str((path.parent / dem).resolve())  # relative to the scenario file
     return parse_scenario(data, path)

@@ -39,6 +39,8 @@ class SolveOptions:
     seed: int = 0
     progress: bool = True
     progress_every_s: float = 5.0
+    progress_label: str = "solve"     # the first word of each progress line
+    clock_offset_s: float = 0.0       # added to the seconds shown (the time since a strategy began)
     highs_options: dict = field(default_factory=dict)
 
 
@@ -111,7 +113,8 @@ class _Progress:
             gap = relative_gap(self.incumbent, self.bound)
             inc = "none" if self.incumbent is None else f"{self.incumbent:.2f}"
             bnd = "-inf" if self.bound is None else f"{self.bound:.2f}"
-            print(f"  solve {now:7.1f} s  incumbent {inc:>10}  bound {bnd:>10}  gap "
+            print(f"  {now + self.options.clock_offset_s:7.1f} s  {self.options.progress_label}: incumbent {inc:>10}  "
+                  f"bound {bnd:>10}  gap "
                   f"{'-' if gap is None else f'{100 * gap:.2f} %'}", file=self.out, flush=True)
 
 
@@ -154,7 +157,8 @@ def solve_model(model, options: SolveOptions = SolveOptions(), start: dict | str
     # capture the progress lines into its logger)
     highs = opt._solver_model
     highs.setOptionValue("output_flag", False)
-    highs.setOptionValue("time_limit", float(options.time_limit_s))
+    # the time limit covers the translation of the model too (seconds for a large one)
+    highs.setOptionValue("time_limit", max(float(options.time_limit_s) - (time.perf_counter() - t0), 0.1))
     highs.setOptionValue("mip_rel_gap", float(options.mip_gap))
     for key, value in opt.highs_options.items():
         highs.setOptionValue(key, value)

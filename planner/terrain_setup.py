@@ -4,7 +4,8 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from terrain import Box, EnuFrame, TerrainGrid, Tin, build_tin, load_terrain
+from terrain import BUILTIN_FRAME, Box, EnuFrame, TerrainGrid, Tin, build_tin, builtin_dem_path, load_terrain
+from terrain.samples import JACKSBORO_FRAME, jacksboro_dem_path
 
 from .scenario import Scenario
 
@@ -15,3 +16,25 @@ def scenario_terrain(scenario: Scenario, dem_path: str | Path, frame: EnuFrame, 
     grid = load_terrain(dem_path, frame, Box(lim.x_min_m, lim.x_max_m, lim.y_min_m, lim.y_max_m),
                         scenario.tin.cell_m, **ingest)
     return grid, build_tin(grid, scenario.tin.max_error_m, scenario.tin.max_triangles)
+
+
+def scenario_dem(scenario: Scenario, directory: str | Path, dem: str | Path | None = None,
+                 origin: tuple[float, float, float] | None = None) -> tuple[Path, EnuFrame]:
+    """The DEM file and ENU frame a scenario is planned over: ``dem`` and ``origin`` where given (a
+    user's command line), else the scenario's ``terrain`` table. The built-in and sample DEMs are
+    written into ``directory`` when missing."""
+    source = scenario.terrain
+    frame = EnuFrame(*origin) if origin else None
+    if dem is not None:
+        return Path(dem), frame or _origin(source) or BUILTIN_FRAME
+    if source.dem == "builtin":
+        return builtin_dem_path(directory), frame or _origin(source) or BUILTIN_FRAME
+    if source.dem == "sample:jacksboro":
+        return jacksboro_dem_path(directory), frame or _origin(source) or JACKSBORO_FRAME
+    return Path(source.dem), frame or _origin(source)
+
+
+def _origin(source) -> EnuFrame | None:
+    if source.origin_lat_deg is None:
+        return None
+    return EnuFrame(source.origin_lat_deg, source.origin_lon_deg, source.origin_h_m)

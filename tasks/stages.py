@@ -9,7 +9,9 @@ from __future__ import annotations
 
 import io
 import json
+import time
 import zipfile
+from dataclasses import replace
 
 import numpy as np
 import pandas as pd
@@ -104,15 +106,16 @@ def solve_milp(scenario_json: str, tin: ArtifactRef, grid: ArtifactRef, r_con: A
     plan and pass it through the checker."""
     scenario = scenario_of(scenario_json)
     tin_obj = load_tin(tin.path)
+    started = time.perf_counter()  # the time limit covers every phase from here
     data = PlannerData(scenario, tin_obj, r_con_m=None if r_con is None else load_array(r_con))
     built = build_model(data)
     options = SolveOptions(**solver)
     result = None
     if start is not None:
-        result = warm_solve(data, built, json.loads(open(start.path).read()), options)
+        result = warm_solve(data, built, json.loads(open(start.path).read()), options, started)
     if result is None:  # no previous plan, or it could not be repaired: start afresh
         built = build_model(data)
-        result = solve_with_strategy(data, options, built=built).solve
+        result = solve_with_strategy(data, options, built=built, started_at=started).solve
     out = {"summary": result.summary(), "trace": result.trace, "size": built.size()}
     if not result.has_plan:
         return {**out, "plan": None, "solution": None, "violations": None}
@@ -124,25 +127,29 @@ def solve_milp(scenario_json: str, tin: ArtifactRef, grid: ArtifactRef, r_con: A
             "n_violations": int(len(violations)), "mission_s": plan.mission_s}
 
 
-def warm_solve(data, built, values: dict, options: SolveOptions):
+def warm_solve(data, built, values: dict, options: SolveOptions, started_at: float):
     """Solve from the previous iteration's plan, repaired for the tighter R_con: its positions are
     kept and HiGHS re-completes the binaries and flows; where that fails, the trajectory LP moves the
     positions until the links the plan used fit the new R_con, keeping its timing
-    (planner.strategy.timed.repair). Returns None when neither gives a plan."""
+    (planner.strategy.repair). Each completion gets at most a quarter of the time limit (counted from
+    ``started_at``), the final solve what is left. Returns None when neither gives a plan."""
+    from planner.strategy.budget import Budget
+    from planner.strategy.candidate import candidate_from_values
+    from planner.strategy.repair import repair
     from planner.strategy.solve import complete_candidate
-    from planner.strategy.timed import candidate_from_values, repair
 
+    budget = Budget(options.time_limit_s, started_at)
     previous = candidate_from_values(data, values)
-    limit = min(15.0, options.time_limit_s / 2)
-    repaired = complete_candidate(built, previous, limit)
+    limit = min(15.0, options.time_limit_s / 4)
+    repaired = complete_candidate(built, previous, budget.allow(limit))
     if not repaired.has_plan:
         moved = repair(data, previous)
         if moved is None:
             return None
-        repaired = complete_candidate(built, moved, limit)
+        repaired = complete_candidate(built, moved, budget.allow(limit))
         if not repaired.has_plan:
             return None
-    result = solve_model(built.model, options, start="model")
+    result = solve_model(built.model, replace(options, time_limit_s=max(budget.left(), 0.5)), start="model")
     return result if result.has_plan else None
 
 

@@ -9,9 +9,8 @@ from pathlib import Path
 import pyarrow as pa
 import pyarrow.parquet as pq
 
-import terrain
 from planner import SolveOptions, StrategyOptions, load_scenario, plan_once, write_mps
-from planner.terrain_setup import scenario_terrain
+from planner.terrain_setup import scenario_dem, scenario_terrain
 from terrain.atomic import atomic_path
 
 from tasks.settings import artifacts_root
@@ -35,8 +34,7 @@ def add_parser(sub) -> None:
 
 def run(args: argparse.Namespace) -> int:
     scenario = load_scenario(args.scenario)
-    frame = terrain.EnuFrame(*args.origin) if args.origin else terrain.BUILTIN_FRAME
-    dem = Path(args.terrain) if args.terrain else terrain.builtin_dem_path(artifacts_root() / "builtin")
+    dem, frame = scenario_dem(scenario, artifacts_root() / "builtin", args.terrain, args.origin)
     grid, tin = scenario_terrain(scenario, dem, frame)
     options = SolveOptions(time_limit_s=args.time_limit or scenario.solver.time_limit_s,
                            mip_gap=scenario.solver.mip_gap, threads=args.threads or scenario.solver.threads,

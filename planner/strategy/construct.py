@@ -1,7 +1,8 @@
-"""A constructed, communication-aware plan to start the MILP from.
+"""A constructed, communication-aware plan to start the MILP from, by simulating the flight.
 
-Task assignments and orders are enumerated; for each, the vehicles' itineraries are simulated step by
-step: straight legs at 0.95 V_max, lifted over the TIN with a bounded climb gradient, every waypoint
+Assignments come least mission first from planner.strategy.routing, each with its least route's task
+order and then the other orders of each vehicle's tasks (at most ORDERS_PER_ASSIGNMENT in all); for
+each, the vehicles' itineraries are simulated step by step: straight legs at 0.95 V_max, lifted over the TIN with a bounded climb gradient, every waypoint
 reached exactly at a step, slow legs or zig-zag loiters (at least V_min) where a vehicle must wait.
 A task out of the base station's range (R_con) is served while another vehicle loiters at a relay
 point within range of both; the data then flow through it within the step (valid for any t_delay).
@@ -15,30 +16,24 @@ from __future__ import annotations
 
 import itertools
 import math
-from dataclasses import dataclass
 
 import numpy as np
 
 from ..data import PlannerData
+from .budget import Budget
+from .candidate import Candidate
+from .geometry import box_bounds, polytope_range
+from .margins import SIMULATION_RANGE_MARGIN_M
+from .relays import ferry_deliverable, relay_deliverable
+from .routing import ranked_assignments
+from .timing import vehicle_route
 
 SPEED_FRACTION = 0.99     # of the speed polytope (2) on transit legs
 TERRAIN_MARGIN_M = 5.0    # above TIN + d_TIN
 CLIMB_GRADIENT = 0.6      # largest |dz / dxy| of the lifted legs
-RANGE_MARGIN_M = 40.0     # inside R_con for relay geometry
 LOITER_HALF_M = 20.0      # zig-zag half-width: 40 m a step = 8 m/s at dt = 5 s
-
-
-@dataclass
-class Candidate:
-    positions: np.ndarray  # (vehicles, N + 1, 3) [m]
-    landing_steps: list[int]
-    mission_steps: int
-    assignment: tuple[tuple[int, ...], ...]
-
-
-def polytope_range(chi: np.ndarray, directions: np.ndarray) -> np.ndarray:
-    """max_kl |chi . xi_kl|: the R_con a link needs under (57)."""
-    return np.max(np.abs(np.atleast_2d(chi) @ directions.T), axis=1)
+#: task orders simulated per assignment at most (the least route's first)
+ORDERS_PER_ASSIGNMENT = 24
 
 
 class _Mover:
@@ -52,9 +47,7 @@ class _Mover:
         self.u = SPEED_FRACTION * data.v_max(p)
         self.v_slow = max(1.15 * data.v_min(p) / s.alpha_vel, 0.5)
         self.track = [np.array(s.vehicles[p].initial_position_m, dtype=float)]
-        lim = s.limits
-        self.lo = np.array([lim.x_min_m, lim.y_min_m, lim.z_min_m])
-        self.hi = np.array([lim.x_max_m, lim.y_max_m, lim.z_max_m])
+        self.lo, self.hi = box_bounds(data)
 
     @property
     def step(self) -> int:
@@ -179,13 +172,9 @@ def _service_targets(data, t):
     return out
 
 
-def _nearest_base(data, points) -> int:
-    best = None
-    for b in data.bases:
-        d = float(np.max(polytope_range(points - data.base_position(b), data.con_directions)))
-        if best is None or d < best[0]:
-            best = (d, b)
-    return best[1]
+def _task_base(data, points) -> int:
+    """The base station that the whole service ``points`` of a task needs the least R_con for."""
+    return min(data.bases, key=lambda b: float(np.max(polytope_range(points - data.base_position(b), data.con_directions))))
 
 
 def relay_point(data, t, mover: _Mover, then=None):
@@ -193,8 +182,8 @@ def relay_point(data, t, mover: _Mover, then=None):
     the one nearest to the relaying vehicle's way (from where it is to ``then``, its next goal)."""
     pts = _service_points(data, t)
     path = np.concatenate([pts, (pts[:-1] + pts[1:]) / 2]) if len(pts) > 1 else pts
-    base = data.base_position(_nearest_base(data, pts))
-    r = data.scenario.communication.r_con_initial_m - RANGE_MARGIN_M
+    base = data.base_position(_task_base(data, pts))
+    r = data.scenario.communication.r_con_initial_m - SIMULATION_RANGE_MARGIN_M
     lim = data.scenario.limits
     xs = np.arange(lim.x_min_m + 50, lim.x_max_m - 49, 50.0)
     ys = np.arange(lim.y_min_m + 50, lim.y_max_m - 49, 50.0)
@@ -216,8 +205,8 @@ def relay_point(data, t, mover: _Mover, then=None):
 
 def needs_relay(data, t) -> bool:
     pts = _service_points(data, t)
-    base = data.base_position(_nearest_base(data, pts))
-    r = data.scenario.communication.r_con_initial_m - RANGE_MARGIN_M
+    base = data.base_position(_task_base(data, pts))
+    r = data.scenario.communication.r_con_initial_m - SIMULATION_RANGE_MARGIN_M
     return bool(np.max(polytope_range(pts - base, data.con_directions)) > r)
 
 
@@ -289,68 +278,9 @@ def _simulate(data: PlannerData, orders: tuple[tuple[int, ...], ...], relay_mode
     return pos, steps, windows
 
 
-def relay_deliverable(data: PlannerData, pos: np.ndarray, windows, margin_m: float = 1.0) -> bool:
-    """Whether at every sensing step the serving vehicle reaches a base directly, or through one
-    other vehicle in range of both (eq. (57) with the initial R_con)."""
-    r = data.scenario.communication.r_con_initial_m - margin_m
-    xi = data.con_directions
-    bases = [data.base_position(b) for b in data.bases]
-    for p, first, last in windows:
-        for i in range(first, last + 1):
-            here = pos[p, i]
-            if any(polytope_range(here - b, xi)[0] <= r for b in bases):
-                continue
-            if not any(polytope_range(here - pos[q, i], xi)[0] <= r
-                       and any(polytope_range(pos[q, i] - b, xi)[0] <= r for b in bases)
-                       for q in data.vehicles if q != p):
-                return False
-    return True
-
-
-def ferry_deliverable(data: PlannerData, pos: np.ndarray, windows) -> bool:
-    """Whether every message can reach a base station directly within t_delay (52), sending at most
-    min(C_max, C_max_out) while in range, earliest deadline first (the data are stored meanwhile)."""
-    s = data.scenario
-    comm = s.communication
-    delay = s.t_delay_steps
-    r = comm.r_con_initial_m - RANGE_MARGIN_M
-    per_step = min(comm.c_max_mbps, comm.c_max_out_mbps) * s.dt_s
-    size = comm.sensing_rate_mbps * s.dt_s
-    for p in data.vehicles:
-        sensing = sorted(i for q, a, b in windows if q == p for i in range(a, b + 1))
-        if not sensing:
-            continue
-        in_range = np.zeros(data.n + 1, dtype=bool)
-        for b in data.bases:
-            in_range |= polytope_range(pos[p] - data.base_position(b), data.con_directions) <= r
-        queue = []  # [deadline, remaining Mbit]
-        held = 0.0
-        for i in range(1, data.n + 1):
-            if i in sensing:
-                queue.append([i + delay, size])
-                held += size
-            if held > s.vehicles[p].buffer_mbit + size:
-                return False
-            if in_range[i]:
-                budget = per_step
-                for item in sorted(queue):
-                    sent = min(budget, item[1])
-                    item[1] -= sent
-                    budget -= sent
-                    held -= sent
-                queue = [q for q in queue if q[1] > 1e-9]
-            if any(dl <= i and amount > 1e-9 for dl, amount in queue):
-                return False
-        if queue:
-            return False
-    return True
-
-
 def _feasible(data: PlannerData, pos: np.ndarray, landing_steps: list[int]) -> bool:
     s = data.scenario
-    lim = s.limits
-    lo = np.array([lim.x_min_m, lim.y_min_m, lim.z_min_m])
-    hi = np.array([lim.x_max_m, lim.y_max_m, lim.z_max_m])
+    lo, hi = box_bounds(data)
     if (pos < lo - 1e-6).any() or (pos > hi + 1e-6).any():
         return False
     for p in data.vehicles:
@@ -373,17 +303,39 @@ def _feasible(data: PlannerData, pos: np.ndarray, landing_steps: list[int]) -> b
     return True
 
 
-def constructed_plans(data: PlannerData, limit: int = 6) -> list[Candidate]:
-    """Feasible constructed plans (positions), shortest mission first, at most ``limit``."""
-    n_tasks = len(data.scenario.tasks)
-    P = list(data.vehicles)
+def _orders(data: PlannerData, assignment) -> list[tuple[tuple[int, ...], ...]]:
+    """Task orders to simulate for ``assignment``: the least routes' orders first, then the other
+    permutations of each vehicle's tasks, at most ORDERS_PER_ASSIGNMENT."""
+    first = []
+    for p, tasks in enumerate(assignment):
+        _, route = vehicle_route(data, p, tasks)
+        seen = dict.fromkeys(data.waypoints[pt].task for pt, _ in route if pt != "land")
+        first.append(tuple(seen))
+    out = [tuple(first)]
+    for orders in itertools.product(*[itertools.permutations(tasks) for tasks in assignment]):
+        if len(out) >= ORDERS_PER_ASSIGNMENT:
+            break
+        if orders != out[0]:
+            out.append(orders)
+    return out
+
+
+def constructed_plans(data: PlannerData, limit: int = 6, budget: Budget | None = None) -> list[Candidate]:
+    """Feasible constructed plans (positions), shortest mission first, at most ``limit``: assignments
+    least mission first (planner.strategy.routing), each with its orders (:func:`_orders`), until
+    ``limit`` plans are found or ``budget`` (20 s by default) is spent."""
+    budget = budget or Budget(20.0)
     comm = data.scenario.communication is not None
     # relays always work; with t_delay > 0 a plan without relays may ferry the data instead
     modes = (True, False) if comm and data.scenario.t_delay_steps > 0 else (True,)
     found = []
-    for assign in itertools.product(P, repeat=n_tasks):
-        per = [[t for t in range(n_tasks) if assign[t] == p] for p in P]
-        for orders in itertools.product(*[list(itertools.permutations(ts)) for ts in per]):
+    for bound in ranked_assignments(data, budget):
+        if len(found) >= limit or budget.expired():
+            break
+        for orders in _orders(data, bound.assignment):
+            if budget.expired():
+                break
+            budget.tick(f"simulating assignment {bound.assignment}")
             for relay_mode in modes:
                 out = _simulate(data, orders, relay_mode)
                 if out is None:
@@ -392,12 +344,7 @@ def constructed_plans(data: PlannerData, limit: int = 6) -> list[Candidate]:
                 if comm and not (relay_deliverable(data, pos, windows) if relay_mode
                                  else ferry_deliverable(data, pos, windows)):
                     continue
-                found.append((max(steps), sum(steps), orders, pos, steps))
-    found.sort(key=lambda c: (c[0], c[1]))
-    result = []
-    for mission, _, orders, pos, steps in found:
-        if _feasible(data, pos, steps):
-            result.append(Candidate(pos, steps, mission, orders))
-            if len(result) >= limit:
-                break
-    return result
+                if _feasible(data, pos, steps):
+                    found.append((max(steps), sum(steps), len(found), Candidate(pos, steps, max(steps), orders)))
+    found.sort(key=lambda c: c[:3])
+    return [c[-1] for c in found[:limit]]

@@ -70,14 +70,17 @@ def probe_assignment(built, assignment, land_by: int, time_limit_s: float):
     return "plan" if result.has_plan else "unknown"
 
 
-def probe_missions(built, below: int, time_limit_s: float, probe_time_limit_s: float, progress: bool = False):
+def probe_missions(built, below: int, time_limit_s: float, probe_time_limit_s: float, say=None):
     """Raise the model's lower bound on eta from the mission bound towards ``below`` (an incumbent's
-    eta) by assignment probes, within ``time_limit_s``. Returns the outcomes, one per E tried."""
+    eta) by assignment probes, within ``time_limit_s``. Returns the outcomes, one per E tried;
+    ``say`` (a callable taking a line) reports each."""
     t0 = time.perf_counter()
     m, data = built.model, built.data
     bounds = assignment_bounds(data)
     outcomes = []
-    E = max(int(m.tasks__eta.lb), bounds[0].eta_steps)
+    if not bounds.exhaustive:
+        return outcomes  # the assignments are too many to prove anything one at a time
+    E = max(int(m.tasks__eta.lb), bounds.least_eta_steps)
     while E < below:
         tried, result = 0, "infeasible"
         tE = time.perf_counter()
@@ -93,9 +96,8 @@ def probe_missions(built, below: int, time_limit_s: float, probe_time_limit_s: f
             if result != "infeasible":
                 break
         outcomes.append(ProbeOutcome(E, result, tried, time.perf_counter() - tE))
-        if progress:
-            print(f"  probes: land by step {E}: {result} ({tried} assignments, "
-                  f"{time.perf_counter() - tE:.1f} s)", flush=True)
+        if say is not None:
+            say(f"probes: land by step {E}: {result} ({tried} assignments, {time.perf_counter() - tE:.1f} s)")
         if result != "infeasible":
             break
         m.tasks__eta.setlb(E + 1)  # valid: no plan lands by E

@@ -1,5 +1,5 @@
 """The default solve strategy: a constructed, communication-aware start completed by HiGHS with the
-positions fixed, then the full model warm-started from it.
+positions fixed, then the full model warm-started from it, every phase inside one time budget.
 
 Each lever is a named option of :class:`StrategyOptions` and can be switched off to measure it;
 ``StrategyOptions.plain()`` is the straightforward cold solve.
@@ -7,31 +7,37 @@ Each lever is a named option of :class:`StrategyOptions` and can be switched off
 
 from __future__ import annotations
 
-import itertools
 import time
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 
 from ..build import build_model
 from ..data import PlannerData
-from ..solve import FEASIBLE, SolveOptions, SolveResult, solve_model
+from ..mission_bound import assignment_bounds
+from ..solve import FEASIBLE, NO_PLAN, OPTIMAL, SolveOptions, SolveResult, relative_gap, solve_model
+from .budget import Budget
+from .candidate import Candidate
+from .compress import compress
 from .construct import constructed_plans
+from .bound_guided import bound_guided_plans
 from .probes import probe_missions
-from .timed import bound_guided_plans, compress
 
 
 @dataclass(frozen=True)
 class StrategyOptions:
-    """bound_guided_start : plans built on the mission bound's routes (planner.strategy.timed): each
-        route timed with its least steps per leg, positions and acceleration cost from the trajectory
-        LP, relays inserted where the data need them; tried first, least mission first
+    """bound_guided_start : plans built on the mission bound's routes (planner.strategy.bound_guided):
+        each route timed with its least steps per leg, positions and acceleration cost from the
+        trajectory LP, the data's way home from planner.strategy.relays; tried first, least mission first
     bound_guided_time_s : time for building those plans
-    constructed_start : build candidate plans (planner.strategy.construct), fix their positions and
-        let HiGHS complete the binaries and flows; the first that completes is the MIP start
+    constructed_start : simulated plans (planner.strategy.construct), their positions fixed and HiGHS
+        completing the binaries and flows; the first that completes is the MIP start
+    constructed_time_s : time for simulating them
     compress_constructed : shorten a constructed plan step by step with the trajectory LP
-        (planner.strategy.timed.compress) before it is completed
+        (planner.strategy.compress) before it is completed
     compress_time_s : time for shortening each constructed plan
     candidates : how many plans of each kind to try, best first
     completion_time_limit_s : time for each completion solve
+    final_share : the share of the time limit kept for the final solve of the full model: the
+        starts, completions and probes stop when only that is left
     assignment_probes : after the start, prove "no plan lands by step E" for E from the mission bound
         up, one task assignment at a time (planner.strategy.probes); each proof raises the model's
         bound on eta, a probe that finds a plan gives a shorter mission
@@ -55,10 +61,12 @@ class StrategyOptions:
     bound_guided_start: bool = True
     bound_guided_time_s: float = 10.0
     constructed_start: bool = True
+    constructed_time_s: float = 20.0
     compress_constructed: bool = True
     compress_time_s: float = 5.0
     candidates: int = 4
     completion_time_limit_s: float = 15.0
+    final_share: float = 0.2
     assignment_probes: bool = True
     assignment_probe_time_s: float = 10.0
     assignment_probes_budget_s: float = 40.0
@@ -81,10 +89,12 @@ class StrategyResult:
     built: object
     mission_proven: bool = False   # the start's mission time eta is proven optimal (bound or probes)
     probes: list = None            # (horizon steps, outcome, seconds)
+    phases: dict = field(default_factory=dict)  # seconds per phase (build, bound, starts, probes, final)
 
 
-def complete_candidate(built, candidate, time_limit_s: float) -> SolveResult:
-    """Fix the candidate's positions and let HiGHS find the rest (binaries, flows); unfixes after."""
+def complete_candidate(built, candidate, time_limit_s: float, options: SolveOptions | None = None) -> SolveResult:
+    """Fix the candidate's positions and let HiGHS find the rest (binaries, flows); unfixes after.
+    ``options`` gives the progress settings (quiet by default)."""
     m = built.model
     fixed = []
     for p in built.data.vehicles:
@@ -95,9 +105,10 @@ def complete_candidate(built, candidate, time_limit_s: float) -> SolveResult:
                 value = float(min(max(candidate.positions[p, i, d], lo), hi))
                 var.fix(value)
                 fixed.append(var)
+    base = options or SolveOptions(progress=False)
     try:
-        return solve_model(m, SolveOptions(time_limit_s=time_limit_s, mip_gap=1.0, progress=False,
-                                           highs_options={"mip_max_improving_sols": 1}))
+        return solve_model(m, replace(base, time_limit_s=time_limit_s, mip_gap=1.0,
+                                      highs_options={**base.highs_options, "mip_max_improving_sols": 1}))
     finally:
         for var in fixed:
             var.unfix()
@@ -130,106 +141,141 @@ def probe_mission(data: PlannerData, steps: int, time_limit_s: float):
     return "plan", pos
 
 
+def _starts(data: PlannerData, strategy: StrategyOptions, budget: Budget, reserve_s: float):
+    """Candidate plans, best kind first, each kind within its share of the budget."""
+    if strategy.bound_guided_start:
+        sub = budget.sub(min(strategy.bound_guided_time_s, budget.left() - reserve_s))
+        for k, candidate in enumerate(bound_guided_plans(data, budget=sub)):
+            if k >= strategy.candidates:
+                break
+            yield candidate
+    if strategy.constructed_start:
+        plans = constructed_plans(data, strategy.candidates,
+                                  budget.sub(min(strategy.constructed_time_s, budget.left() - reserve_s)))
+        for candidate in plans:
+            if strategy.compress_constructed:
+                shorter = compress(data, candidate, budget.sub(min(strategy.compress_time_s, budget.left() - reserve_s)))
+                if shorter is not None:
+                    yield shorter
+            yield candidate
+
+
 def solve_with_strategy(data: PlannerData, options: SolveOptions, strategy: StrategyOptions = StrategyOptions(),
-                        built=None) -> StrategyResult:
-    """Solve ``data``'s model within ``options.time_limit_s`` in all (construction included)."""
-    t0 = time.perf_counter()
-    built = built or build_model(data)
+                        built=None, started_at: float | None = None) -> StrategyResult:
+    """Solve ``data``'s model within ``options.time_limit_s`` in all, counted from ``started_at``
+    (time.perf_counter(); now by default): the build where it is done here, the mission bound, the
+    starts and their completions, the probes and the final solve. At the limit the best plan found so
+    far comes back (status feasible, with its bound), or status no_plan."""
+    budget = Budget(options.time_limit_s, started_at, progress=options.progress)
+    s = data.scenario
+    budget.say(f"{s.name}: {len(s.vehicles)} UAVs, {len(s.tasks)} tasks, N = {data.n}; "
+               f"time limit {options.time_limit_s:g} s")
+    if built is None:
+        with budget.phase("build"):
+            built = build_model(data)
+        budget.say(f"model built ({built.build_s:.1f} s)")
+    with budget.phase("bound"):
+        ranking = assignment_bounds(data)
+    budget.say(f"mission bound {ranking.least_eta_steps} steps over "
+               f"{len(ranking) if ranking.exhaustive else 'too many to list'} assignments")
+    reserve = strategy.final_share * options.time_limit_s
+    m = built.model
+    quiet = replace(options, progress_every_s=max(options.progress_every_s, budget.every_s))
     start = None
     start_s = start_objective = None
     tried = 0
-
-    def starts():
-        if strategy.bound_guided_start:
-            yield from itertools.islice(bound_guided_plans(data, time_budget_s=strategy.bound_guided_time_s),
-                                        strategy.candidates)
-        if strategy.constructed_start:
-            for candidate in constructed_plans(data, strategy.candidates):
-                if strategy.compress_constructed:
-                    shorter = compress(data, candidate, strategy.compress_time_s)
-                    if shorter is not None:
-                        yield shorter
-                yield candidate
-
-    for candidate in starts():
-        tried += 1
-        left = options.time_limit_s - (time.perf_counter() - t0)
-        if left <= 1.0:
-            break
-        done = complete_candidate(built, candidate, min(strategy.completion_time_limit_s, left))
-        if done.has_plan:
-            start = "model"
-            start_s = time.perf_counter() - t0
-            start_objective = done.objective
-            if options.progress:
-                print(f"  start: plan {tried} completed in {start_s:.1f} s, objective "
-                      f"{done.objective:.2f} ({candidate.mission_steps} steps)", flush=True)
-            break
+    with budget.phase("starts"):
+        for candidate in _starts(data, strategy, budget, reserve):
+            tried += 1
+            limit = budget.allow(strategy.completion_time_limit_s, reserve_s=reserve)
+            if limit < 1.0:
+                break
+            budget.say(f"start: completing plan {tried} ({candidate.mission_steps} steps)")
+            done = complete_candidate(built, candidate, limit,
+                                      replace(quiet, progress_label="completion", clock_offset_s=budget.elapsed()))
+            if done.has_plan:
+                start = "model"
+                start_s = budget.elapsed()
+                start_objective = done.objective
+                budget.best = f"objective {done.objective:.2f} ({candidate.mission_steps} steps)"
+                budget.say(f"start: plan {tried} completed, {budget.best}")
+                break
+        if start is None:
+            budget.say(f"start: none of {tried} plans completed; HiGHS from scratch")
     probes = []
     proven = False
-    eta_proven = False  # by the mission bound or the assignment probes: the model's bound on eta
     if strategy.assignment_probes and start is not None:
-        eta = int(round(built.model.tasks__eta.value))
-        left = options.time_limit_s - (time.perf_counter() - t0)
-        outcomes = probe_missions(built, eta, min(strategy.assignment_probes_budget_s, 0.5 * left),
-                                  strategy.assignment_probe_time_s, options.progress)
-        probes += [(o.mission_steps, o.outcome, o.seconds) for o in outcomes]
-        if outcomes and outcomes[-1].outcome == "plan":
-            start_objective = float(built.model.objective.expr())
+        with budget.phase("probes"):
+            eta = int(round(m.tasks__eta.value))
+            allowed = min(strategy.assignment_probes_budget_s, 0.5 * budget.allow(budget.left(), reserve_s=reserve))
+            outcomes = probe_missions(built, eta, allowed, strategy.assignment_probe_time_s, say=budget.say)
+            probes += [(o.mission_steps, o.outcome, o.seconds) for o in outcomes]
+            if outcomes and outcomes[-1].outcome == "plan":
+                start_objective = float(m.objective.expr())
+    eta_proven = False  # by the mission bound or the assignment probes: the model's bound on eta
     if start is not None:
-        eta_proven = int(built.model.tasks__eta.lb) >= int(round(built.model.tasks__eta.value))
+        eta_proven = int(m.tasks__eta.lb) >= int(round(m.tasks__eta.value))
         if eta_proven and strategy.fix_proven_eta and not strategy.mission_probes:
             # plans with a longer mission cost at least gamma (eta + 1) (J_acc >= 0); fixing eta leaves
             # the acceleration cost, and the bound below accounts for the longer missions
-            eta = int(round(built.model.tasks__eta.value))
-            built.model.tasks__eta.fix(eta)
+            eta = int(round(m.tasks__eta.value))
+            m.tasks__eta.fix(eta)
             proven = True
     if strategy.mission_probes and start is not None:
-        from .construct import Candidate
-
-        eta = int(round(built.model.tasks__eta.value))
-        while eta > 1:
-            left = options.time_limit_s - (time.perf_counter() - t0)
-            budget = min(strategy.probe_time_limit_s, 0.5 * left)
-            if budget < 2.0:
-                break
-            tp = time.perf_counter()
-            outcome, pos = probe_mission(data, eta - 1, budget)
-            probes.append((eta - 1, outcome, time.perf_counter() - tp))
-            if options.progress:
-                print(f"  probe: horizon {eta - 1} steps -> {outcome} ({time.perf_counter() - tp:.1f} s)", flush=True)
-            if outcome == "infeasible":
-                proven = True
-                break
-            if outcome != "plan":
-                break
-            done = complete_candidate(built, Candidate(pos, [], eta - 1, ()), strategy.completion_time_limit_s)
-            if not done.has_plan:
-                break
-            start_objective = done.objective
-            eta = int(round(built.model.tasks__eta.value))
-        if proven:
-            built.model.tasks__eta.fix(eta)
-    left = max(options.time_limit_s - (time.perf_counter() - t0), 1.0)
-    result = solve_model(built.model, replace(options, time_limit_s=left), start=start)
+        with budget.phase("probes"):
+            eta = int(round(m.tasks__eta.value))
+            while eta > 1:
+                allowed = min(strategy.probe_time_limit_s, 0.5 * budget.allow(budget.left(), reserve_s=reserve))
+                if allowed < 2.0:
+                    break
+                tp = time.perf_counter()
+                outcome, pos = probe_mission(data, eta - 1, allowed)
+                probes.append((eta - 1, outcome, time.perf_counter() - tp))
+                budget.say(f"probe: horizon {eta - 1} steps -> {outcome} ({time.perf_counter() - tp:.1f} s)")
+                if outcome == "infeasible":
+                    proven = True
+                    break
+                if outcome != "plan":
+                    break
+                done = complete_candidate(built, Candidate(pos, [], eta - 1, ()),
+                                          budget.allow(strategy.completion_time_limit_s))
+                if not done.has_plan:
+                    break
+                start_objective = done.objective
+                eta = int(round(m.tasks__eta.value))
+            if proven:
+                m.tasks__eta.fix(eta)
+    with budget.phase("final"):
+        left = budget.left()
+        budget.say(f"final solve of the full model ({left:.0f} s left)")
+        offset = budget.elapsed()
+        if left >= 0.5:
+            result = solve_model(m, replace(options, time_limit_s=left, clock_offset_s=offset), start=start)
+        else:
+            result = SolveResult(NO_PLAN, None, None, None, 0.0, None, [], "no time left for the final solve")
     if proven:
-        built.model.tasks__eta.unfix()
+        m.tasks__eta.unfix()
         # plans with a longer mission cost at least gamma (eta + 1): a valid bound for the full problem
-        from ..solve import OPTIMAL, relative_gap
-
-        longer = data.scenario.gamma_finish * (eta + 1)
+        longer = s.gamma_finish * (eta + 1)
         result.trace = [(t, inc, None if bnd is None else min(bnd, longer)) for t, inc, bnd in result.trace]
         if result.bound is not None:
             result.bound = min(result.bound, longer)
             result.gap = relative_gap(result.objective, result.bound)
             if result.status == OPTIMAL and result.gap is not None and result.gap > options.mip_gap:
                 result.status = FEASIBLE
-    offset = time.perf_counter() - t0 - result.solve_s
-    result.solve_s += offset
+    if not result.has_plan and start is not None:
+        # the final solve found nothing in its time: the completed start is still in the model
+        floor = s.gamma_finish * float(m.tasks__eta.lb)  # J_acc >= 0 and eta >= its bound
+        result = SolveResult(FEASIBLE, start_objective, floor, relative_gap(start_objective, floor), result.solve_s,
+                             None, result.trace, "the start plan: the final solve found no better one in its time")
+    offset = budget.elapsed() - result.solve_s
+    result.solve_s = budget.elapsed()
     result.trace = [(t + offset, inc, bnd) for t, inc, bnd in result.trace]
     if start_s is not None:
         result.first_plan_s = start_s if result.first_plan_s is None else min(start_s, result.first_plan_s + offset)
         result.trace.insert(0, (start_s, start_objective, None))
     elif result.first_plan_s is not None:
         result.first_plan_s += offset
-    return StrategyResult(result, start_s, start_objective, tried, built, proven or eta_proven, probes)
+    budget.say(f"done: {result.status}" + (f", objective {result.objective:.2f}" if result.objective is not None else ""))
+    return StrategyResult(result, start_s, start_objective, tried, built, proven or eta_proven, probes,
+                          dict(budget.phases))

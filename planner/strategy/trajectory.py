@@ -15,6 +15,8 @@ HiGHS then completes with the positions fixed):
   plane of the triangles that meet the square, so z >= that plane + d_TIN for each of them, with the
   position kept inside the square, implies clearance over the TIN (a restriction);
 - collision (13)-(16): separation along one axis and side chosen from the reference;
+- no-fly zones (unions of convex sets, planner.constraints.nofly): outside the face of each zone that
+  the reference position is farthest outside of (a restriction);
 - connectivity (57) where a route asks for a link: |chi . xi| <= R_con for every direction.
 
 The objective is the acceleration cost (7)-(9). Re-linearising around the last solution and solving
@@ -29,13 +31,13 @@ import highspy
 import numpy as np
 from scipy.sparse import coo_matrix
 
+from ..constraints.nofly import zone_faces
 from ..data import PlannerData
-
-CUBE_MARGIN_M = 0.5        # inside the waypoint cubes
-TERRAIN_MARGIN_M = 1.0     # above TIN + d_TIN
-SPEED_MARGIN = 1e-3        # relative, below V_max and above V_min / alpha
-SEPARATION_MARGIN_M = 1.0  # beyond the safety distance
-RANGE_MARGIN_M = 1.0       # inside R_con
+from .geometry import box_bounds, pair_r_con_m, triangles_meeting_square
+from .margins import (LP_CUBE_MARGIN_M as CUBE_MARGIN_M, LP_RANGE_MARGIN_M as RANGE_MARGIN_M,
+                      LP_SEPARATION_MARGIN_M as SEPARATION_MARGIN_M, LP_SPEED_MARGIN as SPEED_MARGIN,
+                      LP_TERRAIN_MARGIN_M as TERRAIN_MARGIN_M, LP_NOFLY_MARGIN_M as NOFLY_MARGIN_M,
+                      TRUST_SQUARE_M)
 
 
 @dataclass(frozen=True)
@@ -137,22 +139,8 @@ def _triangle_planes(tin) -> tuple[np.ndarray, np.ndarray]:
     return coef, v[:, :, :2]
 
 
-def triangles_meeting_square(corners: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
-    """Which triangles (T, 3, 2) meet the axis-aligned square [lo, hi] (separating-axis test: the
-    two axes and the three edge normals of each triangle)."""
-    meets = np.all(corners.min(axis=1) <= hi, axis=1) & np.all(corners.max(axis=1) >= lo, axis=1)
-    square = np.array([[lo[0], lo[1]], [hi[0], lo[1]], [hi[0], hi[1]], [lo[0], hi[1]]])
-    for e in range(3):
-        edge = corners[:, (e + 1) % 3] - corners[:, e]
-        normal = np.stack([-edge[:, 1], edge[:, 0]], axis=1)
-        tri = np.einsum("tk,tvk->tv", normal, corners)
-        sq = normal @ square.T
-        meets &= (tri.min(axis=1) <= sq.max(axis=1)) & (tri.max(axis=1) >= sq.min(axis=1))
-    return meets
-
-
 def plan_trajectories(data: PlannerData, routes: list[TimedRoute], reference_m: np.ndarray, links: list[Link] = (),
-                      trust_m: float = 60.0, passes: int = 4, tolerance: float = 0.05) -> Trajectories | None:
+                      trust_m: float = TRUST_SQUARE_M, passes: int = 4, tolerance: float = 0.05) -> Trajectories | None:
     """Positions for ``routes`` near ``reference_m`` (vehicles, N + 1, 3), or None when the LP is
     infeasible. Re-linearised ``passes`` times at most, until J_acc falls by less than ``tolerance``."""
     reference = np.array(reference_m, dtype=float)
@@ -180,9 +168,7 @@ def _solve_once(data, routes, reference, links, trust_m, skip=()):
     N, dt = data.n, s.dt_s
     P = list(data.vehicles)
     xi = data.speed_directions
-    lim = s.limits
-    box_lo = np.array([lim.x_min_m, lim.y_min_m, lim.z_min_m])
-    box_hi = np.array([lim.x_max_m, lim.y_max_m, lim.z_max_m])
+    box_lo, box_hi = box_bounds(data)
     planes, corners = _triangle_planes(data.tin)
     clearance = s.terrain_clearance_m + TERRAIN_MARGIN_M
 
@@ -234,6 +220,13 @@ def _solve_once(data, routes, reference, links, trust_m, skip=()):
             meets = triangles_meeting_square(corners, lo, hi)
             for a, b, c in (planes[meets] if "terrain" not in skip else []):
                 lp.row([x[p][i, 2], x[p][i, 0], x[p][i, 1]], [1.0, -a, -b], lower=c + clearance)
+    for zone in s.no_fly_zones if "nofly" not in skip else []:  # outside a face of each zone, from the reference
+        faces = zone_faces(zone)
+        for p in P:
+            for i in range(1, N + 1):
+                a, b = max(faces, key=lambda f: float(f[0] @ reference[p, i]) - f[1])
+                cols = [x[p][i, d] for d in range(3) if a[d] != 0]
+                lp.row(cols, [a[d] for d in range(3) if a[d] != 0], lower=b + NOFLY_MARGIN_M)
     dist = np.asarray(s.safety_distance_m, dtype=float) + SEPARATION_MARGIN_M
     for p in P:  # (13)-(16) while both fly
         for q in P:
@@ -248,7 +241,7 @@ def _solve_once(data, routes, reference, links, trust_m, skip=()):
         chi = data.con_directions
         for link in links:  # (57)
             if data.is_vehicle(link.b):
-                r = min(data.r_con_m[link.a, link.b, link.step], data.r_con_m[link.b, link.a, link.step])
+                r = pair_r_con_m(data, link.a, link.b, link.step)
                 cols = lambda d: [x[link.a][link.step, d], x[link.b][link.step, d]]  # noqa: E731
                 for k in range(len(chi)):
                     idx = [c for d in range(3) if chi[k, d] != 0 for c in cols(d)]

@@ -1,7 +1,7 @@
 """Visit windows of the relaxation and the assignment probes that raise the bound on eta."""
 
 from planner import PlannerData, build_model, extract_plan, verify_plan
-from planner.mission_bound import visit_windows
+from planner.mission_bound import mission_lower_bound, visit_windows
 from planner.strategy.probes import probe_assignment, probe_missions
 
 from .tiny import relay_scenario, scenario
@@ -47,7 +47,7 @@ def test_probes_raise_the_bound_where_no_relay_exists(tin):
     # each probe proves "no plan lands by E" and raises the model's bound on eta
     data = PlannerData(relay_scenario(0.0, vehicles=1).model_copy(update={"horizon_s": 80.0}), tin)
     built = build_model(data)
-    first = data.mission_bound.eta_steps
+    first = mission_lower_bound(data).eta_steps
     outcomes = probe_missions(built, below=first + 3, time_limit_s=60.0, probe_time_limit_s=20.0)
     assert [o.outcome for o in outcomes] == ["infeasible"] * 3
     assert built.model.tasks__eta.lb == first + 3

@@ -5,6 +5,7 @@ import pytest
 
 from planner import FormulationOptions, PlannerData, SolveOptions, StrategyOptions, load_scenario, plan_once
 from planner.directions import unit_directions
+from planner.mission_bound import mission_lower_bound
 from planner.strategy.construct import constructed_plans
 from planner.strategy.solve import solve_with_strategy
 from terrain import BUILTIN_BOX, BUILTIN_FRAME, build_tin, builtin_dem_path, load_terrain
@@ -65,7 +66,7 @@ def test_paper_scenario_0_gives_a_checked_plan_within_its_time_limit(tmp_path):
     assert result.solve.has_plan and result.checker_ok, result.violations
     assert result.solve.first_plan_s < 15.0
     # the bound-guided start reaches the mission bound: eta is proven optimal (25 steps)
-    assert result.plan.mission_steps == PlannerData(sc, tin).mission_bound.eta_steps
+    assert result.plan.mission_steps == mission_lower_bound(PlannerData(sc, tin)).eta_steps
 
 
 def test_travel_time_cuts_keep_the_hand_computed_optimum(grid, tin):
@@ -103,7 +104,7 @@ def test_delay_tolerance_lets_the_construction_ferry(grid, tin):
 
 
 def test_relay_check_rejects_a_plan_whose_relay_is_out_of_place(tin):
-    from planner.strategy.construct import relay_deliverable
+    from planner.strategy.relays import relay_deliverable
 
     data = PlannerData(relay_scenario(0.0).model_copy(update={"horizon_s": 80.0}), tin)
     best = constructed_plans(data)[0]

@@ -3,33 +3,24 @@
 import numpy as np
 import pytest
 
-from planner import PlannerData, build_model, extract_plan, verify_plan
+from planner import PlannerData, build_model
 from planner.directions import unit_directions
 from planner.mission_bound import gauge_distance_m, landing_spread, landing_steps, mission_lower_bound
-from planner.strategy.construct import Candidate
+from planner.strategy.bound_guided import bound_guided_plans
+from planner.strategy.candidate import Candidate
+from planner.strategy.compress import compress
 from planner.strategy.solve import complete_candidate
-from planner.strategy.timed import _centre, _reference, _route, bound_guided_plans, compress, timed_route
+from planner.strategy.timing import centre_m, reference_track, timed_route, timed_visits
 from planner.strategy.trajectory import plan_trajectories
 
-from .tiny import relay_scenario, scenario
+from .tiny import completed, relay_scenario, scenario
 
 XI = unit_directions(8)
 
 
 def along(data, timed):
     """A reference through the timed route's points (vehicle 0), shaped (1, N + 1, 3)."""
-    return _reference(data, 0, [(step, _centre(data, point)) for point, step in timed])[None]
-
-
-def completed(data, candidate, grid):
-    """HiGHS completes the candidate with its positions fixed; the independent checker judges it."""
-    built = build_model(data)
-    done = complete_candidate(built, candidate, 30.0)
-    assert done.has_plan, done.message
-    plan = extract_plan(built)
-    violations = verify_plan(data.scenario, plan, tin=data.tin, grid=grid, r_con_m=data.r_con_m)
-    assert violations.empty, violations
-    return done, plan
+    return reference_track(data, 0, [(step, centre_m(data, point)) for point, step in timed])[None]
 
 
 @pytest.mark.parametrize("delta, expected", [((700.0, 0.0, 0.0), 700.0), ((300.0, 300.0, 0.0), 300.0 * np.sqrt(2)),
@@ -81,7 +72,7 @@ def test_bound_guided_plan_attains_the_bound_and_its_cost_is_the_lp_cost(grid, t
     assert plan.mission_steps == 14
     # J = gamma eta + J_acc: the completion keeps the LP's positions, so J_acc is the LP's
     timed = timed_route(data, 0, (0,), 14)
-    lp = plan_trajectories(data, [_route(data, 0, timed)], along(data, timed))
+    lp = plan_trajectories(data, [timed_visits(data, timed)], along(data, timed))
     assert lp is not None
     assert done.objective == pytest.approx(100.0 * 14 + lp.acceleration_cost, abs=1e-4)
 
@@ -90,14 +81,14 @@ def test_trajectory_lp_is_infeasible_when_the_timing_is_too_short(tin):
     data = PlannerData(scenario(), tin)
     timed = timed_route(data, 0, (0,), 14)
     too_short = [(point, step - 1 if point == 0 else step) for point, step in timed]  # 6 steps out: 840 m < 890 m
-    assert plan_trajectories(data, [_route(data, 0, too_short)], along(data, too_short)) is None
-    assert plan_trajectories(data, [_route(data, 0, timed)], along(data, timed)) is not None
+    assert plan_trajectories(data, [timed_visits(data, too_short)], along(data, too_short)) is None
+    assert plan_trajectories(data, [timed_visits(data, timed)], along(data, timed)) is not None
 
 
 def test_compress_shortens_a_slow_plan_to_the_bound(grid, tin):
     data = PlannerData(scenario(), tin)
     timed = timed_route(data, 0, (0,), 17)  # three steps too slow
-    slow = plan_trajectories(data, [_route(data, 0, timed)], along(data, timed))
+    slow = plan_trajectories(data, [timed_visits(data, timed)], along(data, timed))
     candidate = Candidate(slow.positions_m, [17], 17, ((0,),))
     shorter = compress(data, candidate)
     assert shorter is not None and shorter.mission_steps == 14
@@ -106,7 +97,8 @@ def test_compress_shortens_a_slow_plan_to_the_bound(grid, tin):
 
 
 def test_repair_moves_a_relay_plan_into_a_tighter_radius(grid, tin):
-    from planner.strategy.timed import candidate_timing, repair
+    from planner.strategy.repair import repair
+    from planner.strategy.timing import candidate_timing
 
     sc = relay_scenario(0.0).model_copy(update={"horizon_s": 80.0})
     loose = PlannerData(sc, tin)
@@ -128,7 +120,8 @@ def test_repair_moves_a_relay_plan_into_a_tighter_radius(grid, tin):
 
 
 def test_repair_relays_a_direct_link_that_no_longer_fits(grid, tin):
-    from planner.strategy.timed import candidate_timing, repair
+    from planner.strategy.repair import repair
+    from planner.strategy.timing import candidate_timing
 
     base = relay_scenario(0.0)
     sc = scenario(landing_m=base.landing_m, horizon_s=80.0, vehicles=[v.model_dump() for v in base.vehicles],

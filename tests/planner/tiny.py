@@ -4,7 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from planner import parse_scenario
+from planner import build_model, extract_plan, parse_scenario, verify_plan
+from planner.strategy.solve import complete_candidate
 from terrain import EnuFrame, TerrainGrid, build_tin
 
 GROUND_M = 20.0
@@ -44,3 +45,14 @@ def relay_scenario(t_delay_s=0.0, vehicles=2):
         tasks=[dict(name="A", waypoints_m=[[1000.0, 500.0, 200.0]])],
         communication=dict(t_delay_s=t_delay_s, r_con_initial_m=750.0),
     )
+
+
+def completed(data, candidate, grid):
+    """HiGHS completes the candidate with its positions fixed; the independent checker judges it."""
+    built = build_model(data)
+    done = complete_candidate(built, candidate, 30.0)
+    assert done.has_plan, done.message
+    plan = extract_plan(built)
+    violations = verify_plan(data.scenario, plan, tin=data.tin, grid=grid, r_con_m=data.r_con_m)
+    assert violations.empty, violations
+    return done, plan

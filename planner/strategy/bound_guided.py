@@ -1,0 +1,89 @@
+"""Plans built on the mission bound's routes: timing first, then positions by linear programming.
+
+For each assignment of tasks to vehicles, least mission first (planner.strategy.routing), and each
+mission time from the bound upwards:
+
+1. every vehicle's route gets its least steps per leg, the slack spread over the legs nearest their
+   speed limit, landing at the steps (40) allows (planner.strategy.timing);
+2. the positions come from the trajectory LP (planner.strategy.trajectory), which also minimises the
+   acceleration cost for that timing;
+3. with communication, the data must reach a base station: direct, ferried within t_delay, or relayed
+   by other vehicles (planner.strategy.relays).
+
+Each plan is returned as a :class:`Candidate` whose binaries and flows HiGHS then completes.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..data import PlannerData
+from ..mission_bound import landing_steps
+from .budget import Budget
+from .candidate import Candidate
+from .relays import pair_relays, with_links
+from .routing import ranked_assignments
+from .timing import timed_reference, timed_route, timed_visits, vehicle_route
+from .trajectory import plan_trajectories
+
+#: assignments tried at most, least mission first
+RANKED_LIMIT = 2000
+#: seconds for the timing search of two vehicles relaying for each other, per assignment and mission
+PAIR_RELAYS_S = 3.0
+
+
+def bound_guided_plans(data: PlannerData, extra_steps: int = 3, budget: Budget | None = None):
+    """Candidates built on the mission bound's routes (module docstring), least mission first; a
+    generator, so that the caller can stop at the first that completes: a plan longer than the mission
+    being tried (relays may delay a server) is held back until that mission is tried, or to the end.
+    Stops when ``budget`` (10 s by default) is spent."""
+    budget = budget or Budget(10.0)
+    s = data.scenario
+    comm = s.communication is not None
+    ranked = list(ranked_assignments(data, budget, limit=RANKED_LIMIT))
+    if not ranked:
+        return
+    lowest = ranked[0].eta_steps
+    later: list[Candidate] = []  # plans longer than the mission being tried, offered when it is
+    for eta in range(lowest, min(lowest + extra_steps, data.n) + 1):
+        yield from _due(later, eta)
+        for bound in ranked:
+            if bound.eta_steps > eta:
+                break
+            if budget.expired():
+                yield from _due(later, data.n)
+                return
+            budget.tick(f"timing assignment {bound.assignment} for {eta} steps")
+            least = [vehicle_route(data, p, bound.assignment[p])[0] for p in data.vehicles]
+            lands = landing_steps(least, eta, s.t_separation_steps)
+            if lands is None or max(lands) > data.n:
+                continue
+            timed = [timed_route(data, p, bound.assignment[p], lands[p]) for p in data.vehicles]
+            if any(t is None for t in timed):
+                continue
+            routes = [timed_visits(data, t) for t in timed]
+            reference = np.stack([timed_reference(data, p, timed[p]) for p in data.vehicles])
+            plan = plan_trajectories(data, routes, reference)
+            if plan is None:
+                continue
+            if comm:
+                linked = with_links(data, bound.assignment, timed, plan, lands, budget)
+                if linked is None and len(data.vehicles) == 2:  # more: with_links delays servers instead
+                    paired = pair_relays(data, bound.assignment, lands, budget.sub(PAIR_RELAYS_S))
+                    linked = None if paired is None else (paired, lands)
+                if linked is None:
+                    continue
+                plan, lands = linked
+            candidate = Candidate(plan.positions_m, lands, max(lands), bound.assignment)
+            if candidate.mission_steps <= eta:
+                yield candidate
+            else:
+                later.append(candidate)
+    yield from _due(later, data.n)
+
+
+def _due(later: list[Candidate], eta: int):
+    """Take the plans of ``later`` with a mission of at most ``eta`` steps out of it, shortest first."""
+    due = sorted((c for c in later if c.mission_steps <= eta), key=lambda c: (c.mission_steps, sum(c.landing_steps)))
+    later[:] = [c for c in later if c.mission_steps > eta]
+    yield from due

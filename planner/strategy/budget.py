@@ -1,0 +1,77 @@
+"""One time budget for every phase of a solve, with the progress lines a user watches.
+
+The user's time limit is a promise: the strategy's phases (mission bound, starts, completions,
+probes, the final solve) all draw on one :class:`Budget`, each phase asks for at most what is left,
+and the seconds each phase used are recorded. Progress lines name the phase and the seconds since the
+solve began; a long phase prints a line at least every ``every_s`` seconds (:meth:`Budget.tick`).
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+from contextlib import contextmanager
+
+
+class Budget:
+    """Seconds left of a time limit that started at ``started_at`` (time.perf_counter())."""
+
+    def __init__(self, time_limit_s: float, started_at: float | None = None, progress: bool = False,
+                 every_s: float = 10.0, out=None):
+        self.time_limit_s = float(time_limit_s)
+        self.t0 = time.perf_counter() if started_at is None else float(started_at)
+        self.deadline = self.t0 + self.time_limit_s
+        self.progress = progress
+        self.every_s = every_s
+        self.out = out or sys.stdout
+        self.phases: dict[str, float] = {}
+        self.best: str | None = None  # one line on the best plan so far, shown by tick()
+        self._phase: str | None = None
+        self._lines = [-1e9]  # when the last line was printed (shared with sub-budgets)
+
+    def elapsed(self) -> float:
+        return time.perf_counter() - self.t0
+
+    def left(self) -> float:
+        return self.deadline - time.perf_counter()
+
+    def expired(self, reserve_s: float = 0.0) -> bool:
+        return self.left() <= reserve_s
+
+    def allow(self, wanted_s: float, reserve_s: float = 0.0) -> float:
+        """At most ``wanted_s`` seconds, and no more than is left after ``reserve_s`` (never below 0)."""
+        return max(0.0, min(float(wanted_s), self.left() - reserve_s))
+
+    def sub(self, wanted_s: float) -> "Budget":
+        """A budget ending ``wanted_s`` from now, or with this one if that is sooner: one part of a
+        phase. It prints this budget's lines (same clock, same phase)."""
+        child = Budget(self.time_limit_s, self.t0, self.progress, self.every_s, self.out)
+        child.deadline = min(self.deadline, time.perf_counter() + max(0.0, wanted_s))
+        child.best, child._phase, child._lines = self.best, self._phase, self._lines
+        return child
+
+    def say(self, message: str) -> None:
+        self._lines[0] = self.elapsed()
+        if self.progress:
+            print(f"  {self._lines[0]:7.1f} s  {message}", file=self.out, flush=True)
+
+    def tick(self, detail: str = "") -> None:
+        """A line if none was printed for ``every_s`` seconds: the phase, what it is doing, the best so far."""
+        if self.elapsed() - self._lines[0] >= self.every_s:
+            parts = [p for p in (self._phase, detail, self.best and f"best: {self.best}") if p]
+            self.say("; ".join(parts) or "working")
+
+    @contextmanager
+    def phase(self, name: str):
+        """Time a phase; its seconds are added to ``phases[name]``."""
+        outer, self._phase = self._phase, name
+        start = time.perf_counter()
+        try:
+            yield self
+        finally:
+            self.phases[name] = self.phases.get(name, 0.0) + time.perf_counter() - start
+            self._phase = outer
+
+    def shares(self) -> dict[str, float]:
+        """Each phase's seconds as a share of the time limit."""
+        return {k: v / self.time_limit_s for k, v in self.phases.items()}

@@ -1,0 +1,143 @@
+"""Geometry the constructed plans share: polytope ranges (57), base stations in range, TIN floors."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..data import PlannerData
+from .margins import IN_RANGE_MARGIN_M, TRUST_SQUARE_M
+
+
+def polytope_range(chi: np.ndarray, directions: np.ndarray) -> np.ndarray:
+    """max_kl |chi . xi_kl|: the R_con a link over the difference ``chi`` (rows) needs under (57) [m]."""
+    return np.max(np.abs(np.atleast_2d(chi) @ directions.T), axis=1)
+
+
+def link_need_m(data: PlannerData, a_m, b_m) -> float:
+    """The R_con a link between positions ``a_m`` and ``b_m`` needs under (57) [m]."""
+    return float(polytope_range(np.asarray(a_m) - np.asarray(b_m), data.con_directions)[0])
+
+
+def base_in_range(data: PlannerData, p: int, here_m, step: int, r_con_m=None,
+                  margin_m: float = IN_RANGE_MARGIN_M) -> int | None:
+    """A base station that vehicle p at ``here_m`` reaches at ``step`` within R_con - margin (57), the
+    one needing the least range; None where there is none. ``r_con_m`` defaults to the data's."""
+    r_con_m = data.r_con_m if r_con_m is None else r_con_m
+    best = None
+    for b in data.bases:
+        need = link_need_m(data, here_m, data.base_position(b))
+        if need <= r_con_m[p, b, step] - margin_m and (best is None or need < best[0]):
+            best = (need, b)
+    return None if best is None else best[1]
+
+
+def bases_in_range(data: PlannerData, p: int, track_m: np.ndarray, steps, r_con_m=None,
+                   margin_m: float = IN_RANGE_MARGIN_M) -> list[int | None]:
+    """:func:`base_in_range` for vehicle p at each of ``steps`` along ``track_m`` (N + 1, 3), at once."""
+    r_con_m = data.r_con_m if r_con_m is None else r_con_m
+    steps = np.asarray(list(steps), dtype=int)
+    bases = list(data.bases)
+    need = np.stack([polytope_range(track_m[steps] - data.base_position(b), data.con_directions) for b in bases], axis=1)
+    limit = np.stack([r_con_m[p, b, steps] for b in bases], axis=1) - margin_m
+    need = np.where(need <= limit, need, np.inf)
+    best = np.argmin(need, axis=1)
+    return [bases[k] if np.isfinite(need[j, k]) else None for j, k in enumerate(best)]
+
+
+def nearest_base(data: PlannerData, here_m) -> int:
+    """The base station that a link from ``here_m`` needs the least R_con for (57)."""
+    return min(data.bases, key=lambda b: link_need_m(data, here_m, data.base_position(b)))
+
+
+def pair_r_con_m(data: PlannerData, a: int, b: int, step: int, r_con_m=None) -> float:
+    """The R_con of the link a-b at ``step``: a vehicle pair is held to the smaller of its two entries."""
+    r_con_m = data.r_con_m if r_con_m is None else r_con_m
+    if data.is_vehicle(b):
+        return float(min(r_con_m[a, b, step], r_con_m[b, a, step]))
+    return float(r_con_m[a, b, step])
+
+
+def triangles_meeting_square(corners: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+    """Which triangles (T, 3, 2) meet the axis-aligned square [lo, hi] (separating-axis test: the
+    two axes and the three edge normals of each triangle)."""
+    meets = np.all(corners.min(axis=1) <= hi, axis=1) & np.all(corners.max(axis=1) >= lo, axis=1)
+    square = np.array([[lo[0], lo[1]], [hi[0], lo[1]], [hi[0], hi[1]], [lo[0], hi[1]]])
+    for e in range(3):
+        edge = corners[:, (e + 1) % 3] - corners[:, e]
+        normal = np.stack([-edge[:, 1], edge[:, 0]], axis=1)
+        tri = np.einsum("tk,tvk->tv", normal, corners)
+        sq = normal @ square.T
+        meets &= (tri.min(axis=1) <= sq.max(axis=1)) & (tri.max(axis=1) >= sq.min(axis=1))
+    return meets
+
+
+def floor_near_m(data: PlannerData, xy_m, half_m: float = TRUST_SQUARE_M) -> float:
+    """The highest TIN vertex of the triangles within ``half_m`` of ``xy_m``, plus the clearance and
+    2 m: a height that clears the TIN anywhere in that square [m]."""
+    tin = data.tin
+    corners = tin.vertices_m[tin.triangles]
+    xy = np.asarray(xy_m, dtype=float)
+    meets = triangles_meeting_square(corners[:, :, :2], xy - half_m, xy + half_m)
+    top = corners[meets][:, :, 2].max() if meets.any() else tin.vertices_m[:, 2].max()
+    return float(top) + data.scenario.terrain_clearance_m + 2.0
+
+
+def box_bounds(data: PlannerData) -> tuple[np.ndarray, np.ndarray]:
+    """The flight box (10)-(12) as (lower, upper) corners [m]."""
+    lim = data.scenario.limits
+    return (np.array([lim.x_min_m, lim.y_min_m, lim.z_min_m]), np.array([lim.x_max_m, lim.y_max_m, lim.z_max_m]))
+
+
+def segment_meets_polygon(a_xy, b_xy, polygon_xy: np.ndarray) -> bool:
+    """Whether the segment a-b meets the convex polygon (counter-clockwise or not): Cyrus-Beck
+    clipping of the segment by the polygon's half-planes."""
+    a, b = np.asarray(a_xy, dtype=float), np.asarray(b_xy, dtype=float)
+    pts = np.asarray(polygon_xy, dtype=float)
+    centre = pts.mean(axis=0)
+    lo, hi = 0.0, 1.0
+    d = b - a
+    for k in range(len(pts)):
+        u, v = pts[k], pts[(k + 1) % len(pts)]
+        normal = np.array([v[1] - u[1], u[0] - v[0]])
+        if normal @ (centre - u) > 0:
+            normal = -normal  # outward
+        num, den = normal @ (a - u), normal @ d
+        if abs(den) < 1e-12:
+            if num > 0:
+                return False
+            continue
+        t = -num / den
+        if den < 0:
+            lo = max(lo, t)
+        else:
+            hi = min(hi, t)
+        if lo > hi:
+            return False
+    return True
+
+
+def detour_xy(a_xy, b_xy, polygon_xy: np.ndarray, margin_m: float) -> list[np.ndarray]:
+    """The shorter way from a to b around a convex polygon grown by ``margin_m``: the corner points
+    between them (none where the segment misses it). Both ways follow the convex hull of a, b and
+    the grown polygon's corners."""
+    from scipy.spatial import ConvexHull
+
+    pts = np.asarray(polygon_xy, dtype=float)
+    centre = pts.mean(axis=0)
+    away = pts - centre
+    grown = pts + away / np.maximum(np.linalg.norm(away, axis=1, keepdims=True), 1e-9) * margin_m * np.sqrt(2)
+    if not segment_meets_polygon(a_xy, b_xy, grown):
+        return []
+    cloud = np.vstack([np.asarray(a_xy, dtype=float), np.asarray(b_xy, dtype=float), grown])
+    ring = list(ConvexHull(cloud).vertices)
+    if 0 not in ring or 1 not in ring:
+        return []  # a or b inside the grown polygon: no detour helps
+    ia, ib = ring.index(0), ring.index(1)
+    n = len(ring)
+    one = [ring[(ia + k) % n] for k in range(1, (ib - ia) % n)]
+    other = [ring[(ia - k) % n] for k in range(1, (ia - ib) % n)]
+
+    def length(path):
+        line = [cloud[0], *cloud[path], cloud[1]]
+        return sum(float(np.linalg.norm(q - p)) for p, q in zip(line, line[1:]))
+    return [cloud[k] for k in min(one, other, key=length)]

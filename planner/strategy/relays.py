@@ -1,0 +1,521 @@
+"""How the data of a constructed plan get home, for any number of vehicles and base stations.
+
+At each sensing step (44) the server is kept in range of a base station where it already is (a
+direct link, (57)). Where it is not, its data are stored and ferried into range when every message
+then reaches a base within t_delay (52) (:func:`ferry_schedule`); otherwise other vehicles relay: one
+vehicle (or a chain of two) gets fixed-time visits to points between the server and the base station
+that needs the least range, inserted into its route wherever its timing allows
+(:func:`relay_route`), and the trajectory LP holds every link of the chain at those steps. One search
+(:func:`with_links`) serves every vehicle as server or relay; :func:`pair_relays` also varies the
+timing of two vehicles that relay for each other.
+"""
+
+from __future__ import annotations
+
+import itertools
+
+import numpy as np
+from scipy.optimize import linprog
+
+from ..data import PlannerData
+from ..mission_bound import Legs
+from .budget import Budget
+from .geometry import base_in_range, bases_in_range, box_bounds, floor_near_m, link_need_m, nearest_base
+from .margins import RELAY_POINT_MARGIN_M, SIMULATION_RANGE_MARGIN_M, TRUST_SQUARE_M
+from .timing import (centre_m, reference_track, runs, safe_legs, sensing_steps, spread, task_route, timed_reference,
+                     timed_route, timed_visits, vehicle_route)
+from .trajectory import Link, plan_trajectories
+
+#: most vehicles in a relay chain between a server and a base station
+MAX_CHAIN = 2
+#: runs of steps relayed in one plan at most
+MAX_PLACEMENTS = 40
+
+
+def split_links(data: PlannerData, p: int, timed, positions_m, r_con_m=None) -> tuple[list[Link], list[int]]:
+    """Vehicle p's sensing steps on ``timed``: the direct links (57) to a base in range at
+    ``positions_m`` (N + 1, 3), and the steps with no base in range."""
+    steps = sensing_steps(timed, data)
+    direct, out = [], []
+    if not steps:
+        return direct, out
+    for i, b in zip(steps, bases_in_range(data, p, positions_m, steps, r_con_m)):
+        if b is None:
+            out.append(i)
+        else:
+            direct.append(Link(i, p, b))
+    return direct, out
+
+
+def ferry_schedule(data: PlannerData, pos: np.ndarray, p: int, sensing: list[int],
+                   margin_m: float = SIMULATION_RANGE_MARGIN_M) -> list[Link] | None:
+    """The direct links over which vehicle p, sensing at ``sensing`` steps, uploads its stored data
+    so that every message reaches a base station within t_delay (52) (:func:`ferry_plan`); None
+    where a message would be late or the buffer would overflow."""
+    uploads, late = ferry_plan(data, pos, p, sensing, margin_m)
+    return None if late is not None else uploads
+
+
+def ferry_plan(data: PlannerData, pos: np.ndarray, p: int, sensing: list[int],
+               margin_m: float = SIMULATION_RANGE_MARGIN_M) -> tuple[list[Link], int | None]:
+    """Vehicle p stores what it senses at ``sensing`` steps and uploads while a base is in range at
+    ``pos`` (within R_con - margin), at most min(C_max, C_max_out) per step, earliest deadline
+    first: (upload links, None) when every message arrives within t_delay (52) and the buffer holds,
+    else (uploads so far, the sensing step of the first message that fails)."""
+    s = data.scenario
+    comm = s.communication
+    delay = s.t_delay_steps
+    per_step = min(comm.c_max_mbps, comm.c_max_out_mbps) * s.dt_s
+    size = comm.sensing_rate_mbps * s.dt_s
+    sensing = set(sensing)
+    queue = []  # [deadline, remaining Mbit, sensing step]
+    held = 0.0
+    uploads = []
+    for i in range(1, data.n + 1):
+        if i in sensing:
+            queue.append([i + delay, size, i])
+            held += size
+        if held > s.vehicles[p].buffer_mbit + size:
+            return uploads, min(item[2] for item in queue)
+        b = base_in_range(data, p, pos[p, i], i, margin_m=margin_m) if queue else None
+        if b is not None:
+            budget = per_step
+            for item in sorted(queue):
+                sent = min(budget, item[1])
+                item[1] -= sent
+                budget -= sent
+                held -= sent
+            queue = [q for q in queue if q[1] > 1e-9]
+            uploads.append(Link(i, p, b))
+        late = [item[2] for item in queue if item[0] <= i and item[1] > 1e-9]
+        if late:
+            return uploads, min(late)
+    return (uploads, None) if not queue else (uploads, min(item[2] for item in queue))
+
+
+def ferry_deliverable(data: PlannerData, pos: np.ndarray, windows) -> bool:
+    """Whether every vehicle's data, sensed in ``windows`` [(vehicle, first, last)], reach a base
+    station directly within t_delay (:func:`ferry_schedule`)."""
+    for p in data.vehicles:
+        sensing = sorted(i for q, a, b in windows if q == p for i in range(a, b + 1))
+        if sensing and ferry_schedule(data, pos, p, sensing) is None:
+            return False
+    return True
+
+
+#: insertions of relay visits into a route tried at most
+MAX_INSERTIONS = 2000
+
+
+def relay_route(data: PlannerData, q: int, tasks, land_step: int, blocks, route=None, frozen=()):
+    """Vehicle q's route for ``tasks`` (its least route, or ``route``) with fixed-time relay visits
+    ``blocks`` ([(step, point)], step order) inserted wherever its timing allows, keeping the visits
+    ``frozen`` ([(waypoint, step)], a prefix of its timed itinerary) as they are: (timed, events) with
+    timed [(waypoint, step)] + [("land", land_step)] and events [(step, point)] through every visit,
+    relay visits included; or None. At most MAX_INSERTIONS ways are tried."""
+    legs = safe_legs(data, q)
+    if route is None:
+        _, route = vehicle_route(data, q, tasks)
+    last_frozen = max((i for _, i in frozen), default=0)
+    kept = {pt for pt, _ in frozen}
+    points = [point for point, _ in route if point not in kept]
+    prefix = sorted([(i, legs.boxes[pt]) for pt, i in frozen] + [(i, (w, w)) for i, w in blocks if i <= last_frozen],
+                    key=lambda e: e[0])
+    start_step, start_box = prefix[-1] if prefix else (0, legs.boxes["start"])
+    late = [(i, w) for i, w in blocks if i > last_frozen]
+    at = dict(late)  # consecutive relay steps are visited one after the other
+    block_runs = [[(i, at[i]) for i in run] for run in runs([i for i, _ in late])]
+    insertions = itertools.combinations_with_replacement(range(len(points)), len(block_runs))
+    for gaps in itertools.islice(insertions, MAX_INSERTIONS):
+        seq = []
+        k = 0
+        for g, pt in enumerate(points):
+            while k < len(block_runs) and gaps[k] == g:
+                seq += [("relay", block) for block in block_runs[k]]
+                k += 1
+            seq.append(("point", pt))
+        t = start_step
+        box_prev = start_box
+        out = []
+        ok = True
+        steps, need, movable = [], [], []
+        for kind, item in seq:
+            if kind == "relay":
+                step, where = item
+                box = (where, where)
+                least, frac = legs.box_steps(box_prev, box), legs.need(box_prev, box)
+                if t + least > step:
+                    ok = False
+                    break
+                steps.append(step - t)
+                movable.append(False)
+                t = step
+            else:
+                box = legs.boxes[item]
+                least, frac = max(legs.box_steps(box_prev, box), 1), legs.need(box_prev, box)
+                steps.append(least)
+                movable.append(True)
+                t += least
+            need.append(frac)
+            out.append((item if kind == "point" else ("relay", item[0]), box))
+            box_prev = box
+        if not ok or t > land_step:
+            continue
+        last_fixed = max([j for j, m in enumerate(movable) if not m], default=-1)
+        movable = [m and j > last_fixed for j, m in enumerate(movable)]
+        steps = spread(steps, need, land_step - t, movable)
+        if steps is None:
+            continue
+        at_steps = start_step + np.cumsum(steps)
+        timed = list(frozen) + [(item, int(i)) for (item, _), i in zip(out, at_steps) if not isinstance(item, tuple)]
+        events = ([(i, (box[0] + box[1]) / 2) for i, box in prefix]
+                  + [(int(i), (box[0] + box[1]) / 2) for (_, box), i in zip(out, at_steps)])
+        return timed, events
+    return None
+
+
+def _chain_points(data: PlannerData, server_m: np.ndarray, base: int, hops: int) -> list[np.ndarray]:
+    """Points evenly spaced on the line from the server to the base station, one per relay."""
+    b = data.base_position(base)
+    return [server_m + (b - server_m) * (k + 1) / (hops + 1) for k in range(hops)]
+
+
+def with_links(data: PlannerData, assignment, timed, plan, lands, budget: Budget | None = None,
+               max_delay: int | None = None):
+    """The plan ``plan`` (Trajectories for the timed itineraries ``timed``, landing at ``lands``) with a
+    way home for every sensing step: direct where a base is in range, stored and ferried where
+    t_delay allows, relayed otherwise by another vehicle or a chain of ``MAX_CHAIN``, run by run of
+    steps, earliest first (for a ferrying server, the run of its first message that would be late).
+    Where no vehicle can be at the relay points in time, the server waits: its itinerary from that run
+    on comes up to ``max_delay`` steps later (to the horizon by default), and a relay may postpone
+    its own tasks. Returns (Trajectories, landing steps) or None."""
+    s = data.scenario
+    P = list(data.vehicles)
+    max_delay = data.n if max_delay is None else max_delay
+    state = _LinkSearch(data, assignment, timed, plan.positions_m, lands)
+    for _ in range(MAX_PLACEMENTS):  # the earliest run of any vehicle first: relays may re-time others
+        if budget is not None and budget.expired():
+            return None
+        pending = [(run, p) for p in P for run in [state.unserved_run(p)] if run is not None]
+        if not pending:
+            break
+        run, p = min(pending)
+        if not state.place(p, run, max_delay):
+            return None
+    else:
+        return None
+    links = list(state.relay_links)
+    for p in P:  # every vehicle's own data on the final itineraries: direct, relayed above, or ferried
+        direct, out = split_links(data, p, state.timed[p], state.reference[p])
+        links += direct
+        missing = [i for i in out if i not in state.relayed[p]]
+        if missing:
+            sensing = [i for i in sensing_steps(state.timed[p], data) if i not in state.relayed[p]]
+            ferried = ferry_schedule(data, state.reference, p, sensing) if s.t_delay_steps > 0 else None
+            if ferried is None:
+                return None
+            links += ferried
+    routes = [timed_visits(data, state.timed[p]) for p in P]
+    out = plan_trajectories(data, routes, state.reference, list(dict.fromkeys(links)))
+    return None if out is None else (out, state.lands)
+
+
+class _LinkSearch:
+    """The itineraries of :func:`with_links` as relays are placed: timed routes, reference positions,
+    landing steps, relay visits and links, and which steps each vehicle relays or is relayed at."""
+
+    def __init__(self, data, assignment, timed, positions_m, lands):
+        self.data = data
+        self.assignment = assignment
+        self.timed = [list(t) for t in timed]
+        self.reference = positions_m.copy()
+        self.lands = list(lands)
+        P = list(data.vehicles)
+        self.blocks = {q: [] for q in P}        # relay visits per vehicle: [(step, point)]
+        self.busy = {q: set() for q in P}       # steps at which a vehicle relays
+        self.relayed = {q: set() for q in P}    # steps at which a vehicle's own data are relayed
+        self.relay_links: list[Link] = []
+
+    def unserved_run(self, p):
+        """The earliest run of steps at which p's data have no way home, or None."""
+        data = self.data
+        _, out = split_links(data, p, self.timed[p], self.reference[p])
+        out = [i for i in out if i not in self.relayed[p]]
+        if not out:
+            return None
+        if data.scenario.t_delay_steps > 0:
+            sensing = [i for i in sensing_steps(self.timed[p], data) if i not in self.relayed[p]]
+            _, late = ferry_plan(data, self.reference, p, sensing)
+            if late is None:
+                return None
+            for run in runs(out):
+                if run[0] <= late <= run[-1] or run[0] >= late:
+                    return run
+            return runs(out)[-1]
+        return runs(out)[0]
+
+    def place(self, p, run, max_delay) -> bool:
+        """Relays for p over ``run``: of the delays of p from 0 to ``max_delay`` (none where p relays
+        later itself), the one whose chain gives the earliest last landing, the least delay on ties."""
+        later = [i for i in self.busy[p] | self.relayed[p] if i >= run[0]]
+        delays = range(0, max_delay + 1) if not later else range(1)  # relays placed later keep their timing
+        best = None
+        for delay in delays:
+            if delay and not self._can_delay(p, delay):
+                continue
+            if best is not None and self.lands[p] + delay >= best[0]:
+                break  # p itself would land no earlier than the best: later delays cannot do better
+            got = self._chain(p, run, delay, max_delay)
+            if got is not None and (best is None or max(got[3]) < best[0]):
+                best = (max(got[3]), delay, got)
+        if best is not None:
+            _, delay, (chain, trial, base, lands) = best
+            if delay:
+                self._delay(p, run[0], delay)
+            for q in chain:
+                self.lands[q] = lands[q]
+            for q, (new_blocks, (timed_q, events)) in trial.items():
+                self.blocks[q] = new_blocks
+                self.timed[q] = timed_q
+                self.reference[q] = reference_track(self.data, q, events)
+                self.busy[q] |= {i + delay for i in run}
+            nodes = [p, *chain]
+            for i in run:
+                j = i + delay
+                self.relay_links += [Link(j, a, b) for a, b in zip(nodes, nodes[1:])] + [Link(j, nodes[-1], base)]
+                self.relayed[p].add(j)
+            return True
+        return False
+
+    def _can_delay(self, p, delay) -> bool:
+        lands = list(self.lands)
+        lands[p] += delay
+        return _separated(lands, self.data.scenario.t_separation_steps) and lands[p] <= self.data.n
+
+    def _delay(self, p, first, delay) -> None:
+        """Vehicle p's itinerary from step ``first`` on comes ``delay`` steps later (it loiters)."""
+        self.timed[p] = [(pt, i + delay if i >= first else i) for pt, i in self.timed[p]]
+        self.lands[p] += delay
+        self.relayed[p] = {i + delay if i >= first else i for i in self.relayed[p]}
+        events = [(i, centre_m(self.data, pt)) for pt, i in self.timed[p]] + self.blocks[p]  # its relay visits too
+        self.reference[p] = reference_track(self.data, p, events)
+
+    def _chain(self, p, run, delay, max_delay):
+        """The first chain (one vehicle, then two) that can be at the relay points at the run's steps
+        shifted by ``delay``: (chain, {q: (blocks, relay_route result)}, base) or None."""
+        data = self.data
+        steps = [i + delay for i in run]
+        where = {i + delay: self.reference[p, i] for i in run}  # p's positions, later by delay
+        base = nearest_base(data, where[steps[0]])
+        # a relay keeps its itinerary up to the last step its own data are relayed at (those relays
+        # stay valid) and may re-time the rest: postpone its own tasks, land later
+        frozen_to = {q: max(self.relayed[q], default=0) for q in data.vehicles}
+        others = [q for q in data.vehicles if q != p and not (self.busy[q] & set(steps)) and steps[0] > frozen_to[q]]
+        for hops in range(1, MAX_CHAIN + 1):
+            points = {j: _chain_points(data, where[j], base, hops) for j in steps}
+            hop_m = max(link_need_m(data, a, b) for j in steps
+                        for a, b in zip([where[j], *points[j]], [*points[j], data.base_position(base)]))
+            if hop_m > float(np.min(data.r_con_m[:, :, steps])) - RELAY_POINT_MARGIN_M:
+                continue  # the hops of this chain are too long for R_con (57)
+            mid = np.mean([points[j][0] for j in steps], axis=0)
+            order = sorted(others, key=lambda q: float(np.min(np.linalg.norm(self.reference[q, steps] - mid, axis=1))))
+            for chain in itertools.permutations(order, hops):
+                trial = {}
+                lands = list(self.lands)
+                lands[p] += delay
+                for k, q in enumerate(chain):
+                    new_blocks = sorted(self.blocks[q] + [(j, points[j][k]) for j in steps], key=lambda b: b[0])
+                    got = None
+                    frozen = [(pt, i) for pt, i in self.timed[q] if i <= frozen_to[q] and pt != "land"]
+                    for land in self._landings(q, lands, max_delay):  # the relay may land later too
+                        got = relay_route(data, q, self.assignment[q], land, new_blocks,
+                                          _route_of(data, q, self.timed[q]), frozen)
+                        if got is not None:
+                            lands[q] = land
+                            break
+                    if got is None:
+                        break
+                    trial[q] = (new_blocks, got)
+                if len(trial) == hops:
+                    return chain, trial, base, lands
+        return None
+
+    def _landings(self, q, lands, max_delay):
+        """Landing steps for q from its own up to ``max_delay`` later, kept t_separation from the others'."""
+        sep = self.data.scenario.t_separation_steps
+        others = [l for k, l in enumerate(lands) if k != q]
+        for land in range(lands[q], min(lands[q] + max_delay, self.data.n) + 1):
+            if all(abs(land - l) >= sep for l in others):
+                yield land
+
+
+def _separated(lands, separation_steps) -> bool:
+    ordered = sorted(lands)
+    return all(b - a >= separation_steps for a, b in zip(ordered, ordered[1:]))
+
+
+def _route_of(data, q, timed_q):
+    """The route [(point, least steps)] of vehicle q's timed itinerary (the order it has now)."""
+    legs = Legs(data, q)
+    out, last = [], "start"
+    for point, _ in timed_q:
+        same_task = (isinstance(last, (int, np.integer)) and point != "land"
+                     and data.waypoints[point].task == data.waypoints[last].task)
+        out.append((point, legs.steps(last, point, at_least=1 if (same_task or last == "start") else 0)))
+        last = point
+    return out
+
+
+def relay_deliverable(data: PlannerData, pos: np.ndarray, windows, margin_m: float = 1.0) -> bool:
+    """Whether at every sensing step the serving vehicle reaches a base directly, or through other
+    vehicles (up to MAX_CHAIN) each in range of the next (57) with the initial R_con."""
+    from .timing import path_home
+
+    for p, first, last in windows:
+        for i in range(first, last + 1):
+            if path_home(data, pos, p, i, margin_m=margin_m, max_relays=MAX_CHAIN) is None:
+                return False
+    return True
+
+
+def _compositions(total: int, parts: int):
+    """Every way to split ``total`` extra steps over ``parts`` legs."""
+    if parts == 1:
+        yield (total,)
+        return
+    for first in range(total + 1):
+        for rest in _compositions(total - first, parts - 1):
+            yield (first,) + rest
+
+
+def pair_relays(data: PlannerData, assignment, lands, budget: Budget):
+    """Two vehicles that relay for each other, the others flying their least routes with direct
+    links: for each pair, every order of each one's tasks and every way of spreading its slack over
+    its legs is tried; where one senses out of range, the other must reach a point between it and a
+    base station at that step between its own visits (:func:`relay_points`). The first timing whose
+    LP, with every link (57) at those steps, has a solution is returned (Trajectories) or None."""
+    P = list(data.vehicles)
+    legs = [Legs(data, p) for p in P]
+    fixed = {}
+    for p in P:
+        t = timed_route(data, p, assignment[p], lands[p])
+        if t is None:
+            return None
+        fixed[p] = t
+    for pair in itertools.combinations(P, 2):
+        orders = [list(itertools.permutations(assignment[p])) for p in pair]
+        for order_a, order_b in itertools.product(*orders):
+            plan = _pair_in_order(data, legs, pair, (order_a, order_b), lands, fixed, budget)
+            if plan is not None or budget.expired():
+                return plan
+    return None
+
+
+def _pair_in_order(data, legs, pair, orders, lands, fixed, budget):
+    routes0 = [task_route(data, legs[p], order) for p, order in zip(pair, orders)]
+    least = [[k for _, k in r] for r in routes0]
+    slack = [lands[p] - sum(least[k]) for k, p in enumerate(pair)]
+    if min(slack) < 0:
+        return None
+    choices = [list(_compositions(slack[k], len(least[k]))) for k in range(2)]
+    cache: dict = {}
+    for extra_a in choices[0]:
+        for extra_b in choices[1]:
+            if budget.expired():
+                return None
+            budget.tick("relay timings of a vehicle pair")
+            timed = dict(fixed)
+            for k, (p, extra) in enumerate(zip(pair, (extra_a, extra_b))):
+                at = np.cumsum([a + b for a, b in zip(least[k], extra)])
+                timed[p] = [(point, int(i)) for (point, _), i in zip(routes0[k], at)]
+            reference = np.stack([timed_reference(data, p, timed[p]) for p in data.vehicles])
+            links, relays, ok, outs = [], {p: [] for p in pair}, True, {}
+            for p in data.vehicles:
+                direct, outs[p] = split_links(data, p, timed[p], reference[p])
+                links += direct
+                if outs[p] and p not in pair:
+                    ok = False
+            for k, p in enumerate(pair):
+                if not ok:
+                    break
+                q = pair[1 - k]
+                for block in runs(outs[p]):
+                    base = nearest_base(data, reference[p, block[0]])
+                    points = relay_points(data, legs[q], timed[q], block, reference[p], base, cache)
+                    if points is None:
+                        ok = False
+                        break
+                    relays[q] += list(zip(block, points))
+                    links += [lk for i in block for lk in (Link(i, p, q), Link(i, q, base))]
+            if not ok:
+                continue
+            busy = {q: {i for i, _ in relays[q]} for q in pair}
+            if any(i in busy[p] for p in pair for i in outs[p]):
+                continue  # a vehicle out of range cannot relay
+            for q in pair:
+                if relays[q]:
+                    events = [(i, centre_m(data, pt)) for pt, i in timed[q]] + relays[q]
+                    reference[q] = reference_track(data, q, events)
+            routes = [timed_visits(data, timed[p]) for p in data.vehicles]
+            plan = plan_trajectories(data, routes, reference, links)
+            if plan is not None:
+                return plan
+    return None
+
+
+def relay_points(data: PlannerData, legs: Legs, timed, block, server_m, base: int, cache: dict, r_con_m=None):
+    """Where a vehicle on ``timed`` can relay at the consecutive steps ``block`` for a server at
+    ``server_m`` (N + 1, 3): points within R_con of both the server and base station ``base`` (57),
+    reachable between the vehicle's own visits by (L1). One LP; None if there are none."""
+    before = [("start", 0)] + [(pt, i) for pt, i in timed if i <= block[0]]
+    after = [(pt, i) for pt, i in timed if i >= block[-1]]
+    prev, t_prev = before[-1]
+    nxt, t_next = after[0] if after else (None, None)
+    if any(block[0] < i < block[-1] for _, i in timed):
+        return None  # an own visit in the middle of the block: split blocks are not tried
+    key = (prev, t_prev, nxt, t_next, tuple(block), tuple(server_m[block].round(3).ravel()), base)
+    if key in cache:
+        return cache[key]
+    xi, chi = legs.xi, data.con_directions
+    r_con_m = data.r_con_m if r_con_m is None else r_con_m
+    r = float(np.min(r_con_m[:, :, block])) - RELAY_POINT_MARGIN_M
+    n = len(block)
+    nv = 3 * (n + 2)  # a, x_1..x_n, b
+    rows, rhs = [], []
+
+    def diff(i_to, i_from, coef):
+        row = np.zeros(nv)
+        row[3 * i_to:3 * i_to + 3] += coef
+        row[3 * i_from:3 * i_from + 3] -= coef
+        return row
+
+    gaps = [block[0] - t_prev] + [1] * (n - 1) + ([t_next - block[-1]] if nxt is not None else [])
+    for j, gap in enumerate(gaps):  # (L1) between consecutive positions
+        for k in range(len(xi)):
+            rows.append(diff(j + 1, j, xi[k]))
+            rhs.append(gap * legs.step_m)
+    basepos = data.base_position(base)
+    for j, i in enumerate(block):  # (57) to the server and to the base
+        for k in range(len(chi)):
+            for other in (server_m[i], basepos):
+                row = np.zeros(nv)
+                row[3 * (j + 1):3 * (j + 1) + 3] = chi[k]
+                rows.append(row)
+                rhs.append(r + float(chi[k] @ other))
+    lo, hi = box_bounds(data)
+    box = list(zip(lo, hi))
+    bounds = list(zip(*legs.boxes[prev])) + box * n
+    bounds += list(zip(*legs.boxes[nxt])) if nxt is not None else box
+    res = linprog(np.zeros(nv), A_ub=np.array(rows), b_ub=np.array(rhs), bounds=bounds, method="highs")
+    out = None if res.status != 0 else [res.x[3 * (j + 1):3 * (j + 1) + 3] for j in range(n)]
+    if out is not None:  # terrain: above the highest TIN vertex near each point, or a second try
+        floors = [floor_near_m(data, x[:2]) for x in out]
+        if any(x[2] < f for x, f in zip(out, floors)):
+            for j, (x, f) in enumerate(zip(out, floors)):
+                k = 3 * (j + 1)
+                bounds[k:k + 3] = [(x[0] - TRUST_SQUARE_M, x[0] + TRUST_SQUARE_M),
+                                   (x[1] - TRUST_SQUARE_M, x[1] + TRUST_SQUARE_M), (f, box[2][1])]
+            res = linprog(np.zeros(nv), A_ub=np.array(rows), b_ub=np.array(rhs), bounds=bounds, method="highs")
+            out = None if res.status != 0 else [res.x[3 * (j + 1):3 * (j + 1) + 3] for j in range(n)]
+    cache[key] = out
+    return out

@@ -15,6 +15,8 @@ Each plan is returned as a :class:`Candidate` whose binaries and flows HiGHS the
 
 from __future__ import annotations
 
+import time
+
 import numpy as np
 
 from ..data import PlannerData
@@ -30,12 +32,18 @@ from .trajectory import plan_trajectories
 RANKED_LIMIT = 2000
 #: seconds for the timing search of two vehicles relaying for each other, per assignment and mission
 PAIR_RELAYS_S = 3.0
+#: share of the budget that pair_relays may take in all
+PAIR_RELAYS_SHARE = 0.3
+#: share of the budget after which plans longer than the mission being tried are offered anyway
+HOLD_SHARE = 0.4
 
 
-def bound_guided_plans(data: PlannerData, extra_steps: int = 3, budget: Budget | None = None):
+def bound_guided_plans(data: PlannerData, extra_steps: int = 3, budget: Budget | None = None, goal=None):
     """Candidates built on the mission bound's routes (module docstring), least mission first; a
     generator, so that the caller can stop at the first that completes: a plan longer than the mission
-    being tried (relays may delay a server) is held back until that mission is tried, or to the end.
+    being tried (relays may delay a server) is held back until that mission is tried, or until
+    HOLD_SHARE of the budget is spent. ``goal`` (with ``shorter_than``, set by the caller once it has a
+    plan) stops the search at missions that long.
     Stops when ``budget`` (10 s by default) is spent."""
     budget = budget or Budget(10.0)
     s = data.scenario
@@ -45,14 +53,19 @@ def bound_guided_plans(data: PlannerData, extra_steps: int = 3, budget: Budget |
         return
     lowest = ranked[0].eta_steps
     later: list[Candidate] = []  # plans longer than the mission being tried, offered when it is
+    paired_s = 0.0  # seconds spent in pair_relays
     for eta in range(lowest, min(lowest + extra_steps, data.n) + 1):
+        if goal is not None and goal.shorter_than is not None and eta >= goal.shorter_than:
+            return  # the caller has a plan this short already
         yield from _due(later, eta)
         for bound in ranked:
             if bound.eta_steps > eta:
                 break
-            if budget.expired():
+            if budget.expired() or (goal is not None and goal.over()):
                 yield from _due(later, data.n)
                 return
+            if later and budget.elapsed_share() > HOLD_SHARE:
+                yield from _due(later, data.n)  # held long enough: a plan now beats a shorter one later
             budget.tick(f"timing assignment {bound.assignment} for {eta} steps")
             least = [vehicle_route(data, p, bound.assignment[p])[0] for p in data.vehicles]
             lands = landing_steps(least, eta, s.t_separation_steps)
@@ -69,7 +82,10 @@ def bound_guided_plans(data: PlannerData, extra_steps: int = 3, budget: Budget |
             if comm:
                 linked = with_links(data, bound.assignment, timed, plan, lands, budget)
                 if linked is None and len(data.vehicles) == 2:  # more: with_links delays servers instead
-                    paired = pair_relays(data, bound.assignment, lands, budget.sub(PAIR_RELAYS_S))
+                    allowed = min(PAIR_RELAYS_S, PAIR_RELAYS_SHARE * (budget.deadline - budget.created) - paired_s)
+                    t_pair = time.perf_counter()
+                    paired = pair_relays(data, bound.assignment, lands, budget.sub(allowed)) if allowed > 0 else None
+                    paired_s += time.perf_counter() - t_pair
                     linked = None if paired is None else (paired, lands)
                 if linked is None:
                     continue

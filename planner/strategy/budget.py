@@ -21,6 +21,7 @@ class Budget:
         self.time_limit_s = float(time_limit_s)
         self.t0 = time.perf_counter() if started_at is None else float(started_at)
         self.deadline = self.t0 + self.time_limit_s
+        self.created = self.t0
         self.progress = progress
         self.every_s = every_s
         self.out = out or sys.stdout
@@ -35,6 +36,11 @@ class Budget:
     def left(self) -> float:
         return self.deadline - time.perf_counter()
 
+    def elapsed_share(self) -> float:
+        """The share of this budget (from its start or, for a sub-budget, its creation) spent."""
+        span = self.deadline - self.created
+        return 1.0 if span <= 0 else (time.perf_counter() - self.created) / span
+
     def expired(self, reserve_s: float = 0.0) -> bool:
         return self.left() <= reserve_s
 
@@ -46,7 +52,8 @@ class Budget:
         """A budget ending ``wanted_s`` from now, or with this one if that is sooner: one part of a
         phase. It prints this budget's lines (same clock, same phase)."""
         child = Budget(self.time_limit_s, self.t0, self.progress, self.every_s, self.out)
-        child.deadline = min(self.deadline, time.perf_counter() + max(0.0, wanted_s))
+        child.created = time.perf_counter()
+        child.deadline = min(self.deadline, child.created + max(0.0, wanted_s))
         child.best, child._phase, child._lines = self.best, self._phase, self._lines
         return child
 

@@ -12,6 +12,7 @@ timing of two vehicles that relay for each other.
 
 from __future__ import annotations
 
+import copy
 import itertools
 
 import numpy as np
@@ -30,6 +31,9 @@ from .trajectory import Link, plan_trajectories
 MAX_CHAIN = 2
 #: runs of steps relayed in one plan at most
 MAX_PLACEMENTS = 40
+#: options tried per run of steps in the depth-first relay search, and placements tried in all
+OPTIONS_PER_RUN = 3
+MAX_NODES = 60
 
 
 def split_links(data: PlannerData, p: int, timed, positions_m, r_con_m=None) -> tuple[list[Link], list[int]]:
@@ -188,21 +192,13 @@ def with_links(data: PlannerData, assignment, timed, plan, lands, budget: Budget
     steps, earliest first (for a ferrying server, the run of its first message that would be late).
     Where no vehicle can be at the relay points in time, the server waits: its itinerary from that run
     on comes up to ``max_delay`` steps later (to the horizon by default), and a relay may postpone
-    its own tasks. Returns (Trajectories, landing steps) or None."""
+    its own tasks. A depth-first search over the placements (:func:`_search`) backs out of a choice
+    that leaves a later run without a relay. Returns (Trajectories, landing steps) or None."""
     s = data.scenario
     P = list(data.vehicles)
     max_delay = data.n if max_delay is None else max_delay
-    state = _LinkSearch(data, assignment, timed, plan.positions_m, lands)
-    for _ in range(MAX_PLACEMENTS):  # the earliest run of any vehicle first: relays may re-time others
-        if budget is not None and budget.expired():
-            return None
-        pending = [(run, p) for p in P for run in [state.unserved_run(p)] if run is not None]
-        if not pending:
-            break
-        run, p = min(pending)
-        if not state.place(p, run, max_delay):
-            return None
-    else:
+    state = _search(_LinkSearch(data, assignment, timed, plan.positions_m, lands), max_delay, budget, [MAX_NODES])
+    if state is None:
         return None
     links = list(state.relay_links)
     for p in P:  # every vehicle's own data on the final itineraries: direct, relayed above, or ferried
@@ -254,38 +250,51 @@ class _LinkSearch:
             return runs(out)[-1]
         return runs(out)[0]
 
-    def place(self, p, run, max_delay) -> bool:
-        """Relays for p over ``run``: of the delays of p from 0 to ``max_delay`` (none where p relays
-        later itself), the one whose chain gives the earliest last landing, the least delay on ties."""
+    def copy(self) -> "_LinkSearch":
+        out = copy.copy(self)
+        out.timed = [list(t) for t in self.timed]
+        out.reference = self.reference.copy()
+        out.lands = list(self.lands)
+        out.blocks = {q: list(b) for q, b in self.blocks.items()}
+        out.busy = {q: set(b) for q, b in self.busy.items()}
+        out.relayed = {q: set(b) for q, b in self.relayed.items()}
+        out.relay_links = list(self.relay_links)
+        return out
+
+    def options(self, p, run, max_delay) -> list:
+        """Ways to relay p over ``run``, earliest last landing first (the least delay on ties): for
+        each delay of p from 0 to ``max_delay`` (none where p relays, or is relayed, later), the
+        first chain that fits; [(last landing, delay, (chain, itineraries, base, landings))]."""
         later = [i for i in self.busy[p] | self.relayed[p] if i >= run[0]]
         delays = range(0, max_delay + 1) if not later else range(1)  # relays placed later keep their timing
-        best = None
+        found = []
         for delay in delays:
             if delay and not self._can_delay(p, delay):
                 continue
-            if best is not None and self.lands[p] + delay >= best[0]:
-                break  # p itself would land no earlier than the best: later delays cannot do better
+            if len(found) >= OPTIONS_PER_RUN and self.lands[p] + delay >= sorted(f[0] for f in found)[OPTIONS_PER_RUN - 1]:
+                break  # p itself would land no earlier than the options found: later delays cannot do better
             got = self._chain(p, run, delay, max_delay)
-            if got is not None and (best is None or max(got[3]) < best[0]):
-                best = (max(got[3]), delay, got)
-        if best is not None:
-            _, delay, (chain, trial, base, lands) = best
-            if delay:
-                self._delay(p, run[0], delay)
-            for q in chain:
-                self.lands[q] = lands[q]
-            for q, (new_blocks, (timed_q, events)) in trial.items():
-                self.blocks[q] = new_blocks
-                self.timed[q] = timed_q
-                self.reference[q] = reference_track(self.data, q, events)
-                self.busy[q] |= {i + delay for i in run}
-            nodes = [p, *chain]
-            for i in run:
-                j = i + delay
-                self.relay_links += [Link(j, a, b) for a, b in zip(nodes, nodes[1:])] + [Link(j, nodes[-1], base)]
-                self.relayed[p].add(j)
-            return True
-        return False
+            if got is not None:
+                found.append((max(got[3]), delay, got))
+        return sorted(found, key=lambda f: (f[0], f[1]))
+
+    def apply(self, p, run, option) -> None:
+        """Place one option of :meth:`options`: delay p, re-time the chain, add its links."""
+        _, delay, (chain, trial, base, lands) = option
+        if delay:
+            self._delay(p, run[0], delay)
+        for q in chain:
+            self.lands[q] = lands[q]
+        for q, (new_blocks, (timed_q, events)) in trial.items():
+            self.blocks[q] = new_blocks
+            self.timed[q] = timed_q
+            self.reference[q] = reference_track(self.data, q, events)
+            self.busy[q] |= {i + delay for i in run}
+        nodes = [p, *chain]
+        for i in run:
+            j = i + delay
+            self.relay_links += [Link(j, a, b) for a, b in zip(nodes, nodes[1:])] + [Link(j, nodes[-1], base)]
+            self.relayed[p].add(j)
 
     def _can_delay(self, p, delay) -> bool:
         lands = list(self.lands)
@@ -347,6 +356,26 @@ class _LinkSearch:
         for land in range(lands[q], min(lands[q] + max_delay, self.data.n) + 1):
             if all(abs(land - l) >= sep for l in others):
                 yield land
+
+
+def _search(state, max_delay, budget, nodes_left, depth=0):
+    """Depth-first over the placements: the earliest run of any vehicle without a way home first
+    (relays may re-time others), its OPTIONS_PER_RUN best options (earliest last landing) in turn;
+    MAX_NODES placements tried at most. Returns the state with every run placed, or None."""
+    if depth > MAX_PLACEMENTS or nodes_left[0] <= 0 or (budget is not None and budget.expired()):
+        return None
+    pending = [(run, p) for p in state.data.vehicles for run in [state.unserved_run(p)] if run is not None]
+    if not pending:
+        return state
+    run, p = min(pending)
+    for option in state.options(p, run, max_delay)[:OPTIONS_PER_RUN]:
+        nodes_left[0] -= 1
+        nxt = state.copy()
+        nxt.apply(p, run, option)
+        done = _search(nxt, max_delay, budget, nodes_left, depth + 1)
+        if done is not None:
+            return done
+    return None
 
 
 def _separated(lands, separation_steps) -> bool:

@@ -10,6 +10,8 @@ from __future__ import annotations
 import time
 from dataclasses import dataclass, field, replace
 
+import pyomo.environ as pyo
+
 from ..build import build_model
 from ..data import PlannerData
 from ..mission_bound import assignment_bounds
@@ -27,7 +29,8 @@ class StrategyOptions:
     """bound_guided_start : plans built on the mission bound's routes (planner.strategy.bound_guided):
         each route timed with its least steps per leg, positions and acceleration cost from the
         trajectory LP, the data's way home from planner.strategy.relays; tried first, least mission first
-    bound_guided_time_s : time for building those plans
+    bound_guided_time_s : time for building those plans (default: a quarter of the time limit, at
+        least 10 s)
     constructed_start : simulated plans (planner.strategy.construct), their positions fixed and HiGHS
         completing the binaries and flows; the first that completes is the MIP start
     constructed_time_s : time for simulating them
@@ -38,6 +41,9 @@ class StrategyOptions:
     completion_time_limit_s : time for each completion solve
     final_share : the share of the time limit kept for the final solve of the full model: the
         starts, completions and probes stop when only that is left
+    improve_share, improve_above_bound_steps : after the first completed start, shorter plans are
+        still built and completed until this share of the time limit, unless the start's mission is
+        within ``improve_above_bound_steps`` of the mission bound
     assignment_probes : after the start, prove "no plan lands by step E" for E from the mission bound
         up, one task assignment at a time (planner.strategy.probes); each proof raises the model's
         bound on eta, a probe that finds a plan gives a shorter mission
@@ -59,7 +65,7 @@ class StrategyOptions:
     """
 
     bound_guided_start: bool = True
-    bound_guided_time_s: float = 10.0
+    bound_guided_time_s: float | None = None
     constructed_start: bool = True
     constructed_time_s: float = 20.0
     compress_constructed: bool = True
@@ -67,8 +73,10 @@ class StrategyOptions:
     candidates: int = 4
     completion_time_limit_s: float = 15.0
     final_share: float = 0.2
+    improve_share: float = 0.35
+    improve_above_bound_steps: int = 1
     assignment_probes: bool = True
-    assignment_probe_time_s: float = 10.0
+    assignment_probe_time_s: float = 5.0
     assignment_probes_budget_s: float = 40.0
     fix_proven_eta: bool = False
     mission_probes: bool = False
@@ -141,23 +149,58 @@ def probe_mission(data: PlannerData, steps: int, time_limit_s: float):
     return "plan", pos
 
 
-def _starts(data: PlannerData, strategy: StrategyOptions, budget: Budget, reserve_s: float):
-    """Candidate plans, best kind first, each kind within its share of the budget."""
+class _Goal:
+    """What a start must beat: once a plan is completed, only shorter missions are worth trying,
+    and only until ``until_s`` seconds into the solve."""
+
+    def __init__(self, budget: Budget):
+        self.budget = budget
+        self.shorter_than: int | None = None
+        self.until_s: float | None = None
+
+    def accepts(self, candidate: Candidate) -> bool:
+        return self.shorter_than is None or candidate.mission_steps < self.shorter_than
+
+    def over(self) -> bool:
+        return self.until_s is not None and self.budget.elapsed() >= self.until_s
+
+    def allow(self, wanted_s: float, reserve_s: float) -> float:
+        """Seconds for a part of the starts: ``wanted_s`` at most, within the budget and the goal's time."""
+        limit = min(wanted_s, self.budget.left() - reserve_s)
+        if self.until_s is not None:
+            limit = min(limit, self.until_s - self.budget.elapsed())
+        return max(limit, 0.0)
+
+
+def _starts(data: PlannerData, strategy: StrategyOptions, budget: Budget, reserve_s: float, goal: _Goal):
+    """Candidate plans, best kind first, each kind within its share of the budget; once ``goal`` is
+    set, only plans shorter than it."""
     if strategy.bound_guided_start:
-        sub = budget.sub(min(strategy.bound_guided_time_s, budget.left() - reserve_s))
-        for k, candidate in enumerate(bound_guided_plans(data, budget=sub)):
-            if k >= strategy.candidates:
+        wanted = strategy.bound_guided_time_s or max(10.0, 0.25 * budget.time_limit_s)
+        sub = budget.sub(goal.allow(wanted, reserve_s))
+        offered = 0
+        for candidate in bound_guided_plans(data, budget=sub, goal=goal):
+            if offered >= strategy.candidates or goal.over():
                 break
-            yield candidate
-    if strategy.constructed_start:
-        plans = constructed_plans(data, strategy.candidates,
-                                  budget.sub(min(strategy.constructed_time_s, budget.left() - reserve_s)))
+            if goal.accepts(candidate):
+                offered += 1
+                yield candidate
+    if strategy.constructed_start and not goal.over():
+        plans = constructed_plans(data, strategy.candidates, budget.sub(goal.allow(strategy.constructed_time_s, reserve_s)))
         for candidate in plans:
+            if goal.over():
+                return
             if strategy.compress_constructed:
-                shorter = compress(data, candidate, budget.sub(min(strategy.compress_time_s, budget.left() - reserve_s)))
-                if shorter is not None:
+                shorter = compress(data, candidate, budget.sub(goal.allow(strategy.compress_time_s, reserve_s)))
+                if shorter is not None and goal.accepts(shorter):
                     yield shorter
-            yield candidate
+            if goal.accepts(candidate):
+                yield candidate
+
+
+def _snapshot(model) -> list:
+    """Every variable with its value, to put a completed plan back after later attempts."""
+    return [(v, v.value) for v in model.component_data_objects(pyo.Var)]
 
 
 def solve_with_strategy(data: PlannerData, options: SolveOptions, strategy: StrategyOptions = StrategyOptions(),
@@ -184,8 +227,12 @@ def solve_with_strategy(data: PlannerData, options: SolveOptions, strategy: Stra
     start = None
     start_s = start_objective = None
     tried = 0
+    goal = _Goal(budget)
+    best = None  # (objective, mission steps, snapshot of the model's values)
     with budget.phase("starts"):
-        for candidate in _starts(data, strategy, budget, reserve):
+        for candidate in _starts(data, strategy, budget, reserve, goal):
+            if best is not None and budget.elapsed() > strategy.improve_share * options.time_limit_s:
+                break
             tried += 1
             limit = budget.allow(strategy.completion_time_limit_s, reserve_s=reserve)
             if limit < 1.0:
@@ -193,15 +240,25 @@ def solve_with_strategy(data: PlannerData, options: SolveOptions, strategy: Stra
             budget.say(f"start: completing plan {tried} ({candidate.mission_steps} steps)")
             done = complete_candidate(built, candidate, limit,
                                       replace(quiet, progress_label="completion", clock_offset_s=budget.elapsed()))
-            if done.has_plan:
+            if done.has_plan and (best is None or done.objective < best[0]):
                 start = "model"
-                start_s = budget.elapsed()
+                start_s = budget.elapsed() if start_s is None else start_s
                 start_objective = done.objective
+                best = (done.objective, candidate.mission_steps, _snapshot(m))
+                goal.shorter_than = candidate.mission_steps
+                goal.until_s = strategy.improve_share * options.time_limit_s
                 budget.best = f"objective {done.objective:.2f} ({candidate.mission_steps} steps)"
                 budget.say(f"start: plan {tried} completed, {budget.best}")
-                break
+                if candidate.mission_steps - ranking.least_eta_steps <= strategy.improve_above_bound_steps:
+                    break  # near the bound: the final solve settles the rest
+                budget.say(f"start: looking for a shorter mission until "
+                           f"{strategy.improve_share * options.time_limit_s:.0f} s")
         if start is None:
             budget.say(f"start: none of {tried} plans completed; HiGHS from scratch")
+        else:
+            for var, value in best[2]:  # the best completed plan, whatever came after it
+                if not var.fixed:
+                    var.set_value(value, skip_validation=True)
     probes = []
     proven = False
     if strategy.assignment_probes and start is not None:

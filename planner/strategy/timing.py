@@ -3,6 +3,8 @@ them, and reading a plan's timing and links back from its positions."""
 
 from __future__ import annotations
 
+import itertools
+
 import numpy as np
 
 from ..data import PlannerData
@@ -146,15 +148,35 @@ def task_route(data: PlannerData, legs: Legs, order) -> list[tuple[object, int]]
     return out
 
 
+#: tasks of one vehicle up to which every order of them is tried (6! = 720 orders)
+ALL_ORDERS_UP_TO = 6
+
+
 def vehicle_route(data: PlannerData, p: int, tasks: tuple[int, ...]) -> tuple[int, list]:
     """Vehicle p's route for ``tasks``: (least landing step, [(point, least steps of the leg)]), the
-    steps those the trajectory LP needs (:class:`SafeLegs`). The least route over every interleaving
-    (planner.mission_bound) where its DP is small enough, else the tasks one after the other, nearest
-    next (greedy on least steps)."""
-    if progress_states(data, tasks) <= EXACT_STATES:
+    steps those the trajectory LP needs (:class:`SafeLegs`), memoised per ``data``.
+
+    Without communication, the least route over every interleaving (planner.mission_bound) where its
+    DP is small enough. With communication, or where the DP is too large, the tasks one after the
+    other (every order up to ALL_ORDERS_UP_TO tasks, else nearest next): a vehicle senses from a
+    task's first waypoint to its last (44), so an interleaved route senses, and needs a way home for
+    its data, all the way through the tasks it interleaves."""
+    memo = data.derived.setdefault("vehicle_route", {})
+    key = (p, tuple(tasks))
+    if key not in memo:
+        memo[key] = _vehicle_route(data, p, tuple(tasks))
+    return memo[key]
+
+
+def _vehicle_route(data, p, tasks):
+    if data.scenario.communication is None and progress_states(data, tasks) <= EXACT_STATES:
         route = safe_route(data, p, best_route(data, p, tasks)[1])
         return sum(k for _, k in route), route
     legs = safe_legs(data, p)
+    if len(tasks) <= ALL_ORDERS_UP_TO:
+        routes = (task_route(data, legs, order) for order in itertools.permutations(tasks))
+        route = min(routes, key=lambda r: sum(k for _, k in r))
+        return sum(k for _, k in route), route
     order, last, left = [], "start", list(tasks)
     while left:
         t = min(left, key=lambda t: legs.steps(last, data.task_waypoints(t)[0].index))

@@ -31,6 +31,10 @@ NO_PLAN = "no_plan"              # stopped before any plan was found
 ERROR = "error"
 
 
+#: seconds of a time limit kept back from HiGHS for the late stop of its presolve
+PRESOLVE_LAG_S = 4.0
+
+
 @dataclass(frozen=True)
 class SolveOptions:
     time_limit_s: float = 120.0
@@ -129,6 +133,18 @@ def apply_start(model, start: dict) -> int:
     return count
 
 
+def _quiet_pyomo_on_interrupt() -> None:
+    """Pyomo's HiGHS interface logs a warning for HiGHS's interrupt status, which solve_model handles."""
+    import logging
+
+    class _Skip(logging.Filter):
+        def filter(self, record):
+            return "kInterrupt" not in record.getMessage()
+    log = logging.getLogger("pyomo.contrib.appsi.solvers.highs")
+    if not any(isinstance(f, _Skip) for f in log.filters):
+        log.addFilter(_Skip())
+
+
 def solve_model(model, options: SolveOptions = SolveOptions(), start: dict | str | None = None) -> SolveResult:
     """Solve a Pyomo model with HiGHS; variable values are loaded into the model if a plan exists.
 
@@ -157,15 +173,28 @@ def solve_model(model, options: SolveOptions = SolveOptions(), start: dict | str
     # capture the progress lines into its logger)
     highs = opt._solver_model
     highs.setOptionValue("output_flag", False)
-    # the time limit covers the translation of the model too (seconds for a large one)
-    highs.setOptionValue("time_limit", max(float(options.time_limit_s) - (time.perf_counter() - t0), 0.1))
+    # the time limit covers the translation of the model too (seconds for a large one); HiGHS is
+    # given a little less, because inside presolve it notices its limit late (seen: 2-7 s on a model
+    # with a 127-triangle TIN), and the callbacks below stop it at the limit itself anywhere else
+    lag = min(PRESOLVE_LAG_S, 0.1 * float(options.time_limit_s))
+    highs.setOptionValue("time_limit", max(float(options.time_limit_s) - (time.perf_counter() - t0) - lag, 0.1))
     highs.setOptionValue("mip_rel_gap", float(options.mip_gap))
     for key, value in opt.highs_options.items():
         highs.setOptionValue(key, value)
+    _quiet_pyomo_on_interrupt()
     if warm:
         opt._warm_start()
     highs.cbMipImprovingSolution.subscribe(progress.on_solution)
     highs.cbMipInterrupt.subscribe(progress.on_interrupt)
+    # HiGHS checks its time limit only now and then (seen: 10 s late inside a large root LP); the
+    # LP and MIP callbacks stop it at the wall-clock deadline
+    deadline = t0 + float(options.time_limit_s)
+
+    def stop_at_deadline(event) -> None:
+        if time.perf_counter() > deadline:
+            event.interrupt()
+    highs.cbSimplexInterrupt.subscribe(stop_at_deadline)
+    highs.cbMipInterrupt.subscribe(stop_at_deadline)
     progress.t0 = time.perf_counter()
     try:
         # HiGHS keeps one thread pool per process, sized by the first run; another HiGHS run in the
@@ -178,6 +207,12 @@ def solve_model(model, options: SolveOptions = SolveOptions(), start: dict | str
         return SolveResult(ERROR, None, None, None, time.perf_counter() - t0, None, progress.trace, str(exc))
     elapsed = time.perf_counter() - progress.t0
     tc = res.termination_condition
+    if highs.getModelStatus() == highspy.HighsModelStatus.kInterrupt:  # stopped at the deadline (callback)
+        tc = TerminationCondition.maxTimeLimit
+        info = highs.getInfo()
+        if opt._sol is not None and opt._sol.value_valid:  # Pyomo does not read an interrupted run's plan
+            res.best_feasible_objective = info.objective_function_value
+        res.best_objective_bound = info.mip_dual_bound if info.mip_node_count >= 0 else None
     objective = res.best_feasible_objective
     bound = res.best_objective_bound
     objective = None if objective is None or not math.isfinite(objective) else float(objective)

@@ -23,12 +23,10 @@ from ..mission_bound import Legs
 from .budget import Budget
 from .geometry import base_in_range, bases_in_range, box_bounds, floor_near_m, link_need_m, nearest_base
 from .margins import RELAY_POINT_MARGIN_M, SIMULATION_RANGE_MARGIN_M, TRUST_SQUARE_M
-from .timing import (centre_m, reference_track, runs, safe_legs, sensing_steps, spread, task_route, timed_reference,
-                     timed_route, timed_visits, vehicle_route)
+from .timing import (MAX_CHAIN, centre_m, path_home, reference_track, runs, safe_legs, sensing_steps, spread,
+                     task_route, timed_reference, timed_route, timed_visits, vehicle_route)
 from .trajectory import Link, plan_trajectories
 
-#: most vehicles in a relay chain between a server and a base station
-MAX_CHAIN = 2
 #: runs of steps relayed in one plan at most
 MAX_PLACEMENTS = 40
 #: options tried per run of steps in the depth-first relay search, and placements tried in all
@@ -338,7 +336,7 @@ class _LinkSearch:
                     frozen = [(pt, i) for pt, i in self.timed[q] if i <= frozen_to[q] and pt != "land"]
                     for land in self._landings(q, lands, max_delay):  # the relay may land later too
                         got = relay_route(data, q, self.assignment[q], land, new_blocks,
-                                          _route_of(data, q, self.timed[q]), frozen)
+                                          _route_of(self.timed[q]), frozen)
                         if got is not None:
                             lands[q] = land
                             break
@@ -383,23 +381,15 @@ def _separated(lands, separation_steps) -> bool:
     return all(b - a >= separation_steps for a, b in zip(ordered, ordered[1:]))
 
 
-def _route_of(data, q, timed_q):
-    """The route [(point, least steps)] of vehicle q's timed itinerary (the order it has now)."""
-    legs = Legs(data, q)
-    out, last = [], "start"
-    for point, _ in timed_q:
-        same_task = (isinstance(last, (int, np.integer)) and point != "land"
-                     and data.waypoints[point].task == data.waypoints[last].task)
-        out.append((point, legs.steps(last, point, at_least=1 if (same_task or last == "start") else 0)))
-        last = point
-    return out
+def _route_of(timed_q):
+    """The order of vehicle q's timed itinerary as a route [(point, 0)] for :func:`relay_route`, which
+    computes the steps of every leg itself."""
+    return [(point, 0) for point, _ in timed_q]
 
 
 def relay_deliverable(data: PlannerData, pos: np.ndarray, windows, margin_m: float = 1.0) -> bool:
     """Whether at every sensing step the serving vehicle reaches a base directly, or through other
     vehicles (up to MAX_CHAIN) each in range of the next (57) with the initial R_con."""
-    from .timing import path_home
-
     for p, first, last in windows:
         for i in range(first, last + 1):
             if path_home(data, pos, p, i, margin_m=margin_m, max_relays=MAX_CHAIN) is None:

@@ -24,13 +24,16 @@ from .bound_guided import bound_guided_plans
 from .probes import probe_missions
 
 
+#: HiGHS's presolve rule "probing" (kPresolveRuleProbing = 15) as a presolve_rule_off bit
+PROBING_RULE_BIT = 1 << 15
+
+
 @dataclass(frozen=True)
 class StrategyOptions:
     """bound_guided_start : plans built on the mission bound's routes (planner.strategy.bound_guided):
         each route timed with its least steps per leg, positions and acceleration cost from the
         trajectory LP, the data's way home from planner.strategy.relays; tried first, least mission first
-    bound_guided_time_s : time for building those plans (default: a quarter of the time limit, at
-        least 10 s)
+    bound_guided_time_s : time for building those plans
     constructed_start : simulated plans (planner.strategy.construct), their positions fixed and HiGHS
         completing the binaries and flows; the first that completes is the MIP start
     constructed_time_s : time for simulating them
@@ -41,6 +44,10 @@ class StrategyOptions:
     completion_time_limit_s : time for each completion solve
     final_share : the share of the time limit kept for the final solve of the full model: the
         starts, completions and probes stop when only that is left
+    no_probing_above_triangles : the final solve switches HiGHS's presolve probing off (presolve_rule_off
+        2^15) over a TIN of more triangles: it probes every terrain binary (vehicles x steps x triangles)
+        and notices its time limit late. Measured (120 s): ridge-valley, 127 triangles, presolve > 50 s
+        with probing, 0.4 s without; paper-s0, 31 triangles, 1 % gap after 43 s with it, 51 s without
     improve_share, improve_above_bound_steps : after the first completed start, shorter plans are
         still built and completed until this share of the time limit, unless the start's mission is
         within ``improve_above_bound_steps`` of the mission bound
@@ -65,7 +72,7 @@ class StrategyOptions:
     """
 
     bound_guided_start: bool = True
-    bound_guided_time_s: float | None = None
+    bound_guided_time_s: float = 15.0
     constructed_start: bool = True
     constructed_time_s: float = 20.0
     compress_constructed: bool = True
@@ -73,6 +80,7 @@ class StrategyOptions:
     candidates: int = 4
     completion_time_limit_s: float = 15.0
     final_share: float = 0.2
+    no_probing_above_triangles: int = 64
     improve_share: float = 0.35
     improve_above_bound_steps: int = 1
     assignment_probes: bool = True
@@ -176,8 +184,7 @@ def _starts(data: PlannerData, strategy: StrategyOptions, budget: Budget, reserv
     """Candidate plans, best kind first, each kind within its share of the budget; once ``goal`` is
     set, only plans shorter than it."""
     if strategy.bound_guided_start:
-        wanted = strategy.bound_guided_time_s or max(10.0, 0.25 * budget.time_limit_s)
-        sub = budget.sub(goal.allow(wanted, reserve_s))
+        sub = budget.sub(goal.allow(strategy.bound_guided_time_s, reserve_s))
         offered = 0
         for candidate in bound_guided_plans(data, budget=sub, goal=goal):
             if offered >= strategy.candidates or goal.over():
@@ -306,8 +313,11 @@ def solve_with_strategy(data: PlannerData, options: SolveOptions, strategy: Stra
         left = budget.left()
         budget.say(f"final solve of the full model ({left:.0f} s left)")
         offset = budget.elapsed()
+        final = replace(options, time_limit_s=left, clock_offset_s=offset)
+        if data.tin.n_triangles > strategy.no_probing_above_triangles:  # HiGHS's probing: long, late to stop
+            final = replace(final, highs_options={"presolve_rule_off": PROBING_RULE_BIT, **final.highs_options})
         if left >= 0.5:
-            result = solve_model(m, replace(options, time_limit_s=left, clock_offset_s=offset), start=start)
+            result = solve_model(m, final, start=start)
         else:
             result = SolveResult(NO_PLAN, None, None, None, 0.0, None, [], "no time left for the final solve")
     if proven:
@@ -320,6 +330,11 @@ def solve_with_strategy(data: PlannerData, options: SolveOptions, strategy: Stra
             result.gap = relative_gap(result.objective, result.bound)
             if result.status == OPTIMAL and result.gap is not None and result.gap > options.mip_gap:
                 result.status = FEASIBLE
+    if result.has_plan:  # J_acc >= 0 and eta >= its (valid) lower bound: gamma lb(eta) bounds J too
+        floor = s.gamma_finish * float(m.tasks__eta.lb)
+        if result.bound is None or result.bound < floor:
+            result.bound = floor
+            result.gap = relative_gap(result.objective, floor)
     if not result.has_plan and start is not None:
         # the final solve found nothing in its time: the completed start is still in the model
         floor = s.gamma_finish * float(m.tasks__eta.lb)  # J_acc >= 0 and eta >= its bound

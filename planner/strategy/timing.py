@@ -219,8 +219,12 @@ def runs(steps: list[int]) -> list[list[int]]:
     return out
 
 
+#: most vehicles in a relay chain between a server and a base station
+MAX_CHAIN = 2
+
+
 def path_home(data: PlannerData, positions_m: np.ndarray, p: int, step: int, r_con_m=None,
-              margin_m: float = IN_RANGE_MARGIN_M, max_relays: int = 2) -> list[Link] | None:
+              margin_m: float = IN_RANGE_MARGIN_M, max_relays: int = MAX_CHAIN) -> list[Link] | None:
     """The links (57) of the shortest way from vehicle p to a base station at ``step``: direct, or
     through up to ``max_relays`` other vehicles each in range of the next (breadth first; positions
     (vehicles, N + 1, 3)); None where there is none within R_con - margin."""

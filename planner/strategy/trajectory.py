@@ -34,10 +34,8 @@ from scipy.sparse import coo_matrix
 from ..constraints.nofly import zone_faces
 from ..data import PlannerData
 from .geometry import box_bounds, pair_r_con_m, triangles_meeting_square
-from .margins import (LP_CUBE_MARGIN_M as CUBE_MARGIN_M, LP_RANGE_MARGIN_M as RANGE_MARGIN_M,
-                      LP_SEPARATION_MARGIN_M as SEPARATION_MARGIN_M, LP_SPEED_MARGIN as SPEED_MARGIN,
-                      LP_TERRAIN_MARGIN_M as TERRAIN_MARGIN_M, LP_NOFLY_MARGIN_M as NOFLY_MARGIN_M,
-                      TRUST_SQUARE_M)
+from .margins import (LP_CUBE_MARGIN_M, LP_NOFLY_MARGIN_M, LP_RANGE_MARGIN_M, LP_SEPARATION_MARGIN_M,
+                      LP_SPEED_MARGIN, LP_TERRAIN_MARGIN_M, TRUST_SQUARE_M)
 
 
 @dataclass(frozen=True)
@@ -170,7 +168,7 @@ def _solve_once(data, routes, reference, links, trust_m, skip=()):
     xi = data.speed_directions
     box_lo, box_hi = box_bounds(data)
     planes, corners = _triangle_planes(data.tin)
-    clearance = s.terrain_clearance_m + TERRAIN_MARGIN_M
+    clearance = s.terrain_clearance_m + LP_TERRAIN_MARGIN_M
 
     lp = _Lp()
     x = {p: lp.variables((N + 1, 3)) for p in P}
@@ -179,8 +177,8 @@ def _solve_once(data, routes, reference, links, trust_m, skip=()):
     for p in P:
         land = routes[p].landing_step
         start = np.array(s.vehicles[p].initial_position_m, dtype=float)
-        vmax = data.v_max(p) * (1 - SPEED_MARGIN)
-        vmin = data.v_min(p) / s.alpha_vel * (1 + SPEED_MARGIN)
+        vmax = data.v_max(p) * (1 - LP_SPEED_MARGIN)
+        vmin = data.v_min(p) / s.alpha_vel * (1 + LP_SPEED_MARGIN)
         for d in range(3):
             lp.bound(x[p][0, d], start[d], start[d])
             for i in range(1, N + 1):
@@ -204,11 +202,11 @@ def _solve_once(data, routes, reference, links, trust_m, skip=()):
                 lp.row([w[p][i, d], v[p][i + 1, d], v[p][i, d]], [1.0, 1.0, -1.0], lower=0.0)
         for visit in routes[p].visits:  # (25)-(30)
             c = np.asarray(visit.centre_m, dtype=float)
-            half = visit.half_m - CUBE_MARGIN_M
+            half = visit.half_m - LP_CUBE_MARGIN_M
             for d in range(3):
                 lp.bound(x[p][visit.step, d], c[d] - half, c[d] + half)
         landing = np.asarray(s.landing_m, dtype=float)
-        half = s.waypoint_tolerance_m - CUBE_MARGIN_M
+        half = s.waypoint_tolerance_m - LP_CUBE_MARGIN_M
         for d in range(3):
             lp.bound(x[p][land, d], landing[d] - half, landing[d] + half)
         for i in range(1, N + 1):  # (17)-(24) inside the trust square
@@ -226,8 +224,8 @@ def _solve_once(data, routes, reference, links, trust_m, skip=()):
             for i in range(1, N + 1):
                 a, b = max(faces, key=lambda f: float(f[0] @ reference[p, i]) - f[1])
                 cols = [x[p][i, d] for d in range(3) if a[d] != 0]
-                lp.row(cols, [a[d] for d in range(3) if a[d] != 0], lower=b + NOFLY_MARGIN_M)
-    dist = np.asarray(s.safety_distance_m, dtype=float) + SEPARATION_MARGIN_M
+                lp.row(cols, [a[d] for d in range(3) if a[d] != 0], lower=b + LP_NOFLY_MARGIN_M)
+    dist = np.asarray(s.safety_distance_m, dtype=float) + LP_SEPARATION_MARGIN_M
     for p in P:  # (13)-(16) while both fly
         for q in P:
             if q <= p:
@@ -246,14 +244,14 @@ def _solve_once(data, routes, reference, links, trust_m, skip=()):
                 for k in range(len(chi)):
                     idx = [c for d in range(3) if chi[k, d] != 0 for c in cols(d)]
                     val = [sgn * chi[k, d] for d in range(3) if chi[k, d] != 0 for sgn in (1.0, -1.0)]
-                    lp.row(idx, val, upper=r - RANGE_MARGIN_M)
+                    lp.row(idx, val, upper=r - LP_RANGE_MARGIN_M)
             else:
                 r = data.r_con_m[link.a, link.b, link.step]
                 base = data.base_position(link.b)
                 for k in range(len(chi)):
                     idx = [x[link.a][link.step, d] for d in range(3) if chi[k, d] != 0]
                     val = [chi[k, d] for d in range(3) if chi[k, d] != 0]
-                    lp.row(idx, val, upper=r - RANGE_MARGIN_M + float(chi[k] @ base))
+                    lp.row(idx, val, upper=r - LP_RANGE_MARGIN_M + float(chi[k] @ base))
     sol = lp.solve()
     if sol is None:
         return None

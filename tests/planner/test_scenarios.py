@@ -75,3 +75,54 @@ def test_file_errors_name_the_file(tmp_path):
 def test_unknown_fields_are_refused():
     with pytest.raises(ScenarioError, match="horizon_seconds"):
         parse_scenario({**scenario().model_dump(mode="json"), "horizon_seconds": 3})
+
+
+EXAMPLES = ["three-uav", "four-uav", "two-bases", "no-fly", "mixed-fleet", "long-horizon", "ridge-valley"]
+
+
+@pytest.mark.parametrize("name", EXAMPLES)
+def test_example_scenarios_load_over_their_own_terrain(name, tmp_path):
+    # every example lies inside its DEM, and every start, waypoint and landing clears the TIN
+    import numpy as np
+
+    from planner.terrain_setup import scenario_dem, scenario_terrain
+
+    s = load_scenario(name)
+    grid, tin = scenario_terrain(s, *scenario_dem(s, tmp_path))
+    points = ([v.initial_position_m for v in s.vehicles] + [w for t in s.tasks for w in t.waypoints_m]
+              + [s.landing_m])
+    for x, y, z in points:
+        assert z >= tin.height_at(np.array([x]), np.array([y]))[0] + s.terrain_clearance_m, (name, (x, y, z))
+
+
+def test_ridge_valley_is_planned_over_the_real_sample_dem(tmp_path):
+    import rasterio
+
+    from planner.terrain_setup import scenario_dem, scenario_terrain
+
+    s = load_scenario("ridge-valley")
+    path, frame = scenario_dem(s, tmp_path)
+    with rasterio.open(path) as src:  # matplotlib's Jacksboro-fault DEM as a geographic GeoTIFF
+        assert src.crs.to_epsg() == 4326 and src.shape == (344, 403)
+    assert (frame.lat_deg, frame.lon_deg) == (36.60, -84.25)
+    grid, _ = scenario_terrain(s, path, frame)
+    assert 320.0 < float(grid.z_m.min()) < 360.0 and 650.0 < float(grid.z_m.max()) < 720.0  # valleys and a ridge
+
+
+def test_a_dem_file_without_an_origin_is_refused(tmp_path):
+    with pytest.raises(ScenarioError, match=r"terrain: .*needs origin_lat_deg and origin_lon_deg"):
+        scenario(terrain=dict(dem=str(tmp_path / "dem.tif")))
+    with pytest.raises(ScenarioError, match=r"unknown sample DEM 'sample:alps'"):
+        scenario(terrain=dict(dem="sample:alps"))
+
+
+def test_a_dem_path_is_relative_to_the_scenario_file(tmp_path):
+    import tomllib
+
+    src = tmp_path / "s.toml"
+    from planner.scenario import find_scenario
+
+    text = find_scenario("paper-s0").read_text()
+    src.write_text(text + '\n[terrain]\ndem = "dems/my.tif"\norigin_lat_deg = 63.4\norigin_lon_deg = 10.4\n')
+    assert tomllib.loads(src.read_text())["terrain"]["dem"] == "dems/my.tif"
+    assert load_scenario(src).terrain.dem == str(tmp_path / "dems" / "my.tif")

@@ -1,2 +1,11 @@
-"""Solve strategies that make the paper's scenarios solvable with HiGHS (issue: feasible starts,
-tightening, objective phases). Each lever is a named option; see ``planner.strategy.solve``."""
+"""How the MILP gets plans within its time limit, one module per job (each lever a named option of
+``planner.strategy.solve.StrategyOptions``):
+
+budget (one time budget, progress lines) · routing (assignments, least mission first) · timing
+(visit steps, reference tracks, reading a plan's timing back) · trajectory (the LP for positions) ·
+relays (the data's way home for n UAVs and several bases) · bound_guided (plans on the mission
+bound's routes) · construct (the step simulation, a fallback) · compress (shorter plans) · repair
+(a plan for a tighter R_con) · probes (proofs that raise the bound on eta) · solve (the strategy) ·
+geometry, margins, candidate (what the others share) · ferry (stored data) · pair_relays (two UAVs
+relaying for each other).
+"""

@@ -23,7 +23,8 @@ from ..data import PlannerData
 from ..mission_bound import landing_steps
 from .budget import Budget
 from .candidate import Candidate
-from .relays import pair_relays, with_links
+from .pair_relays import pair_relays
+from .relays import with_links
 from .routing import ranked_assignments
 from .timing import timed_reference, timed_route, timed_visits, vehicle_route
 from .trajectory import plan_trajectories
@@ -43,7 +44,8 @@ def bound_guided_plans(data: PlannerData, extra_steps: int = 3, budget: Budget |
     generator, so that the caller can stop at the first that completes: a plan longer than the mission
     being tried (relays may delay a server) is held back until that mission is tried, or until
     HOLD_SHARE of the budget is spent. ``goal`` (with ``shorter_than``, set by the caller once it has a
-    plan) stops the search at missions that long.
+    plan) stops the search at missions that long. When ``budget`` is spent the generator yields None
+    once: extended, it goes on from where it was.
     Stops when ``budget`` (10 s by default) is spent."""
     budget = budget or Budget(10.0)
     s = data.scenario
@@ -63,7 +65,11 @@ def bound_guided_plans(data: PlannerData, extra_steps: int = 3, budget: Budget |
                 break
             if budget.expired() or (goal is not None and goal.over()):
                 yield from _due(later, data.n)
-                return
+                if goal is not None and goal.over():
+                    return
+                yield None  # paused: the caller may give ``budget`` more time (Budget.extend) and go on
+                if budget.expired():
+                    return
             if later and budget.elapsed_share() > HOLD_SHARE:
                 yield from _due(later, data.n)  # held long enough: a plan now beats a shorter one later
             budget.tick(f"timing assignment {bound.assignment} for {eta} steps")

@@ -57,6 +57,11 @@ class Budget:
         child.best, child._phase, child._lines = self.best, self._phase, self._lines
         return child
 
+    def extend(self, seconds: float) -> None:
+        """Let this (sub-)budget end ``seconds`` from now instead."""
+        self.created = time.perf_counter()
+        self.deadline = self.created + max(0.0, seconds)
+
     def say(self, message: str) -> None:
         self._lines[0] = self.elapsed()
         if self.progress:

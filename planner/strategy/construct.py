@@ -24,7 +24,8 @@ from .budget import Budget
 from .candidate import Candidate
 from .geometry import box_bounds, polytope_range
 from .margins import SIMULATION_RANGE_MARGIN_M
-from .relays import ferry_deliverable, relay_deliverable
+from .ferry import ferry_deliverable
+from .relays import relay_deliverable
 from .routing import ranked_assignments
 from .timing import vehicle_route
 

@@ -2,12 +2,12 @@
 
 At each sensing step (44) the server is kept in range of a base station where it already is (a
 direct link, (57)). Where it is not, its data are stored and ferried into range when every message
-then reaches a base within t_delay (52) (:func:`ferry_schedule`); otherwise other vehicles relay: one
+then reaches a base within t_delay (52) (planner.strategy.ferry); otherwise other vehicles relay: one
 vehicle (or a chain of two) gets fixed-time visits to points between the server and the base station
 that needs the least range, inserted into its route wherever its timing allows
 (:func:`relay_route`), and the trajectory LP holds every link of the chain at those steps. One search
-(:func:`with_links`) serves every vehicle as server or relay; :func:`pair_relays` also varies the
-timing of two vehicles that relay for each other.
+(:func:`with_links`) serves every vehicle as server or relay; planner.strategy.pair_relays also
+varies the timing of two vehicles that relay for each other.
 """
 
 from __future__ import annotations
@@ -16,15 +16,14 @@ import copy
 import itertools
 
 import numpy as np
-from scipy.optimize import linprog
 
 from ..data import PlannerData
-from ..mission_bound import Legs
 from .budget import Budget
-from .geometry import base_in_range, bases_in_range, box_bounds, floor_near_m, link_need_m, nearest_base
-from .margins import RELAY_POINT_MARGIN_M, SIMULATION_RANGE_MARGIN_M, TRUST_SQUARE_M
+from .ferry import ferry_plan, ferry_schedule
+from .geometry import bases_in_range, link_need_m, nearest_base
+from .margins import RELAY_POINT_MARGIN_M
 from .timing import (MAX_CHAIN, centre_m, path_home, reference_track, runs, safe_legs, sensing_steps, spread,
-                     task_route, timed_reference, timed_route, timed_visits, vehicle_route)
+                     timed_visits, vehicle_route)
 from .trajectory import Link, plan_trajectories
 
 #: runs of steps relayed in one plan at most
@@ -47,62 +46,6 @@ def split_links(data: PlannerData, p: int, timed, positions_m, r_con_m=None) -> 
         else:
             direct.append(Link(i, p, b))
     return direct, out
-
-
-def ferry_schedule(data: PlannerData, pos: np.ndarray, p: int, sensing: list[int],
-                   margin_m: float = SIMULATION_RANGE_MARGIN_M) -> list[Link] | None:
-    """The direct links over which vehicle p, sensing at ``sensing`` steps, uploads its stored data
-    so that every message reaches a base station within t_delay (52) (:func:`ferry_plan`); None
-    where a message would be late or the buffer would overflow."""
-    uploads, late = ferry_plan(data, pos, p, sensing, margin_m)
-    return None if late is not None else uploads
-
-
-def ferry_plan(data: PlannerData, pos: np.ndarray, p: int, sensing: list[int],
-               margin_m: float = SIMULATION_RANGE_MARGIN_M) -> tuple[list[Link], int | None]:
-    """Vehicle p stores what it senses at ``sensing`` steps and uploads while a base is in range at
-    ``pos`` (within R_con - margin), at most min(C_max, C_max_out) per step, earliest deadline
-    first: (upload links, None) when every message arrives within t_delay (52) and the buffer holds,
-    else (uploads so far, the sensing step of the first message that fails)."""
-    s = data.scenario
-    comm = s.communication
-    delay = s.t_delay_steps
-    per_step = min(comm.c_max_mbps, comm.c_max_out_mbps) * s.dt_s
-    size = comm.sensing_rate_mbps * s.dt_s
-    sensing = set(sensing)
-    queue = []  # [deadline, remaining Mbit, sensing step]
-    held = 0.0
-    uploads = []
-    for i in range(1, data.n + 1):
-        if i in sensing:
-            queue.append([i + delay, size, i])
-            held += size
-        if held > s.vehicles[p].buffer_mbit + size:
-            return uploads, min(item[2] for item in queue)
-        b = base_in_range(data, p, pos[p, i], i, margin_m=margin_m) if queue else None
-        if b is not None:
-            budget = per_step
-            for item in sorted(queue):
-                sent = min(budget, item[1])
-                item[1] -= sent
-                budget -= sent
-                held -= sent
-            queue = [q for q in queue if q[1] > 1e-9]
-            uploads.append(Link(i, p, b))
-        late = [item[2] for item in queue if item[0] <= i and item[1] > 1e-9]
-        if late:
-            return uploads, min(late)
-    return (uploads, None) if not queue else (uploads, min(item[2] for item in queue))
-
-
-def ferry_deliverable(data: PlannerData, pos: np.ndarray, windows) -> bool:
-    """Whether every vehicle's data, sensed in ``windows`` [(vehicle, first, last)], reach a base
-    station directly within t_delay (:func:`ferry_schedule`)."""
-    for p in data.vehicles:
-        sensing = sorted(i for q, a, b in windows if q == p for i in range(a, b + 1))
-        if sensing and ferry_schedule(data, pos, p, sensing) is None:
-            return False
-    return True
 
 
 #: insertions of relay visits into a route tried at most
@@ -395,146 +338,3 @@ def relay_deliverable(data: PlannerData, pos: np.ndarray, windows, margin_m: flo
             if path_home(data, pos, p, i, margin_m=margin_m, max_relays=MAX_CHAIN) is None:
                 return False
     return True
-
-
-def _compositions(total: int, parts: int):
-    """Every way to split ``total`` extra steps over ``parts`` legs."""
-    if parts == 1:
-        yield (total,)
-        return
-    for first in range(total + 1):
-        for rest in _compositions(total - first, parts - 1):
-            yield (first,) + rest
-
-
-def pair_relays(data: PlannerData, assignment, lands, budget: Budget):
-    """Two vehicles that relay for each other, the others flying their least routes with direct
-    links: for each pair, every order of each one's tasks and every way of spreading its slack over
-    its legs is tried; where one senses out of range, the other must reach a point between it and a
-    base station at that step between its own visits (:func:`relay_points`). The first timing whose
-    LP, with every link (57) at those steps, has a solution is returned (Trajectories) or None."""
-    P = list(data.vehicles)
-    legs = [Legs(data, p) for p in P]
-    fixed = {}
-    for p in P:
-        t = timed_route(data, p, assignment[p], lands[p])
-        if t is None:
-            return None
-        fixed[p] = t
-    for pair in itertools.combinations(P, 2):
-        orders = [list(itertools.permutations(assignment[p])) for p in pair]
-        for order_a, order_b in itertools.product(*orders):
-            plan = _pair_in_order(data, legs, pair, (order_a, order_b), lands, fixed, budget)
-            if plan is not None or budget.expired():
-                return plan
-    return None
-
-
-def _pair_in_order(data, legs, pair, orders, lands, fixed, budget):
-    routes0 = [task_route(data, legs[p], order) for p, order in zip(pair, orders)]
-    least = [[k for _, k in r] for r in routes0]
-    slack = [lands[p] - sum(least[k]) for k, p in enumerate(pair)]
-    if min(slack) < 0:
-        return None
-    choices = [list(_compositions(slack[k], len(least[k]))) for k in range(2)]
-    cache: dict = {}
-    for extra_a in choices[0]:
-        for extra_b in choices[1]:
-            if budget.expired():
-                return None
-            budget.tick("relay timings of a vehicle pair")
-            timed = dict(fixed)
-            for k, (p, extra) in enumerate(zip(pair, (extra_a, extra_b))):
-                at = np.cumsum([a + b for a, b in zip(least[k], extra)])
-                timed[p] = [(point, int(i)) for (point, _), i in zip(routes0[k], at)]
-            reference = np.stack([timed_reference(data, p, timed[p]) for p in data.vehicles])
-            links, relays, ok, outs = [], {p: [] for p in pair}, True, {}
-            for p in data.vehicles:
-                direct, outs[p] = split_links(data, p, timed[p], reference[p])
-                links += direct
-                if outs[p] and p not in pair:
-                    ok = False
-            for k, p in enumerate(pair):
-                if not ok:
-                    break
-                q = pair[1 - k]
-                for block in runs(outs[p]):
-                    base = nearest_base(data, reference[p, block[0]])
-                    points = relay_points(data, legs[q], timed[q], block, reference[p], base, cache)
-                    if points is None:
-                        ok = False
-                        break
-                    relays[q] += list(zip(block, points))
-                    links += [lk for i in block for lk in (Link(i, p, q), Link(i, q, base))]
-            if not ok:
-                continue
-            busy = {q: {i for i, _ in relays[q]} for q in pair}
-            if any(i in busy[p] for p in pair for i in outs[p]):
-                continue  # a vehicle out of range cannot relay
-            for q in pair:
-                if relays[q]:
-                    events = [(i, centre_m(data, pt)) for pt, i in timed[q]] + relays[q]
-                    reference[q] = reference_track(data, q, events)
-            routes = [timed_visits(data, timed[p]) for p in data.vehicles]
-            plan = plan_trajectories(data, routes, reference, links)
-            if plan is not None:
-                return plan
-    return None
-
-
-def relay_points(data: PlannerData, legs: Legs, timed, block, server_m, base: int, cache: dict, r_con_m=None):
-    """Where a vehicle on ``timed`` can relay at the consecutive steps ``block`` for a server at
-    ``server_m`` (N + 1, 3): points within R_con of both the server and base station ``base`` (57),
-    reachable between the vehicle's own visits by (L1). One LP; None if there are none."""
-    before = [("start", 0)] + [(pt, i) for pt, i in timed if i <= block[0]]
-    after = [(pt, i) for pt, i in timed if i >= block[-1]]
-    prev, t_prev = before[-1]
-    nxt, t_next = after[0] if after else (None, None)
-    if any(block[0] < i < block[-1] for _, i in timed):
-        return None  # an own visit in the middle of the block: split blocks are not tried
-    key = (prev, t_prev, nxt, t_next, tuple(block), tuple(server_m[block].round(3).ravel()), base)
-    if key in cache:
-        return cache[key]
-    xi, chi = legs.xi, data.con_directions
-    r_con_m = data.r_con_m if r_con_m is None else r_con_m
-    r = float(np.min(r_con_m[:, :, block])) - RELAY_POINT_MARGIN_M
-    n = len(block)
-    nv = 3 * (n + 2)  # a, x_1..x_n, b
-    rows, rhs = [], []
-
-    def diff(i_to, i_from, coef):
-        row = np.zeros(nv)
-        row[3 * i_to:3 * i_to + 3] += coef
-        row[3 * i_from:3 * i_from + 3] -= coef
-        return row
-
-    gaps = [block[0] - t_prev] + [1] * (n - 1) + ([t_next - block[-1]] if nxt is not None else [])
-    for j, gap in enumerate(gaps):  # (L1) between consecutive positions
-        for k in range(len(xi)):
-            rows.append(diff(j + 1, j, xi[k]))
-            rhs.append(gap * legs.step_m)
-    basepos = data.base_position(base)
-    for j, i in enumerate(block):  # (57) to the server and to the base
-        for k in range(len(chi)):
-            for other in (server_m[i], basepos):
-                row = np.zeros(nv)
-                row[3 * (j + 1):3 * (j + 1) + 3] = chi[k]
-                rows.append(row)
-                rhs.append(r + float(chi[k] @ other))
-    lo, hi = box_bounds(data)
-    box = list(zip(lo, hi))
-    bounds = list(zip(*legs.boxes[prev])) + box * n
-    bounds += list(zip(*legs.boxes[nxt])) if nxt is not None else box
-    res = linprog(np.zeros(nv), A_ub=np.array(rows), b_ub=np.array(rhs), bounds=bounds, method="highs")
-    out = None if res.status != 0 else [res.x[3 * (j + 1):3 * (j + 1) + 3] for j in range(n)]
-    if out is not None:  # terrain: above the highest TIN vertex near each point, or a second try
-        floors = [floor_near_m(data, x[:2]) for x in out]
-        if any(x[2] < f for x, f in zip(out, floors)):
-            for j, (x, f) in enumerate(zip(out, floors)):
-                k = 3 * (j + 1)
-                bounds[k:k + 3] = [(x[0] - TRUST_SQUARE_M, x[0] + TRUST_SQUARE_M),
-                                   (x[1] - TRUST_SQUARE_M, x[1] + TRUST_SQUARE_M), (f, box[2][1])]
-            res = linprog(np.zeros(nv), A_ub=np.array(rows), b_ub=np.array(rhs), bounds=bounds, method="highs")
-            out = None if res.status != 0 else [res.x[3 * (j + 1):3 * (j + 1) + 3] for j in range(n)]
-    cache[key] = out
-    return out

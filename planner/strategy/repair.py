@@ -8,7 +8,7 @@ from ..data import PlannerData
 from ..mission_bound import Legs
 from .candidate import Candidate
 from .geometry import base_in_range
-from .relays import relay_points
+from .pair_relays import relay_points
 from .timing import candidate_timing, runs
 from .trajectory import Link, TimedRoute, plan_trajectories
 

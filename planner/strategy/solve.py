@@ -182,16 +182,15 @@ class _Goal:
 
 def _starts(data: PlannerData, strategy: StrategyOptions, budget: Budget, reserve_s: float, goal: _Goal):
     """Candidate plans, best kind first, each kind within its share of the budget; once ``goal`` is
-    set, only plans shorter than it."""
+    set, only plans shorter than it. Once a plan is completed, while the goal leaves time, the
+    bound-guided search goes on from where it paused."""
     if strategy.bound_guided_start:
         sub = budget.sub(goal.allow(strategy.bound_guided_time_s, reserve_s))
-        offered = 0
-        for candidate in bound_guided_plans(data, budget=sub, goal=goal):
-            if offered >= strategy.candidates or goal.over():
-                break
-            if goal.accepts(candidate):
-                offered += 1
-                yield candidate
+        guided = bound_guided_plans(data, budget=sub, goal=goal)
+        yield from _offer(guided, strategy.candidates, goal)
+        if goal.until_s is not None and not goal.over():  # it gave a plan: it goes on for shorter ones
+            sub.extend(goal.allow(float("inf"), reserve_s))
+            yield from _offer(guided, strategy.candidates, goal)
     if strategy.constructed_start and not goal.over():
         plans = constructed_plans(data, strategy.candidates, budget.sub(goal.allow(strategy.constructed_time_s, reserve_s)))
         for candidate in plans:
@@ -203,6 +202,20 @@ def _starts(data: PlannerData, strategy: StrategyOptions, budget: Budget, reserv
                     yield shorter
             if goal.accepts(candidate):
                 yield candidate
+    if strategy.bound_guided_start and goal.until_s is not None and not goal.over():
+        sub.extend(goal.allow(float("inf"), reserve_s))
+        yield from _offer(guided, strategy.candidates, goal)
+
+
+def _offer(guided, limit: int, goal: _Goal):
+    """Up to ``limit`` plans from the bound-guided generator that the goal accepts, until it pauses."""
+    offered = 0
+    for candidate in guided:
+        if candidate is None or offered >= limit or goal.over():
+            return
+        if goal.accepts(candidate):
+            offered += 1
+            yield candidate
 
 
 def _snapshot(model) -> list:

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import pyomo.environ as pyo
 
@@ -21,6 +21,7 @@ from .constraints.vehicle import add_speed_limits, add_vehicle
 from .data import PlannerData
 from .mission_bound import mission_lower_bound
 from .scenario import ScenarioError
+from .solve import HighsSession
 
 #: the groups in build order; (name, function, needs communication)
 GROUPS = (
@@ -45,9 +46,16 @@ class BuiltModel:
     data: PlannerData
     build_s: float
     groups: tuple[str, ...]
+    _session: HighsSession | None = field(default=None, repr=False)
 
     def size(self) -> dict:
         return model_size(self.model)
+
+    def session(self) -> HighsSession:
+        """The model translated into HiGHS once, for solving it again and again (planner.solve)."""
+        if self._session is None:
+            self._session = HighsSession(self.model)
+        return self._session
 
 
 def objective_expression(m, data):

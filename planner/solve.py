@@ -151,27 +151,77 @@ def solve_model(model, options: SolveOptions = SolveOptions(), start: dict | str
     ``start`` is a MIP start: a mapping of variable names to values, or ``"model"`` for the values
     the model's variables hold now.
     """
+    t0 = time.perf_counter()
+    warm = _use_start(model, start)
+    opt, error = _translate(model, t0)
+    if error is not None:
+        return error
+    return _run(opt, options, t0, warm)
+
+
+class HighsSession:
+    """One translation of a Pyomo model into HiGHS, solved again and again: with some variables held
+    at given values (their column bounds changed in HiGHS for that run, the Pyomo model untouched),
+    and with the bounds of ``sync`` variables copied from the model first (e.g. a raised bound on
+    eta). Re-translating a model of 20 000 binaries costs seconds; Pyomo's own persistent update
+    took minutes after fixing its positions."""
+
+    def __init__(self, model):
+        self.model = model
+        self._opt = None
+
+    def solve(self, options: SolveOptions, hold=(), sync=(), start: dict | str | None = None) -> SolveResult:
+        t0 = time.perf_counter()
+        warm = _use_start(self.model, start)
+        if self._opt is None:
+            self._opt, error = _translate(self.model, t0)
+            if error is not None:
+                self._opt = None
+                return error
+        highs = self._opt._solver_model
+        columns = self._opt._pyomo_var_to_solver_var_map
+        for var in sync:
+            lo, hi = (var.value, var.value) if var.fixed else var.bounds
+            highs.changeColBounds(columns[id(var)], -math.inf if lo is None else lo, math.inf if hi is None else hi)
+        held = [(columns[id(var)], var) for var, _ in hold]
+        for (col, var), (_, value) in zip(held, hold):
+            var.set_value(value, skip_validation=True)
+            highs.changeColBounds(col, float(value), float(value))
+        try:
+            return _run(self._opt, options, t0, warm)
+        finally:
+            for col, var in held:
+                lo, hi = var.bounds
+                highs.changeColBounds(col, -math.inf if lo is None else lo, math.inf if hi is None else hi)
+
+
+def _use_start(model, start) -> bool:
+    if isinstance(start, str) and start == "model":
+        return True  # the model's current variable values (e.g. a completed constructed plan)
+    return bool(start) and apply_start(model, start) > 0
+
+
+def _translate(model, t0: float):
+    """Pyomo's HiGHS interface with the model translated: (interface, None), or (None, an error result)."""
     opt = Highs()
-    opt.config.time_limit = options.time_limit_s
-    opt.config.mip_gap = options.mip_gap
     opt.config.load_solution = False
     opt.config.stream_solver = False
-    opt.highs_options = {"threads": options.threads, "random_seed": options.seed, **options.highs_options}
-    warm = False
-    if isinstance(start, str) and start == "model":
-        warm = True  # the model's current variable values (e.g. a completed constructed plan)
-    elif start:
-        warm = apply_start(model, start) > 0
-    opt.config.warmstart = warm
-    t0 = time.perf_counter()
     try:
         opt.set_instance(model)
     except Exception as exc:  # a model HiGHS cannot take is reported, not raised
-        return SolveResult(ERROR, None, None, None, time.perf_counter() - t0, None, [], f"model rejected: {exc}")
+        return None, SolveResult(ERROR, None, None, None, time.perf_counter() - t0, None, [], f"model rejected: {exc}")
+    return opt, None
+
+
+def _run(opt, options: SolveOptions, t0: float, warm: bool) -> SolveResult:
+    """Run HiGHS on a translated model under ``options`` (the time limit counted from ``t0``)."""
     progress = _Progress(options)
     # Pyomo's interface translated the model; HiGHS is run here directly (Pyomo's own run would
     # capture the progress lines into its logger)
     highs = opt._solver_model
+    opt.config.time_limit = options.time_limit_s
+    opt.config.mip_gap = options.mip_gap
+    opt.config.warmstart = warm
     highs.setOptionValue("output_flag", False)
     # the time limit covers the translation of the model too (seconds for a large one); HiGHS is
     # given a little less, because inside presolve it notices its limit late (seen: 2-7 s on a model
@@ -179,13 +229,14 @@ def solve_model(model, options: SolveOptions = SolveOptions(), start: dict | str
     lag = min(PRESOLVE_LAG_S, 0.1 * float(options.time_limit_s))
     highs.setOptionValue("time_limit", max(float(options.time_limit_s) - (time.perf_counter() - t0) - lag, 0.1))
     highs.setOptionValue("mip_rel_gap", float(options.mip_gap))
-    for key, value in opt.highs_options.items():
+    defaults = {"threads": 1, "random_seed": 0, "mip_max_improving_sols": highspy.kHighsIInf,
+                "presolve_rule_off": 0}  # a session's earlier run may have set them
+    for key, value in {**defaults, "threads": options.threads, "random_seed": options.seed,
+                       **options.highs_options}.items():
         highs.setOptionValue(key, value)
     _quiet_pyomo_on_interrupt()
     if warm:
         opt._warm_start()
-    highs.cbMipImprovingSolution.subscribe(progress.on_solution)
-    highs.cbMipInterrupt.subscribe(progress.on_interrupt)
     # HiGHS checks its time limit only now and then (seen: 10 s late inside a large root LP); the
     # LP and MIP callbacks stop it at the wall-clock deadline
     deadline = t0 + float(options.time_limit_s)
@@ -193,8 +244,10 @@ def solve_model(model, options: SolveOptions = SolveOptions(), start: dict | str
     def stop_at_deadline(event) -> None:
         if time.perf_counter() > deadline:
             event.interrupt()
-    highs.cbSimplexInterrupt.subscribe(stop_at_deadline)
-    highs.cbMipInterrupt.subscribe(stop_at_deadline)
+    subscriptions = [(highs.cbMipImprovingSolution, progress.on_solution), (highs.cbMipInterrupt, progress.on_interrupt),
+                     (highs.cbSimplexInterrupt, stop_at_deadline), (highs.cbMipInterrupt, stop_at_deadline)]
+    for callback, fn in subscriptions:
+        callback.subscribe(fn)
     progress.t0 = time.perf_counter()
     try:
         # HiGHS keeps one thread pool per process, sized by the first run; another HiGHS run in the
@@ -205,6 +258,9 @@ def solve_model(model, options: SolveOptions = SolveOptions(), start: dict | str
         res = opt._postsolve(HierarchicalTimer())
     except Exception as exc:
         return SolveResult(ERROR, None, None, None, time.perf_counter() - t0, None, progress.trace, str(exc))
+    finally:
+        for callback, fn in subscriptions:
+            callback.unsubscribe(fn)
     elapsed = time.perf_counter() - progress.t0
     tc = res.termination_condition
     if highs.getModelStatus() == highspy.HighsModelStatus.kInterrupt:  # stopped at the deadline (callback)

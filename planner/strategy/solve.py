@@ -109,25 +109,21 @@ class StrategyResult:
 
 
 def complete_candidate(built, candidate, time_limit_s: float, options: SolveOptions | None = None) -> SolveResult:
-    """Fix the candidate's positions and let HiGHS find the rest (binaries, flows); unfixes after.
+    """Hold the candidate's positions and let HiGHS find the rest (binaries, flows), on the model's
+    HiGHS session (translated once); the values are loaded into the model where a plan is found.
     ``options`` gives the progress settings (quiet by default)."""
     m = built.model
-    fixed = []
+    hold = []
     for p in built.data.vehicles:
         for i in range(1, built.data.n + 1):
             for d in range(3):
                 var = m.vehicle__pos[p, i, d]
                 lo, hi = var.bounds
-                value = float(min(max(candidate.positions[p, i, d], lo), hi))
-                var.fix(value)
-                fixed.append(var)
+                hold.append((var, float(min(max(candidate.positions[p, i, d], lo), hi))))
     base = options or SolveOptions(progress=False)
-    try:
-        return solve_model(m, replace(base, time_limit_s=time_limit_s, mip_gap=1.0,
-                                      highs_options={**base.highs_options, "mip_max_improving_sols": 1}))
-    finally:
-        for var in fixed:
-            var.unfix()
+    return built.session().solve(replace(base, time_limit_s=time_limit_s, mip_gap=1.0,
+                                         highs_options={**base.highs_options, "mip_max_improving_sols": 1}),
+                                 hold=hold, sync=[m.tasks__eta])
 
 
 def probe_mission(data: PlannerData, steps: int, time_limit_s: float):
@@ -329,8 +325,8 @@ def solve_with_strategy(data: PlannerData, options: SolveOptions, strategy: Stra
         final = replace(options, time_limit_s=left, clock_offset_s=offset)
         if data.tin.n_triangles > strategy.no_probing_above_triangles:  # HiGHS's probing: long, late to stop
             final = replace(final, highs_options={"presolve_rule_off": PROBING_RULE_BIT, **final.highs_options})
-        if left >= 0.5:
-            result = solve_model(m, final, start=start)
+        if left >= 0.5:  # on the session the completions translated (eta's bound synced: probes raise it)
+            result = built.session().solve(final, sync=[m.tasks__eta], start=start)
         else:
             result = SolveResult(NO_PLAN, None, None, None, 0.0, None, [], "no time left for the final solve")
     if proven:

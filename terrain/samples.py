@@ -47,9 +47,9 @@ def write_jacksboro_dem(path: str | Path) -> Path:
 
 def jacksboro_dem_path(directory: str | Path) -> Path:
     """The Jacksboro DEM's GeoTIFF in ``directory``, written there first if missing."""
-    from matplotlib import cbook
+    import matplotlib
 
-    src = Path(cbook._get_data_path("sample_data", _SAMPLE))
+    src = Path(matplotlib.get_data_path()) / "sample_data" / _SAMPLE
     key = hashlib.sha256(src.read_bytes()).hexdigest()[:12]
     path = Path(directory) / f"jacksboro-dem-{key}.tif"
     if not path.exists():

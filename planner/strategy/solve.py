@@ -34,6 +34,7 @@ class StrategyOptions:
         each route timed with its least steps per leg, positions and acceleration cost from the
         trajectory LP, the data's way home from planner.strategy.relays; tried first, least mission first
     bound_guided_time_s : time for building those plans
+    bound_guided_first_s : of which first, before the simulated plans where it has none
     constructed_start : simulated plans (planner.strategy.construct), their positions fixed and HiGHS
         completing the binaries and flows; the first that completes is the MIP start
     constructed_time_s : time for simulating them
@@ -73,6 +74,7 @@ class StrategyOptions:
 
     bound_guided_start: bool = True
     bound_guided_time_s: float = 15.0
+    bound_guided_first_s: float = 6.0
     constructed_start: bool = True
     constructed_time_s: float = 20.0
     compress_constructed: bool = True
@@ -178,15 +180,20 @@ class _Goal:
 
 def _starts(data: PlannerData, strategy: StrategyOptions, budget: Budget, reserve_s: float, goal: _Goal):
     """Candidate plans, best kind first, each kind within its share of the budget; once ``goal`` is
-    set, only plans shorter than it. Once a plan is completed, while the goal leaves time, the
-    bound-guided search goes on from where it paused."""
+    set, only plans shorter than it. The bound-guided search gets ``bound_guided_first_s`` first;
+    with a plan it goes on (for shorter ones, while the goal leaves time), without one the simulated
+    plans come next and then the rest of its time, from where it paused."""
+    guided = None
     if strategy.bound_guided_start:
-        sub = budget.sub(goal.allow(strategy.bound_guided_time_s, reserve_s))
+        first_s = min(strategy.bound_guided_time_s, strategy.bound_guided_first_s)
+        sub = budget.sub(goal.allow(first_s, reserve_s))
         guided = bound_guided_plans(data, budget=sub, goal=goal)
         yield from _offer(guided, strategy.candidates, goal)
-        if goal.until_s is not None and not goal.over():  # it gave a plan: it goes on for shorter ones
-            sub.extend(goal.allow(float("inf"), reserve_s))
-            yield from _offer(guided, strategy.candidates, goal)
+        if goal.until_s is not None:  # it gave a plan: it goes on for shorter ones
+            if not goal.over():
+                sub.extend(goal.allow(float("inf"), reserve_s))
+                yield from _offer(guided, strategy.candidates, goal)
+            guided = None
     if strategy.constructed_start and not goal.over():
         plans = constructed_plans(data, strategy.candidates, budget.sub(goal.allow(strategy.constructed_time_s, reserve_s)))
         for candidate in plans:
@@ -198,8 +205,9 @@ def _starts(data: PlannerData, strategy: StrategyOptions, budget: Budget, reserv
                     yield shorter
             if goal.accepts(candidate):
                 yield candidate
-    if strategy.bound_guided_start and goal.until_s is not None and not goal.over():
-        sub.extend(goal.allow(float("inf"), reserve_s))
+    if guided is not None and not goal.over():
+        rest_s = float("inf") if goal.until_s is not None else strategy.bound_guided_time_s - first_s
+        sub.extend(goal.allow(rest_s, reserve_s))
         yield from _offer(guided, strategy.candidates, goal)
 
 
@@ -267,8 +275,8 @@ def solve_with_strategy(data: PlannerData, options: SolveOptions, strategy: Stra
                 budget.say(f"start: plan {tried} completed, {budget.best}")
                 if candidate.mission_steps - ranking.least_eta_steps <= strategy.improve_above_bound_steps:
                     break  # near the bound: the final solve settles the rest
-                budget.say(f"start: looking for a shorter mission until "
-                           f"{strategy.improve_share * options.time_limit_s:.0f} s")
+                if not goal.over():
+                    budget.say(f"start: looking for a shorter mission until {goal.until_s:.0f} s")
         if start is None:
             budget.say(f"start: none of {tried} plans completed; HiGHS from scratch")
         else:

@@ -252,7 +252,8 @@ class _LinkSearch:
 
     def _chain(self, p, run, delay, max_delay):
         """The first chain (one vehicle, then two) that can be at the relay points at the run's steps
-        shifted by ``delay``: (chain, {q: (blocks, relay_route result)}, base) or None."""
+        shifted by ``delay``: (chain, {q: (relay visits, relay_route result)}, base, landing steps)
+        or None."""
         data = self.data
         steps = [i + delay for i in run]
         where = {i + delay: self.reference[p, i] for i in run}  # p's positions, later by delay

@@ -7,6 +7,7 @@ from dataclasses import dataclass, field
 
 import pyomo.environ as pyo
 
+from .clearance import check_clearance
 from .constraints.acceleration import acceleration_cost, add_acceleration
 from .constraints.box import add_box
 from .constraints.collision import add_collision
@@ -78,10 +79,43 @@ def check_horizon(data: PlannerData) -> None:
                             f"with {names}", field="horizon_s", value=s.horizon_s)
 
 
+def estimated_binaries(data: PlannerData) -> int:
+    """An upper bound on the model's binaries, from the index sets alone (before any is fixed): per
+    step the speed directions (3), visits (25)-(30), landing (32), TIN triangles (22), collision sides
+    (13)-(15), no-fly faces, sensing (44) and links (57); per vehicle its tasks (41)."""
+    s = data.scenario
+    P, W, T = len(s.vehicles), len(data.waypoints), data.tin.n_triangles
+    faces = sum(len(z.polygon_m) + 2 for z in s.no_fly_zones)
+    per_step = P * (W + 1 + T + faces) + 3 * P * (P - 1)
+    if any(v.v_min_mps > 0 for v in s.vehicles):
+        per_step += P * len(data.speed_directions)
+    if s.communication is not None:
+        per_step += P + P * (len(s.node_names) - 1)
+    return data.n * per_step + P * len(s.tasks) + P * (P - 1) // 2
+
+
+def check_size(data: PlannerData) -> None:
+    """A model larger than ``solver.max_binaries`` is refused before it is built (ScenarioError
+    naming horizon_s and the estimate)."""
+    s = data.scenario
+    estimate = estimated_binaries(data)
+    if estimate > s.solver.max_binaries:
+        raise ScenarioError(f"the model would have about {estimate:,} binaries ({data.n:,} steps of dt_s {s.dt_s:g} s, "
+                            f"{len(s.vehicles)} UAVs, {len(data.waypoints)} waypoints, {data.tin.n_triangles} TIN "
+                            f"triangles), more than solver.max_binaries {s.solver.max_binaries:,}: shorten the horizon, "
+                            f"lengthen dt_s, or raise solver.max_binaries to build it anyway",
+                            field="horizon_s", value=s.horizon_s)
+
+
 def build_model(data: PlannerData, skip_groups: tuple[str, ...] = ()) -> BuiltModel:
     """The full model for ``data``; ``skip_groups`` leaves groups out (for diagnosis only). Raises
-    ScenarioError where the horizon cannot hold the tasks (:func:`check_horizon`)."""
+    ScenarioError where the model would be too large (:func:`check_size`), the horizon cannot hold
+    the tasks (:func:`check_horizon`) or a start, waypoint or landing site cannot clear the terrain
+    (planner.clearance)."""
+    check_size(data)
     check_horizon(data)
+    if "terrain" not in skip_groups:
+        check_clearance(data)
     t0 = time.perf_counter()
     m = pyo.ConcreteModel(name=data.scenario.name)
     communication = data.scenario.communication is not None

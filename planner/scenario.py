@@ -120,19 +120,29 @@ class Communication(_Strict):
 
 
 class Radio(_Strict):
-    """Radio parameters of the link analysis (Table 4)."""
+    """Radio parameters of the link analysis (Table 4), in the ranges NTIA documents for the ITM:
+    frequency 20-20 000 MHz, polarization 0 (horizontal) or 1 (vertical), relative permittivity
+    epsilon > 1, conductivity sigma > 0 S/m, surface refractivity N_0 250-400 N-units, climate 1-7,
+    mdvar 0-3 plus 10 or 20, the three percentages strictly between 0 and 100."""
 
-    f_mhz: float = 2400.0
-    polarization: int = 0
-    epsilon: float = 15.0
-    sigma_s_per_m: float = 0.005
-    n0: float = 301.0
-    climate: int = 6
+    f_mhz: float = Field(2400.0, ge=20.0, le=20000.0)
+    polarization: Literal[0, 1] = 0
+    epsilon: float = Field(15.0, gt=1.0)
+    sigma_s_per_m: float = Field(0.005, gt=0.0)
+    n0: float = Field(301.0, ge=250.0, le=400.0)
+    climate: int = Field(6, ge=1, le=7)
     mdvar: int = 12
-    time_pct: float = 50.0
-    location_pct: float = 50.0
-    situation_pct: float = 50.0
-    profile_spacing_m: float = 10.0
+    time_pct: float = Field(50.0, gt=0.0, lt=100.0)
+    location_pct: float = Field(50.0, gt=0.0, lt=100.0)
+    situation_pct: float = Field(50.0, gt=0.0, lt=100.0)
+    profile_spacing_m: float = Field(10.0, gt=0.0)
+
+    @field_validator("mdvar")
+    @classmethod
+    def _mdvar(cls, v):
+        if v % 10 > 3 or v // 10 not in (0, 1, 2) or v < 0:
+            raise ValueError(f"mdvar {v} must be 0-3, plus 10 or 20 (ITM's mode of variability)")
+        return v
 
 
 class TerrainSource(_Strict):
@@ -168,10 +178,15 @@ class TinOptions(_Strict):
 
 
 class SolverOptions(_Strict):
+    """The solve: time limit [s], relative gap, threads, seed, and ``max_binaries``, the largest model
+    (estimated binaries, planner.build.estimated_binaries) that is built at all: a larger one is
+    refused at once, naming its size (raise the limit to build it anyway)."""
+
     time_limit_s: float = Field(120.0, gt=0)
     mip_gap: float = Field(0.01, ge=0)
     threads: int = Field(1, ge=1)
     seed: int = 0
+    max_binaries: int = Field(200_000, gt=0)
 
 
 class Scenario(_Strict):
@@ -314,8 +329,11 @@ def load_scenario(name_or_path: str | Path) -> Scenario:
     """Load and validate a scenario from a TOML or YAML file, by name or path."""
     path = find_scenario(name_or_path)
     try:
-        text = path.read_text()
+        text = path.read_text(encoding="utf-8")
         data = tomllib.loads(text) if path.suffix == ".toml" else yaml.safe_load(text)
+    except UnicodeDecodeError as exc:
+        raise ScenarioError(f"is not a text file (byte {exc.start} is not UTF-8): a scenario is TOML or YAML text",
+                            path=path) from None
     except (OSError, tomllib.TOMLDecodeError, yaml.YAMLError) as exc:
         raise ScenarioError(f"cannot be read ({exc})", path=path) from None
     if not isinstance(data, dict):

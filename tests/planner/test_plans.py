@@ -5,6 +5,7 @@ import pytest
 
 from planner import FormulationOptions, PlannerData, SolveOptions, build_model, plan_once, write_mps
 from planner.diagnose import diagnose_infeasibility
+from planner.scenario import ScenarioError
 from planner.solve import INFEASIBLE
 
 from .tiny import relay_scenario, scenario
@@ -87,13 +88,22 @@ def test_model_written_as_mps_reads_into_highs(tmp_path, tin):
     assert any(n.startswith("vehicle__pos") for n in names)
 
 
-def test_infeasible_scenario_is_a_status_with_a_diagnosis(tin):
+def test_waypoint_below_the_terrain_is_refused_before_a_solve(tin):
     # a waypoint 1 m above the ground: the terrain clearance (24) makes the task impossible
     sc = scenario(tasks=[dict(name="A", waypoints_m=[[1000.0, 100.0, 25.0]])])
+    with pytest.raises(ScenarioError, match="terrain_clearance_m") as err:
+        plan_once(sc, tin, solve_options=QUIET)
+    assert err.value.field == "tasks[0].waypoints_m[0]"
+
+
+def test_infeasible_scenario_is_a_status_with_a_diagnosis(tin):
+    # a no-fly zone over the task's only waypoint: no plan can visit it
+    zone = dict(name="over A", polygon_m=[[850.0, -50.0], [1100.0, -50.0], [1100.0, 250.0], [850.0, 250.0]])
+    sc = scenario(no_fly_zones=[zone])
     result = plan_once(sc, tin, solve_options=QUIET)
     assert result.solve.status == INFEASIBLE and result.plan is None
     table = diagnose_infeasibility(PlannerData(sc, tin), time_limit_s=20.0)
-    assert table[table.likely_cause].group.tolist() == ["terrain"]
+    assert table[table.likely_cause].group.tolist() == ["nofly"]
 
 
 def test_model_size_snapshot_per_group(tin):

@@ -126,3 +126,70 @@ def test_a_dem_path_is_relative_to_the_scenario_file(tmp_path):
     src.write_text(text + '\n[terrain]\ndem = "dems/my.tif"\norigin_lat_deg = 63.4\norigin_lon_deg = 10.4\n')
     assert tomllib.loads(src.read_text())["terrain"]["dem"] == "dems/my.tif"
     assert load_scenario(src).terrain.dem == str(tmp_path / "dems" / "my.tif")
+
+
+@pytest.mark.parametrize("field, value, match", [
+    ("climate", 42, r"radio\.climate: .*less than or equal to 7"),
+    ("f_mhz", -2400.0, r"radio\.f_mhz: .*greater than or equal to 20"),
+    ("polarization", 2, r"radio\.polarization"),
+    ("n0", 500.0, r"radio\.n0: .*less than or equal to 400"),
+    ("time_pct", 100.0, r"radio\.time_pct: .*less than 100"),
+    ("epsilon", 1.0, r"radio\.epsilon: .*greater than 1"),
+    ("mdvar", 7, r"radio\.mdvar: .*0-3, plus 10 or 20"),
+])
+def test_radio_parameters_outside_the_itm_ranges_are_refused(field, value, match):
+    with pytest.raises(ScenarioError, match=match) as err:
+        scenario(radio={field: value})
+    assert err.value.field == f"radio.{field}" and err.value.value == value
+
+
+def test_a_binary_file_is_refused_naming_the_file(tmp_path):
+    path = tmp_path / "photo.toml"
+    path.write_bytes(b"\x89PNG\r\n\x1a\n\x00\x80\xff")
+    with pytest.raises(ScenarioError, match=r"photo\.toml: is not a text file") as err:
+        load_scenario(path)
+    assert err.value.path == str(path)
+
+
+def test_positions_that_cannot_clear_the_terrain_are_refused_before_a_solve():
+    # flat ground at 20 m, d_TIN 100 m: a cube must reach 120 m, a start must climb there in one step
+    from planner import PlannerData, build_model
+
+    from .tiny import flat_grid, flat_tin
+
+    tin = flat_tin(flat_grid())
+    cases = [
+        (dict(tasks=[dict(name="A", waypoints_m=[[1000.0, 100.0, 105.0]])]), "tasks[0].waypoints_m[0]",
+         r"waypoint 0 of task 'A' \(1000.0, 100.0, 105.0\) is below the 120.0 m .*TIN height 20.0 m \+ terrain_clearance_m 100"),
+        (dict(landing_m=[100.0, 100.0, 100.0]), "landing_m", r"the landing waypoint .* below the 120.0 m"),
+        (dict(dt_s=1.0, horizon_s=100.0, vehicles=[dict(name="uav1", initial_position_m=[100.0, 100.0, 60.0])]),
+         "vehicles[0].initial_position_m", r"the start of 'uav1', even after one step's climb of 28 m,"),
+    ]
+    for overrides, field, match in cases:
+        with pytest.raises(ScenarioError, match=match) as err:
+            build_model(PlannerData(scenario(**overrides), tin))
+        assert err.value.field == field
+    # at the limits themselves they are accepted: the cube's top at 120 m, the start one climb below
+    build_model(PlannerData(scenario(tasks=[dict(name="A", waypoints_m=[[1000.0, 100.0, 110.0]])]), tin))
+    build_model(PlannerData(scenario(dt_s=1.0, horizon_s=100.0,
+                                     vehicles=[dict(name="uav1", initial_position_m=[100.0, 100.0, 92.0])]), tin))
+
+
+def test_a_model_too_large_is_refused_at_once_and_a_raised_limit_lets_it_through():
+    import time
+
+    from planner import PlannerData, build_model
+    from planner.build import estimated_binaries
+
+    from .tiny import flat_grid, flat_tin
+
+    tin = flat_tin(flat_grid())
+    t0 = time.perf_counter()
+    with pytest.raises(ScenarioError, match=r"about [\d,]+ binaries \(200,000 steps .*solver\.max_binaries 200,000") as err:
+        build_model(PlannerData(scenario(horizon_s=1e6), tin))
+    assert err.value.field == "horizon_s" and time.perf_counter() - t0 < 5.0
+    small = PlannerData(scenario(), tin)
+    built = build_model(small)
+    assert estimated_binaries(small) >= built.size()["binaries"]  # an upper bound on what is built
+    with pytest.raises(ScenarioError, match=r"more than solver\.max_binaries 100"):
+        build_model(PlannerData(scenario(solver=dict(max_binaries=100)), tin))

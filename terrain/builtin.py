@@ -1,10 +1,18 @@
 """The built-in terrain: a seeded, deterministic synthetic DEM of the paper's mission area.
 
 It is written as a real GeoTIFF in UTM zone 32N (EPSG:32632, heights in metres above mean sea level)
-and read back through the same ingest path as user data. Its relief is made for the paper's Tables 1-2
-with d_TIN = 100 m: a valley floor around 55 m, a low hill under the base station, and a north-south
-ridge (about 295 m) between the western task W2 and the eastern tasks, which flights between them must
-climb over and which can shadow radio links; seeded low bumps add texture.
+and read back through the same ingest path as user data. The relief is a fjord landscape at the
+paper's scale (version 2): a valley floor near sea level (about 12 m) through the start area and
+past the base station's headland; a north-south ridge (about 290 m) that runs from the knoll west of
+the base between the task W2 and the tasks W1/W4, with a spur north of the base; the valley walls
+to the west and east and a mountain to the south-west. On the broad relief lies fractal roughness by
+spectral synthesis (:mod:`terrain.spectral`, spectral exponent 3.2, i.e. Hurst exponent 0.6, fractal
+dimension 2.4, as eroded mountains), its amplitude growing with height above the floor: smooth
+sediment floors, rough walls. Why so: flights between W2 and the eastern tasks must climb over or go
+round the ridge, and the ridge and knoll shadow radio links between the start area, W2 and the base,
+so that the R_con loop (Section 4.1) has links to tighten, as over the real terrain of the paper.
+Tables 1-2 stay feasible over the 32-triangle conservative TIN (every waypoint at least d_TIN = 100 m
+above it; tested), and so do the example scenarios in ``scenarios/``.
 """
 
 from __future__ import annotations
@@ -19,46 +27,71 @@ from rasterio.transform import Affine
 
 from .frame import Box, EnuFrame
 from .geotiff import write_geotiff
+from .spectral import SpectralNoise
 
 BUILTIN_FRAME = EnuFrame(lat_deg=63.43, lon_deg=10.40, h_m=0.0)
 BUILTIN_BOX = Box(2700.0, 4200.0, 500.0, 2600.0)
 BUILTIN_SEED = 2016
 BUILTIN_CRS = CRS.from_epsg(32632)
-_VERSION = 1  # bump when the relief below changes
+_VERSION = 2  # bump when the relief below changes
+
+
+@dataclass(frozen=True)
+class Massif:
+    """A mountain of the broad relief: a super-Gaussian bump [m] (flat-topped for ``shape`` > 1,
+    steep-sided like a glacially carved wall), stretched along ``angle_deg`` (from east)."""
+
+    x_m: float
+    y_m: float
+    height_m: float
+    sigma_along_m: float
+    sigma_across_m: float
+    angle_deg: float = 0.0
+    shape: float = 1.0
+
+    def height(self, x, y):
+        a = np.radians(self.angle_deg)
+        dx, dy = x - self.x_m, y - self.y_m
+        u = (dx * np.cos(a) + dy * np.sin(a)) / self.sigma_along_m
+        v = (-dx * np.sin(a) + dy * np.cos(a)) / self.sigma_across_m
+        return self.height_m * np.exp(-0.5 * (u * u + v * v) ** self.shape)
+
+
+#: the broad relief of the fjord landscape (ENU [m]): the fjord floor runs west-east through the
+#: start area and south of the base, an arm runs north past the tasks W1; mountains stand between
+MASSIFS = (
+    Massif(3440.0, 2300.0, 270.0, 560.0, 190.0, angle_deg=85.0),   # the ridge between W2 and W1
+    Massif(3380.0, 1480.0, 150.0, 170.0, 120.0, angle_deg=20.0),   # a knoll between start and base
+    Massif(3700.0, 1820.0, 120.0, 200.0, 110.0, angle_deg=40.0),   # a spur north of the base
+    Massif(2600.0, 650.0, 220.0, 450.0, 300.0, angle_deg=30.0),    # the south-west mountain
+    Massif(4950.0, 1400.0, 260.0, 320.0, 600.0),                   # the fjord's eastern wall
+    Massif(3750.0, 1450.0, 70.0, 200.0, 200.0),                    # the headland under the base
+    Massif(2250.0, 2200.0, 240.0, 420.0, 600.0),                   # the western wall
+)
 
 
 @dataclass(frozen=True)
 class Relief:
-    """Parameters of the synthetic relief [m]."""
+    """Parameters of the synthetic relief [m]: a fjord floor near sea level, the massifs above, and
+    fractal roughness (planner-independent, :mod:`terrain.spectral`) whose amplitude grows with height
+    above the floor (smooth sediment floors, rough steep walls)."""
 
-    floor_m: float = 55.0
-    base_hill_xy_m: tuple[float, float] = (3750.0, 1450.0)
-    base_hill_m: float = 55.0
-    base_hill_sigma_m: float = 220.0
-    ridge_x_m: float = 3420.0
-    ridge_sigma_m: float = 110.0
-    ridge_m: float = 240.0
-    ridge_start_y_m: float = 1600.0
-    ridge_ramp_m: float = 80.0
-    n_bumps: int = 14
-    bump_m: float = 12.0
+    floor_m: float = 12.0
+    massifs: tuple[Massif, ...] = MASSIFS
+    rough_floor_m: float = 3.0
+    rough_per_height: float = 0.06
+    beta: float = 3.2
 
 
 def synthetic_height_m(x_m, y_m, seed: int = BUILTIN_SEED, relief: Relief = Relief()) -> np.ndarray:
     """Height above mean sea level [m] of the synthetic terrain at ENU (x, y) [m]."""
     x, y = np.broadcast_arrays(np.asarray(x_m, dtype=float), np.asarray(y_m, dtype=float))
-    bx, by = relief.base_hill_xy_m
-    h = relief.floor_m + relief.base_hill_m * np.exp(-((x - bx) ** 2 + (y - by) ** 2)
-                                                     / (2 * relief.base_hill_sigma_m ** 2))
-    along = 0.5 * (1 + np.tanh((y - relief.ridge_start_y_m) / relief.ridge_ramp_m))
-    h = h + relief.ridge_m * along * np.exp(-((x - relief.ridge_x_m) ** 2) / (2 * relief.ridge_sigma_m ** 2))
-    rng = np.random.default_rng(seed)
-    for _ in range(relief.n_bumps):
-        cx, cy = rng.uniform(2200, 4700), rng.uniform(0, 3100)
-        amp = rng.uniform(-1, 1) * relief.bump_m
-        sigma = rng.uniform(120, 350)
-        h = h + amp * np.exp(-((x - cx) ** 2 + (y - cy) ** 2) / (2 * sigma ** 2))
-    return h
+    broad = np.full(x.shape, relief.floor_m)
+    for massif in relief.massifs:
+        broad = broad + massif.height(x, y)
+    noise = SpectralNoise(seed, x0_m=1000.0, y0_m=-1500.0, size_m=6000.0, beta=relief.beta)
+    amplitude = relief.rough_floor_m + relief.rough_per_height * (broad - relief.floor_m)
+    return np.maximum(broad + amplitude * noise.sample(x, y), 0.0)
 
 
 def write_builtin_dem(path: str | Path, *, seed: int = BUILTIN_SEED, cell_m: float = 10.0,

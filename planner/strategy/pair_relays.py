@@ -11,7 +11,7 @@ from scipy.optimize import linprog
 from ..data import PlannerData
 from ..mission_bound import Legs
 from .budget import Budget
-from .geometry import box_bounds, floor_near_m, nearest_base
+from .geometry import box_bounds, floor_near_m, nearest_base, pair_r_con_m
 from .margins import RELAY_POINT_MARGIN_M, TRUST_SQUARE_M
 from .relays import split_links
 from .timing import centre_m, reference_track, runs, task_route, timed_reference, timed_route, timed_visits
@@ -81,7 +81,7 @@ def _pair_in_order(data, legs, pair, orders, lands, fixed, budget):
                 q = pair[1 - k]
                 for block in runs(outs[p]):
                     base = nearest_base(data, reference[p, block[0]])
-                    points = relay_points(data, legs[q], timed[q], block, reference[p], base, cache)
+                    points = relay_points(data, legs[q], timed[q], block, reference[p], base, cache, p, q)
                     if points is None:
                         ok = False
                         break
@@ -103,22 +103,23 @@ def _pair_in_order(data, legs, pair, orders, lands, fixed, budget):
     return None
 
 
-def relay_points(data: PlannerData, legs: Legs, timed, block, server_m, base: int, cache: dict, r_con_m=None):
-    """Where a vehicle on ``timed`` can relay at the consecutive steps ``block`` for a server at
-    ``server_m`` (N + 1, 3): points within R_con of both the server and base station ``base`` (57),
-    reachable between the vehicle's own visits by (L1). One LP; None if there are none."""
+def relay_points(data: PlannerData, legs: Legs, timed, block, server_m, base: int, cache: dict,
+                 server: int, relay: int, r_con_m=None):
+    """Where vehicle ``relay`` on ``timed`` can relay at the consecutive steps ``block`` for vehicle
+    ``server`` at ``server_m`` (N + 1, 3): points within R_con of both the server and base station
+    ``base`` (57), each link held to its own pair's R_con at each step, reachable between the relay's
+    own visits by (L1). One LP; None if there are none."""
     before = [("start", 0)] + [(pt, i) for pt, i in timed if i <= block[0]]
     after = [(pt, i) for pt, i in timed if i >= block[-1]]
     prev, t_prev = before[-1]
     nxt, t_next = after[0] if after else (None, None)
     if any(block[0] < i < block[-1] for _, i in timed):
         return None  # an own visit in the middle of the block: split blocks are not tried
-    key = (prev, t_prev, nxt, t_next, tuple(block), tuple(server_m[block].round(3).ravel()), base)
+    key = (prev, t_prev, nxt, t_next, tuple(block), tuple(server_m[block].round(3).ravel()), base, server, relay)
     if key in cache:
         return cache[key]
     xi, chi = legs.xi, data.con_directions
     r_con_m = data.r_con_m if r_con_m is None else r_con_m
-    r = float(np.min(r_con_m[:, :, block])) - RELAY_POINT_MARGIN_M
     n = len(block)
     nv = 3 * (n + 2)  # a, x_1..x_n, b
     rows, rhs = [], []
@@ -135,9 +136,11 @@ def relay_points(data: PlannerData, legs: Legs, timed, block, server_m, base: in
             rows.append(diff(j + 1, j, xi[k]))
             rhs.append(gap * legs.step_m)
     basepos = data.base_position(base)
-    for j, i in enumerate(block):  # (57) to the server and to the base
+    for j, i in enumerate(block):  # (57) to the server and to the base, each at its pair's R_con
+        reach = ((server_m[i], pair_r_con_m(data, server, relay, i, r_con_m) - RELAY_POINT_MARGIN_M),
+                 (basepos, pair_r_con_m(data, relay, base, i, r_con_m) - RELAY_POINT_MARGIN_M))
         for k in range(len(chi)):
-            for other in (server_m[i], basepos):
+            for other, r in reach:
                 row = np.zeros(nv)
                 row[3 * (j + 1):3 * (j + 1) + 3] = chi[k]
                 rows.append(row)

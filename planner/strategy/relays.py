@@ -266,8 +266,9 @@ class _LinkSearch:
             points = {j: _chain_points(data, where[j], base, hops) for j in steps}
             hop_m = max(link_need_m(data, a, b) for j in steps
                         for a, b in zip([where[j], *points[j]], [*points[j], data.base_position(base)]))
-            if hop_m > float(np.min(data.r_con_m[:, :, steps])) - RELAY_POINT_MARGIN_M:
-                continue  # the hops of this chain are too long for R_con (57)
+            widest_m = float(np.min(np.max(data.r_con_m[:, :, steps], axis=(0, 1))))  # the best pair's, per step
+            if hop_m > widest_m - RELAY_POINT_MARGIN_M:
+                continue  # the hops of this chain are too long for any pair's R_con (57)
             mid = np.mean([points[j][0] for j in steps], axis=0)
             order = sorted(others, key=lambda q: float(np.min(np.linalg.norm(self.reference[q, steps] - mid, axis=1))))
             for chain in itertools.permutations(order, hops):

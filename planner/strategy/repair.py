@@ -57,7 +57,7 @@ def relay_where_out_of_range(data: PlannerData, candidate: Candidate, routes, li
             for q in data.vehicles:
                 if q == p or busy[q] & set(block):
                     continue
-                points = relay_points(data, legs[q], timed[q], block, pos[p], base, cache)
+                points = relay_points(data, legs[q], timed[q], block, pos[p], base, cache, p, q)
                 if points is not None:
                     break
             else:

@@ -6,6 +6,7 @@ import rasterio
 
 from terrain import (BUILTIN_BOX, BUILTIN_FRAME, build_tin, builtin_dem_path, load_terrain,
                      write_builtin_dem)
+from terrain.spectral import SpectralNoise
 
 # Table 1 (tasks W1-W5) and Table 2 (initial positions) of the paper, ENU [m]
 WAYPOINTS = [(4100, 2150, 200), (4000, 2250, 200), (3900, 2350, 200), (2800, 1850, 300), (2900, 1950, 300),
@@ -58,3 +59,33 @@ def test_relief_matters(grid):
     line = base[None] + t[:, None] * (w - base)[None]
     assert np.max(grid.height_at(line[:, 0], line[:, 1]) - line[:, 2]) > 0
     assert grid.z_m.min() > 0 and grid.z_m.max() < 450
+
+
+def test_spectral_noise_has_the_spectral_exponent_it_is_given():
+    # radially averaged power of the synthesised lattice falls as k^-beta inside the kept band
+    for beta in (2.6, 3.2):
+        noise = SpectralNoise(seed=3, x0_m=0.0, y0_m=0.0, size_m=5120.0, cell_m=20.0, beta=beta,
+                              longest_m=2000.0, shortest_m=60.0)
+        field = noise.lattice()
+        assert abs(field.std() - 1.0) < 1e-9
+        power = np.abs(np.fft.fft2(field)) ** 2
+        k = np.fft.fftfreq(field.shape[0], d=20.0)
+        kk = np.hypot(*np.meshgrid(k, k))
+        edges = np.geomspace(1 / 1500.0, 1 / 80.0, 12)
+        centres, means = [], []
+        for lo, hi in zip(edges[:-1], edges[1:]):
+            ring = (kk >= lo) & (kk < hi)
+            centres.append(np.sqrt(lo * hi))
+            means.append(power[ring].mean())
+        slope = np.polyfit(np.log(centres), np.log(means), 1)[0]
+        assert slope == pytest.approx(-beta, abs=0.25)
+
+
+def test_the_valley_floor_is_smooth_and_the_walls_rough(grid):
+    # the roughness grows with height above the floor: second differences on the floor are small
+    z = grid.z_m
+    curvature = np.abs(z[2:, 1:-1] + z[:-2, 1:-1] + z[1:-1, 2:] + z[1:-1, :-2] - 4 * z[1:-1, 1:-1])
+    low = z[1:-1, 1:-1] < 60.0
+    high = z[1:-1, 1:-1] > 150.0
+    assert low.any() and high.any()
+    assert np.median(curvature[high]) > 1.5 * np.median(curvature[low])

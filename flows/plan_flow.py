@@ -120,9 +120,11 @@ def plan_flow(scenario: str = "paper-s2", terrain: str | None = None, origin: li
         summary = solved["summary"]
         record.update({"objective": summary["objective"], "bound": summary["bound"], "gap": summary["gap"],
                        "solve_s": summary["solve_s"], "status": summary["status"],
+                       "started_from": summary.get("start"),
                        "outputs": {"mps": model["mps"].model_dump()}})
         gap = "-" if summary["gap"] is None else f"{100 * summary['gap']:.1f} %"
-        say(f"[{run_id}] iteration {k}: {summary['status']}, objective {summary['objective']}, gap {gap}"
+        say(f"[{run_id}] iteration {k}: {summary['status']} (from {summary.get('start')}), "
+            f"objective {summary['objective']}, gap {gap}"
             f"{' (cached)' if hit else ''}")
         if solved["plan"] is None:
             status = "infeasible" if summary["status"] == "infeasible" else "no_plan"
@@ -134,7 +136,7 @@ def plan_flow(scenario: str = "paper-s2", terrain: str | None = None, origin: li
                                plan=solved["plan"], grid=grid, r_con=r_con)
         record["cache_hit"]["analyse-links"] = hit
         tight, hit = run_stage(tighten_rcon, f"tighten-rcon [iteration {k}]", scenario_json=scenario_json,
-                               links=links, r_con=r_con)
+                               links=links, r_con=r_con, plan=solved["plan"], grid=grid)
         record["cache_hit"]["tighten-rcon"] = hit
         changes = tight["changes"]
         record.update({"n_violations": solved["n_violations"], "mission_s": solved["mission_s"],

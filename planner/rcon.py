@@ -10,6 +10,7 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 
+from .directions import polytope_factor, unit_directions
 from .scenario import Scenario
 
 LINK_COLUMNS = ["step", "t_s", "tx", "rx", "distance_m", "r_con_m", "planned_rate_mbps", "itm_db", "fspl_db",
@@ -33,13 +34,20 @@ def link_report(scenario: Scenario, plan, analysis: pd.DataFrame, r_con_m: np.nd
     return df[LINK_COLUMNS + extra]
 
 
-def tighten_r_con(scenario: Scenario, links: pd.DataFrame, r_con_m: np.ndarray):
-    """New R_con and the table of changes (step, node_a, node_b, old_m, new_m).
+def tighten_r_con(scenario: Scenario, links: pd.DataFrame, r_con_m: np.ndarray, meet_m=None):
+    """New R_con and the table of changes (step, node_a, node_b, old_m, new_m, rule).
 
-    Each violated link shrinks R_con of its pair, symmetrically, once per step. A radius that would
-    drop to 0 or below is marked ``exhausted`` (the loop cannot shrink it further).
+    Each violated link shrinks R_con of its pair, symmetrically, once per step. The paper's rule
+    (Section 4.1): by r_con_step_m. With ``meet_m`` (a callable: violated link row -> the distance
+    [m] along that link at which its loss meets L_max, propagation.distance_meeting_limit_m), the
+    ITM-informed rule: the radius becomes that distance (divided by the polytope's corner factor, so
+    that no link (57) allows is longer than it; planner.directions.polytope_factor), but never below the paper's result minus
+    r_con_step_m and never above the old radius less 1 m (so that the loop moves): in
+    [old - 2 step, old - 1 m]; it shrinks less than the paper's rule where the link needs less. A radius
+    that would drop to 0 or below is marked ``exhausted`` (the loop cannot shrink it further).
     """
     step_m = scenario.communication.r_con_step_m
+    corner_factor = polytope_factor(unit_directions(scenario.communication.d_con))
     names = scenario.node_names
     new = r_con_m.copy()
     changes = []
@@ -52,9 +60,13 @@ def tighten_r_con(scenario: Scenario, links: pd.DataFrame, r_con_m: np.ndarray):
         seen.add(key)
         old = float(new[a, b, row.step])
         value = old - step_m
+        rule = "paper"
+        if meet_m is not None:  # (57) holds a polytope: links up to corner_factor x R_con long pass it
+            value = min(max(float(meet_m(row)) / corner_factor, old - 2 * step_m), old - 1.0)
+            rule = "itm"
         exhausted = value <= 0.0
         if not exhausted:
             new[a, b, row.step] = new[b, a, row.step] = value
         changes.append({"step": int(row.step), "node_a": names[a], "node_b": names[b], "old_m": old,
-                        "new_m": old if exhausted else value, "exhausted": exhausted})
-    return new, pd.DataFrame(changes, columns=["step", "node_a", "node_b", "old_m", "new_m", "exhausted"])
+                        "new_m": old if exhausted else value, "exhausted": exhausted, "rule": rule})
+    return new, pd.DataFrame(changes, columns=["step", "node_a", "node_b", "old_m", "new_m", "exhausted", "rule"])

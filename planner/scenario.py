@@ -109,6 +109,9 @@ class Communication(_Strict):
     d_con: int = Field(8, ge=4)
     r_con_initial_m: float = Field(750.0, gt=0)
     r_con_step_m: float = Field(150.0, gt=0)
+    #: how R_con shrinks at a violated link: "paper" by r_con_step_m (Section 4.1), "itm" to the
+    #: distance along the link at which its ITM loss meets L_max (planner.rcon.tighten_r_con)
+    tightening: Literal["paper", "itm"] = "paper"
     l_max_db: float = 98.0
 
     @field_validator("d_con")

@@ -146,3 +146,40 @@ def analyse_links(positions_m: dict, grid: TerrainGrid, config: RadioConfig = Ra
         "itm_db": itm, "fspl_db": fspl, "loss_db": loss, "l_max_db": l_max, "exceeds_l_max": loss > l_max,
         "itm_warnings": warnings, "itm_mode": mode,
     })
+
+
+#: distances sampled along a link's bearing when looking for where its loss meets L_max
+MEET_SAMPLES = 48
+
+
+def distance_meeting_limit_m(tx_m, rx_m, grid: TerrainGrid, config: RadioConfig, limit_db: float) -> float:
+    """How far from ``tx_m`` along the straight line to ``rx_m`` (ENU [m]) the receiver may be while
+    every point on the way keeps max(ITM, free space) <= ``limit_db``: the loss of MEET_SAMPLES points
+    on the line, from one batched ITM call, then bisection (eight halvings) between the last point that
+    meets the limit and the first that does not. 0 where even the nearest sample exceeds it; the whole
+    distance where none does. The receiver's height follows the line (the same bearing and elevation
+    angle)."""
+    tx, rx = np.asarray(tx_m, dtype=float), np.asarray(rx_m, dtype=float)
+    full_m = float(np.linalg.norm(rx - tx))
+
+    def losses(fractions):
+        points = tx[None] + np.asarray(fractions, dtype=float)[:, None] * (rx - tx)[None]
+        df = analyse_links({"tx": np.repeat(tx[None], len(points), axis=0), "rx": points}, grid, config)
+        df = df[df.tx == "tx"].sort_values("step")
+        return df.loss_db.to_numpy()
+
+    fractions = np.linspace(1.0 / MEET_SAMPLES, 1.0, MEET_SAMPLES)
+    over = losses(fractions) > limit_db
+    if not over.any():
+        return full_m
+    first = int(np.argmax(over))
+    if first == 0:
+        return 0.0
+    lo, hi = fractions[first - 1], fractions[first]
+    for _ in range(8):
+        mid = 0.5 * (lo + hi)
+        if losses([mid])[0] > limit_db:
+            hi = mid
+        else:
+            lo = mid
+    return lo * full_m

@@ -11,7 +11,6 @@ import io
 import json
 import time
 import zipfile
-from dataclasses import replace
 
 import numpy as np
 import pandas as pd
@@ -22,9 +21,10 @@ from planner import PlannerData, SolveOptions, build_model, extract_plan, verify
 from planner.rcon import link_report, tighten_r_con
 from planner.scenario import Scenario
 from planner.solution import Plan, vehicle_positions
-from planner.solve import solve_model
+from planner.strategy.retime import solve_from_previous
 from planner.strategy.solve import solve_with_strategy
 from propagation import RadioConfig, analyse_links
+from propagation.links import distance_meeting_limit_m
 from terrain import EnuFrame, build_tin, load_terrain, read_grid_geotiff, write_grid_geotiff
 from terrain.frame import Box
 from terrain.tin_io import load_tin, save_tin
@@ -102,21 +102,23 @@ def build_milp(scenario_json: str, tin: ArtifactRef, r_con: ArtifactRef | None) 
 @task(name="solve-milp", persist_result=True)
 def solve_milp(scenario_json: str, tin: ArtifactRef, grid: ArtifactRef, r_con: ArtifactRef | None,
                start: ArtifactRef | None, solver: dict) -> dict:
-    """Solve (warm-started from ``start``, the previous plan's variable values, if given), extract the
-    plan and pass it through the checker."""
+    """Solve (from ``start``, the previous plan's variable values, if given: kept, repaired or
+    retimed, planner.strategy.retime), extract the plan and pass it through the checker."""
     scenario = scenario_of(scenario_json)
     tin_obj = load_tin(tin.path)
     started = time.perf_counter()  # the time limit covers every phase from here
     data = PlannerData(scenario, tin_obj, r_con_m=None if r_con is None else load_array(r_con))
     built = build_model(data)
     options = SolveOptions(**solver)
-    result = None
+    resumed = None
     if start is not None:
-        result = warm_solve(data, built, json.loads(open(start.path).read()), options, started)
-    if result is None:  # no previous plan, or it could not be repaired: start afresh
+        resumed = solve_from_previous(data, built, json.loads(open(start.path).read()), options, started)
+    if resumed is None:  # no previous plan, or it could not be kept, repaired or retimed: start afresh
         built = build_model(data)
-        result = solve_with_strategy(data, options, built=built, started_at=started).solve
-    out = {"summary": result.summary(), "trace": result.trace, "size": built.size()}
+        result, how = solve_with_strategy(data, options, built=built, started_at=started).solve, "afresh"
+    else:
+        result, how = resumed
+    out = {"summary": {**result.summary(), "start": how}, "trace": result.trace, "size": built.size()}
     if not result.has_plan:
         return {**out, "plan": None, "solution": None, "violations": None}
     plan = extract_plan(built)
@@ -127,32 +129,6 @@ def solve_milp(scenario_json: str, tin: ArtifactRef, grid: ArtifactRef, r_con: A
             "n_violations": int(len(violations)), "mission_s": plan.mission_s}
 
 
-def warm_solve(data, built, values: dict, options: SolveOptions, started_at: float):
-    """Solve from the previous iteration's plan, repaired for the tighter R_con: its positions are
-    kept and HiGHS re-completes the binaries and flows; where that fails, the trajectory LP moves the
-    positions until the links the plan used fit the new R_con, keeping its timing
-    (planner.strategy.repair). Each completion gets at most a quarter of the time limit (counted from
-    ``started_at``), the final solve what is left. Returns None when neither gives a plan."""
-    from planner.strategy.budget import Budget
-    from planner.strategy.candidate import candidate_from_values
-    from planner.strategy.repair import repair
-    from planner.strategy.solve import complete_candidate
-
-    budget = Budget(options.time_limit_s, started_at)
-    previous = candidate_from_values(data, values)
-    limit = min(15.0, options.time_limit_s / 4)
-    repaired = complete_candidate(built, previous, budget.allow(limit))
-    if not repaired.has_plan:
-        moved = repair(data, previous)
-        if moved is None:
-            return None
-        repaired = complete_candidate(built, moved, budget.allow(limit))
-        if not repaired.has_plan:
-            return None
-    result = solve_model(built.model, replace(options, time_limit_s=max(budget.left(), 0.5)), start="model")
-    return result if result.has_plan else None
-
-
 @task(name="analyse-links", persist_result=True)
 def analyse_plan_links(scenario_json: str, plan: ArtifactRef, grid: ArtifactRef, r_con: ArtifactRef) -> ArtifactRef:
     """ITM over the terrain for every ordered pair and step, merged with the plan's flows and R_con."""
@@ -161,17 +137,45 @@ def analyse_plan_links(scenario_json: str, plan: ArtifactRef, grid: ArtifactRef,
     positions = vehicle_positions(p.trajectory, [v.name for v in scenario.vehicles])
     for b in scenario.base_stations:
         positions[b.name] = np.asarray(b.position_m, dtype=float)
-    radio = scenario.radio
-    config = RadioConfig(**{k: getattr(radio, k) for k in RadioConfig.__dataclass_fields__ if hasattr(radio, k)},
-                         l_max_db=scenario.communication.l_max_db)
+    config = radio_config(scenario)
     steps = np.arange(scenario.n_steps + 1)
     analysis = analyse_links(positions, read_grid_geotiff(grid.path), config, t_s=steps * scenario.dt_s, steps=steps)
     analysis = analysis[analysis.step >= 1]
     return save_table(link_report(scenario, p, analysis, load_array(r_con)), "links")
 
 
+def link_meeting_limit(scenario: Scenario, plan: ArtifactRef, grid: ArtifactRef):
+    """A link row (step, tx, rx, l_max_db) -> the distance [m] along it at which its loss meets L_max,
+    from the plan's positions over the terrain grid (propagation.distance_meeting_limit_m)."""
+    p = load_plan(plan)
+    positions = vehicle_positions(p.trajectory, [v.name for v in scenario.vehicles])
+    for b in scenario.base_stations:
+        positions[b.name] = np.asarray(b.position_m, dtype=float)
+    terrain_grid, config = read_grid_geotiff(grid.path), radio_config(scenario)
+
+    def at(name, step):
+        where = positions[name]
+        return where if where.ndim == 1 else where[step]
+
+    def meet(row) -> float:
+        step = int(row.step)
+        return distance_meeting_limit_m(at(row.tx, step), at(row.rx, step), terrain_grid, config, float(row.l_max_db))
+    return meet
+
+
+def radio_config(scenario: Scenario) -> RadioConfig:
+    radio = scenario.radio
+    return RadioConfig(**{k: getattr(radio, k) for k in RadioConfig.__dataclass_fields__ if hasattr(radio, k)},
+                       l_max_db=scenario.communication.l_max_db)
+
+
 @task(name="tighten-rcon", persist_result=True)
-def tighten_rcon(scenario_json: str, links: ArtifactRef, r_con: ArtifactRef) -> dict:
-    """Shrink R_con where a data-carrying link exceeds L_max (Section 4.1)."""
-    new, changes = tighten_r_con(scenario_of(scenario_json), pd.read_parquet(links.path), load_array(r_con))
+def tighten_rcon(scenario_json: str, links: ArtifactRef, r_con: ArtifactRef, plan: ArtifactRef | None = None,
+                 grid: ArtifactRef | None = None) -> dict:
+    """Shrink R_con where a data-carrying link exceeds L_max (Section 4.1): by the paper's step, or
+    (communication.tightening = "itm") to where the link's ITM loss meets L_max, from the plan's
+    positions over the terrain grid."""
+    scenario = scenario_of(scenario_json)
+    meet = link_meeting_limit(scenario, plan, grid) if scenario.communication.tightening == "itm" else None
+    new, changes = tighten_r_con(scenario, pd.read_parquet(links.path), load_array(r_con), meet)
     return {"r_con": save_array(new, "r-con"), "changes": changes.to_dict("records")}

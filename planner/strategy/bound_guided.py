@@ -39,18 +39,25 @@ PAIR_RELAYS_SHARE = 0.3
 HOLD_SHARE = 0.4
 
 
-def bound_guided_plans(data: PlannerData, extra_steps: int = 3, budget: Budget | None = None, goal=None):
+def bound_guided_plans(data: PlannerData, extra_steps: int = 3, budget: Budget | None = None, goal=None,
+                       assignments=None, pair_relays_s: float = PAIR_RELAYS_S,
+                       pair_relays_share: float = PAIR_RELAYS_SHARE):
     """Candidates built on the mission bound's routes (module docstring), least mission first; a
     generator, so that the caller can stop at the first that completes: a plan longer than the mission
     being tried (relays may delay a server) is held back until that mission is tried, or until
     HOLD_SHARE of the budget is spent. ``goal`` (with ``shorter_than``, set by the caller once it has a
     plan) stops the search at missions that long. When ``budget`` is spent the generator yields None
-    once: extended, it goes on from where it was.
+    once: extended, it goes on from where it was. ``assignments`` (each vehicle's tasks, in any order)
+    restricts the search to those; ``pair_relays_s`` is the time of each pair-relay timing search,
+    ``pair_relays_share`` the share of the budget for all of them.
     Stops when ``budget`` (10 s by default) is spent."""
     budget = budget or Budget(10.0)
     s = data.scenario
     comm = s.communication is not None
     ranked = list(ranked_assignments(data, budget, limit=RANKED_LIMIT))
+    if assignments is not None:
+        wanted = {tuple(tuple(sorted(tasks)) for tasks in a) for a in assignments}
+        ranked = [b for b in ranked if tuple(tuple(sorted(tasks)) for tasks in b.assignment) in wanted]
     if not ranked:
         return
     lowest = ranked[0].eta_steps
@@ -88,7 +95,7 @@ def bound_guided_plans(data: PlannerData, extra_steps: int = 3, budget: Budget |
             if comm:
                 linked = with_links(data, bound.assignment, timed, plan, lands, budget)
                 if linked is None and len(data.vehicles) == 2:  # more: with_links delays servers instead
-                    allowed = min(PAIR_RELAYS_S, PAIR_RELAYS_SHARE * (budget.deadline - budget.created) - paired_s)
+                    allowed = min(pair_relays_s, pair_relays_share * (budget.deadline - budget.created) - paired_s)
                     t_pair = time.perf_counter()
                     paired = pair_relays(data, bound.assignment, lands, budget.sub(allowed)) if allowed > 0 else None
                     paired_s += time.perf_counter() - t_pair

@@ -12,10 +12,11 @@ from tests.planner.tiny import GROUND_M, relay_scenario
 ORIGIN = [60.0, 10.0, 0.0]
 
 
-def write_inputs(directory, l_max_db=94.0, max_triangles=8):
+def write_inputs(directory, l_max_db=94.0, max_triangles=8, tightening="itm"):
     sc = relay_scenario(0.0).model_copy(update={"horizon_s": 80.0})
     data = sc.model_dump(mode="json")
     data["communication"]["l_max_db"] = l_max_db
+    data["communication"]["tightening"] = tightening
     data["tin"]["max_triangles"] = max_triangles
     data["tin"]["cell_m"] = 50.0
     data["solver"] = {"time_limit_s": 20.0, "mip_gap": 0.05, "threads": 1, "seed": 0}

@@ -33,7 +33,7 @@ def run(inputs, run_id, **kw):
     from flows.plan_flow import plan_flow
 
     scenario, dem = inputs
-    return plan_flow(scenario=str(scenario), terrain=str(dem), origin=ORIGIN, local_metric=True, max_iterations=5,
+    return plan_flow(scenario=str(scenario), terrain=str(dem), origin=ORIGIN, local_metric=True, max_iterations=8,
                      run_id=run_id, **kw)
 
 

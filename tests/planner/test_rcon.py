@@ -2,7 +2,9 @@
 
 import numpy as np
 import pandas as pd
+import pytest
 
+from planner.directions import polytope_factor, unit_directions
 from planner.rcon import tighten_r_con
 
 from .tiny import relay_scenario
@@ -29,3 +31,34 @@ def test_a_radius_that_would_vanish_is_exhausted_not_negative():
     r = np.full((3, 3, sc.n_steps + 1), 100.0)
     new, changes = tighten_r_con(sc, links([(3, "uav2", "base", True)]), r)
     assert changes.exhausted.tolist() == [True] and (new == r).all()
+
+
+def test_itm_informed_radius_is_where_the_loss_meets_l_max(grid):
+    # over flat ground the loss along the link first exceeds L_max at the distance returned
+    from propagation import RadioConfig, analyse_links
+    from propagation.itm import free_space_loss_db
+    from propagation.links import distance_meeting_limit_m
+
+    tx, rx = np.array([100.0, 500.0, 150.0]), np.array([1100.0, 500.0, 250.0])
+    config, limit = RadioConfig(), 94.0
+    d = distance_meeting_limit_m(tx, rx, grid, config, limit)
+    assert 0.0 < d < np.linalg.norm(rx - tx)
+    unit = (rx - tx) / np.linalg.norm(rx - tx)
+    near = analyse_links({"a": tx, "b": tx + (d - 1.0) * unit}, grid, config)
+    far = analyse_links({"a": tx, "b": tx + (d + 5.0) * unit}, grid, config)
+    assert near[near.tx == "a"].loss_db.iloc[0] <= limit < far[far.tx == "a"].loss_db.iloc[0]
+    assert free_space_loss_db(d, config.f_mhz) <= limit  # the loss is never below free space
+    assert distance_meeting_limit_m(tx, tx + 50.0 * unit, grid, config, limit) == pytest.approx(50.0)
+
+
+def test_itm_rule_shrinks_as_far_as_the_link_needs_within_two_steps():
+    sc = relay_scenario(0.0)
+    r = np.full((3, 3, sc.n_steps + 1), 750.0)
+    table = links([(4, "uav1", "base", True), (5, "uav2", "uav1", True), (6, "uav1", "uav2", True)])
+    corner = polytope_factor(unit_directions(sc.communication.d_con))  # (57)'s polytope: links to corner x R
+    meets = {4: 700.0 * corner, 5: 10.0, 6: 749.9 * corner}
+    new, changes = tighten_r_con(sc, table, r, meet_m=lambda row: meets[row.step])
+    assert new[0, 2, 4] == new[2, 0, 4] == pytest.approx(700.0)  # less than the paper's 150 m step
+    assert new[0, 1, 5] == 450.0                      # never below the paper's result minus a step
+    assert new[0, 1, 6] == 749.0                      # and always at least 1 m
+    assert set(changes.rule) == {"itm"}

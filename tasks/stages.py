@@ -134,9 +134,7 @@ def analyse_plan_links(scenario_json: str, plan: ArtifactRef, grid: ArtifactRef,
     """ITM over the terrain for every ordered pair and step, merged with the plan's flows and R_con."""
     scenario = scenario_of(scenario_json)
     p = load_plan(plan)
-    positions = vehicle_positions(p.trajectory, [v.name for v in scenario.vehicles])
-    for b in scenario.base_stations:
-        positions[b.name] = np.asarray(b.position_m, dtype=float)
+    positions = plan_positions(scenario, p)
     config = radio_config(scenario)
     steps = np.arange(scenario.n_steps + 1)
     analysis = analyse_links(positions, read_grid_geotiff(grid.path), config, t_s=steps * scenario.dt_s, steps=steps)
@@ -147,10 +145,7 @@ def analyse_plan_links(scenario_json: str, plan: ArtifactRef, grid: ArtifactRef,
 def link_meeting_limit(scenario: Scenario, plan: ArtifactRef, grid: ArtifactRef):
     """A link row (step, tx, rx, l_max_db) -> the distance [m] along it at which its loss meets L_max,
     from the plan's positions over the terrain grid (propagation.distance_meeting_limit_m)."""
-    p = load_plan(plan)
-    positions = vehicle_positions(p.trajectory, [v.name for v in scenario.vehicles])
-    for b in scenario.base_stations:
-        positions[b.name] = np.asarray(b.position_m, dtype=float)
+    positions = plan_positions(scenario, load_plan(plan))
     terrain_grid, config = read_grid_geotiff(grid.path), radio_config(scenario)
 
     def at(name, step):
@@ -161,6 +156,14 @@ def link_meeting_limit(scenario: Scenario, plan: ArtifactRef, grid: ArtifactRef)
         step = int(row.step)
         return distance_meeting_limit_m(at(row.tx, step), at(row.rx, step), terrain_grid, config, float(row.l_max_db))
     return meet
+
+
+def plan_positions(scenario: Scenario, plan: Plan) -> dict:
+    """Node name -> ENU positions [m]: each vehicle's (steps, 3) track, each base station's (3,)."""
+    positions = vehicle_positions(plan.trajectory, [v.name for v in scenario.vehicles])
+    for b in scenario.base_stations:
+        positions[b.name] = np.asarray(b.position_m, dtype=float)
+    return positions
 
 
 def radio_config(scenario: Scenario) -> RadioConfig:

@@ -8,7 +8,7 @@ the next. In order, each step tried only where the one before found no plan:
    R_con, with the same timing (:func:`planner.strategy.repair.repair`);
 3. **window**: the positions of the vehicles of the links that broke set free within a few steps
    of those links, every other position held: HiGHS finds positions, relays and flows there
-   (:func:`window_holds`);
+   (:func:`window_steps`);
 4. **retime**: the same assignment planned again for the new R_con by the bound-guided search
    (planner.strategy.bound_guided), from the least mission up: its relay searches re-time the
    vehicles, adding steps only where the data need them, and the trajectory LP moves the relay
@@ -56,21 +56,15 @@ def broken_links(data: PlannerData, values: dict) -> list[tuple[int, int, int]]:
     return out
 
 
-def window_holds(built, positions, broken, window_steps: int) -> list:
-    """(position variable, previous value) for every vehicle and step except the vehicles of the
-    ``broken`` links within ``window_steps`` of their steps."""
-    data = built.data
+def window_steps(data: PlannerData, broken, window_steps: int) -> set[tuple[int, int]]:
+    """The (vehicle, step) pairs of the vehicles of the ``broken`` links within ``window_steps`` of
+    their steps: the positions the window step sets free."""
     free = set()
     for p, q, i in broken:
         for v in (p, q):
             if data.is_vehicle(v):
                 free |= {(v, k) for k in range(max(1, i - window_steps), min(data.n, i + window_steps) + 1)}
-    holds = []
-    for (p, i, d), var in built.model.vehicle__pos.items():
-        if i >= 1 and (p, i) not in free:
-            lo, hi = var.bounds
-            holds.append((var, float(min(max(positions[p, i, d], lo), hi))))
-    return holds
+    return free
 
 
 def retime(data: PlannerData, built, previous, budget: Budget) -> SolveResult:
@@ -94,9 +88,9 @@ def retime(data: PlannerData, built, previous, budget: Budget) -> SolveResult:
 
 
 def solve_from_previous(data: PlannerData, built, values: dict, options: SolveOptions, started_at: float):
-    """Keep, repair or retime the previous plan (module docstring), then solve the full model from
+    """Keep, repair, re-plan a window of or retime the previous plan (module docstring), then solve the full model from
     it for what is left of the time limit (counted from ``started_at``). Returns (the final
-    SolveResult, "keep" | "repair" | "retime"), or None when none of the three gives a plan."""
+    SolveResult, "keep" | "repair" | "window <steps>" | "retime"), or None when none gives a plan."""
     from .solve import StrategyOptions, complete_candidate
 
     budget = Budget(options.time_limit_s, started_at)
@@ -114,10 +108,8 @@ def solve_from_previous(data: PlannerData, built, values: dict, options: SolveOp
         if found.has_plan or not broken:
             break
         how = f"window {window}"
-        found = built.session().solve(
-            SolveOptions(time_limit_s=budget.allow(limit / len(WINDOWS_STEPS)), mip_gap=1.0, progress=False,
-                         highs_options={"mip_max_improving_sols": 1}),
-            hold=window_holds(built, previous.positions, broken, window), sync=[built.model.tasks__eta])
+        found = complete_candidate(built, previous, budget.allow(limit / len(WINDOWS_STEPS)),
+                                   free=window_steps(data, broken, window))
     if not found.has_plan:
         how = "retime"
         found = retime(data, built, previous, budget.sub(limit))

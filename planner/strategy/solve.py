@@ -110,14 +110,18 @@ class StrategyResult:
     phases: dict = field(default_factory=dict)  # seconds per phase (build, bound, starts, probes, final)
 
 
-def complete_candidate(built, candidate, time_limit_s: float, options: SolveOptions | None = None) -> SolveResult:
-    """Hold the candidate's positions and let HiGHS find the rest (binaries, flows), on the model's
-    HiGHS session (translated once); the values are loaded into the model where a plan is found.
-    ``options`` gives the progress settings (quiet by default)."""
+def complete_candidate(built, candidate, time_limit_s: float, options: SolveOptions | None = None,
+                       free=frozenset()) -> SolveResult:
+    """Hold the candidate's positions, except at the (vehicle, step) pairs in ``free``, and let HiGHS
+    find the rest (binaries, flows), on the model's HiGHS session (translated once); the values are
+    loaded into the model where a plan is found. ``options`` gives the progress settings (quiet by
+    default)."""
     m = built.model
     hold = []
     for p in built.data.vehicles:
         for i in range(1, built.data.n + 1):
+            if (p, i) in free:
+                continue
             for d in range(3):
                 var = m.vehicle__pos[p, i, d]
                 lo, hi = var.bounds

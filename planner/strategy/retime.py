@@ -115,6 +115,7 @@ def solve_from_previous(data: PlannerData, built, values: dict, options: SolveOp
         found = retime(data, built, previous, budget.sub(limit))
     if not found.has_plan:
         return None
+    found_s = budget.elapsed()
     m = built.model
     strategy = StrategyOptions()
     if strategy.assignment_probes:  # proofs that no plan lands sooner raise the model's bound on eta
@@ -128,4 +129,8 @@ def solve_from_previous(data: PlannerData, built, values: dict, options: SolveOp
     floor = data.scenario.gamma_finish * float(m.tasks__eta.lb)  # J_acc >= 0 and eta >= its bound
     if result.bound is None or result.bound < floor:
         result.bound, result.gap = floor, relative_gap(result.objective, floor)
+    offset = budget.elapsed() - result.solve_s  # the times count from ``started_at``, as the limit does
+    result.solve_s = budget.elapsed()
+    result.trace = [(t + offset, inc, bnd) for t, inc, bnd in result.trace]
+    result.first_plan_s = found_s
     return result, how

@@ -54,9 +54,15 @@ def test_resumed_plan_has_the_optimal_mission_for_the_new_radius(first, grid, ti
     r_con = tightened(sc, plan, relayed, radius_m)
     data = PlannerData(sc, tin, r_con_m=r_con)
     built = build_model(data)
-    out = solve_from_previous(data, built, values, QUICK, time.perf_counter())
+    t0 = time.perf_counter()
+    out = solve_from_previous(data, built, values, QUICK, t0)
+    wall_s = time.perf_counter() - t0
     assert out is not None
     result, how = out
+    # the times count from the start of the solve, every phase included, and keep the limit
+    assert 0.0 < result.first_plan_s <= result.solve_s <= QUICK.time_limit_s + 5.0
+    assert result.solve_s == pytest.approx(wall_s, abs=0.02)
+    assert result.trace[-1][0] <= result.solve_s + 1e-6
     assert how in ("keep", "repair", "window 3", "window 6", "retime")
     resumed = extract_plan(built)
     assert verify_plan(sc, resumed, tin=tin, grid=grid, r_con_m=r_con).empty  # every link within the new R_con

@@ -2,7 +2,8 @@
 
 Each iteration starts from the previous iteration's plan. The loop ends when no data-carrying link
 exceeds L_max (``converged``), at the iteration limit (``iteration_limit``), when a radius cannot
-shrink further (``r_con_exhausted``) or when the MILP has no plan (``infeasible`` / ``no_plan``).
+shrink further (``r_con_exhausted``), when a violation it had fixed comes back (``oscillating``, the
+links in the manifest's ``oscillation``) or when the MILP has no plan (``infeasible`` / ``no_plan``).
 Every iteration's inputs, parameters, code version and outputs (by sha256) go to the run's
 ``manifest.json``; the reports and figures go to ``artifacts/runs/<run_id>/``.
 """
@@ -18,6 +19,7 @@ import uuid
 from pathlib import Path
 
 import numpy as np
+import pandas as pd
 
 import tasks  # noqa: F401  (Prefect settings first)
 from prefect import flow, task
@@ -27,6 +29,7 @@ from prefect.artifacts import create_markdown_artifact, create_table_artifact
 import terrain as terrain_lib
 from planner import load_scenario
 from planner.exports.contacts import node_numbers
+from planner.rcon import reintroduced_violations
 from planner.reports import trajectory_with_ground, write_table
 from planner.terrain_setup import scenario_dem
 from tasks.caching import code_version
@@ -38,7 +41,7 @@ from terrain.atomic import atomic_path
 
 from .pipeline import run_stage
 
-STATUSES = ("converged", "iteration_limit", "r_con_exhausted", "infeasible", "no_plan")
+STATUSES = ("converged", "iteration_limit", "r_con_exhausted", "oscillating", "infeasible", "no_plan")
 
 
 def versions() -> dict:
@@ -160,6 +163,14 @@ def plan_flow(scenario: str = "paper-s2", terrain: str | None = None, origin: li
         if any(c["exhausted"] for c in changes):
             status = "r_con_exhausted"
             break
+        back = reintroduced_violations([pd.DataFrame(r["changes"], columns=["node_a", "node_b", "step"])
+                                        for r in results])
+        if back:
+            status = "oscillating"
+            manifest["oscillation"] = back
+            say(f"[{run_id}] iteration {k}: {len(back)} violation(s) fixed earlier came back, e.g. "
+                f"{back[0]['node_a']}-{back[0]['node_b']} at step {back[0]['step']}: stopping")
+            break
         r_con, start = tight["r_con"], solved["solution"]
     manifest["status"] = status
     reports = write_reports_task.with_options(task_run_name="write-reports")(str(run_dir), scenario_json, results, grid)
@@ -176,8 +187,6 @@ def write_reports_task(run_dir: str, scenario_json: str, results: list, grid_ref
 
 
 def write_reports(run_dir: Path, scenario_json: str, results: list, grid_ref: ArtifactRef) -> dict:
-    import pandas as pd
-
     from planner.figures import write_figures
     from tasks.store import sha256_file
 

@@ -70,3 +70,21 @@ def tighten_r_con(scenario: Scenario, links: pd.DataFrame, r_con_m: np.ndarray, 
         changes.append({"step": int(row.step), "node_a": names[a], "node_b": names[b], "old_m": old,
                         "new_m": old if exhausted else value, "exhausted": exhausted, "rule": rule})
     return new, pd.DataFrame(changes, columns=["step", "node_a", "node_b", "old_m", "new_m", "exhausted", "rule"])
+
+
+def reintroduced_violations(history: list[pd.DataFrame]) -> list[dict]:
+    """Violations that come back: a (pair, step) tightened at some iteration, free of violations at a
+    later one, and violated again after that. ``history`` holds each iteration's table of changes
+    (tighten_r_con's, in iteration order); one row per such link: node_a, node_b, step, the iteration
+    it was first tightened in, the one that had it fixed and the one it came back in."""
+    violated: dict = {}  # (node_a, node_b, step) -> the iterations it was violated in
+    for k, changes in enumerate(history, start=1):
+        for key in {(c.node_a, c.node_b, int(c.step)) for c in changes.itertuples()}:
+            violated.setdefault(key, []).append(k)
+    out = []
+    for (a, b, step), ks in violated.items():
+        gaps = [(i, j) for i, j in zip(ks, ks[1:]) if j > i + 1]
+        if gaps:
+            out.append({"node_a": a, "node_b": b, "step": step, "tightened_in": ks[0], "fixed_in": gaps[0][0] + 1,
+                        "back_in": gaps[0][1]})
+    return out

@@ -41,4 +41,4 @@ def run(args: argparse.Namespace) -> int:
     with pd.option_context("display.width", 120, "display.max_columns", 20):
         print(iterations.to_string(index=False, float_format=lambda v: f"{v:.4g}"))
     print("reports: trajectory, visits, links, flows, buffers, iterations (.parquet); figures/*.png; manifest.json")
-    return 0 if result["status"] in ("converged", "iteration_limit", "r_con_exhausted") else 1
+    return 0 if result["status"] in ("converged", "iteration_limit", "r_con_exhausted", "oscillating") else 1

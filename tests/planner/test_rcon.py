@@ -5,7 +5,7 @@ import pandas as pd
 import pytest
 
 from planner.directions import polytope_factor, unit_directions
-from planner.rcon import tighten_r_con
+from planner.rcon import reintroduced_violations, tighten_r_con
 
 from .tiny import relay_scenario
 
@@ -62,3 +62,16 @@ def test_itm_rule_shrinks_as_far_as_the_link_needs_within_two_steps():
     assert new[0, 1, 5] == 450.0                      # never below the paper's result minus a step
     assert new[0, 1, 6] == 749.0                      # and always at least 1 m
     assert set(changes.rule) == {"itm"}
+
+
+def test_a_violation_that_comes_back_is_reported_with_its_iterations():
+    def changes(*keys):
+        return pd.DataFrame([{"node_a": a, "node_b": b, "step": s} for a, b, s in keys],
+                            columns=["node_a", "node_b", "step"])
+
+    again = [changes(("uav1", "uav2", 6)), changes(("uav1", "base", 4)), changes(("uav1", "uav2", 6))]
+    assert reintroduced_violations(again) == [{"node_a": "uav1", "node_b": "uav2", "step": 6, "tightened_in": 1,
+                                               "fixed_in": 2, "back_in": 3}]
+    # a link violated in consecutive iterations is still being tightened, not coming back
+    crawling = [changes(("uav1", "uav2", 6)), changes(("uav1", "uav2", 6), ("uav2", "base", 6)), changes()]
+    assert reintroduced_violations(crawling) == []

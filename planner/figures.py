@@ -14,6 +14,11 @@ import pandas as pd  # noqa: E402
 from terrain.atomic import atomic_path  # noqa: E402
 
 
+#: one colour per vehicle, for any fleet (the first three as the paper's figures)
+VEHICLE_COLOURS = ("tab:red", "tab:green", "tab:blue", "tab:orange", "tab:purple", "tab:brown", "tab:pink",
+                   "tab:olive", "tab:cyan", "tab:gray")
+
+
 def _save(fig, path: Path) -> Path:
     path.parent.mkdir(parents=True, exist_ok=True)
     with atomic_path(path, suffix=".png") as tmp:
@@ -28,9 +33,7 @@ def _sensing_spans(ax, trajectory):
         ax.axvspan(t - 2.5, t + 2.5, color="0.85", zorder=0)
 
 
-def top_view(scenario, grid, plan, title):
-    """Fig. 7/9/13: the planned paths over terrain contours, waypoints and the base station."""
-    fig, ax = plt.subplots(figsize=(6, 7))
+def _draw_top_view(ax, scenario, grid, plan, title):
     cs = ax.contour(grid.x_m, grid.y_m, grid.z_m, levels=12, cmap="terrain", linewidths=0.7)
     ax.clabel(cs, fontsize=6, fmt="%.0f")
     for task in scenario.tasks:
@@ -40,13 +43,49 @@ def top_view(scenario, grid, plan, title):
     ax.plot(*scenario.landing_m[:2], "ks", mfc="none", ms=9)
     for b in scenario.base_stations:
         ax.plot(*b.position_m[:2], "o", color="gold", mec="k", ms=10)
-    for (vehicle, rows), colour in zip(plan.trajectory.groupby("vehicle"), ("tab:red", "tab:green", "tab:blue")):
-        ax.plot(rows.x_m, rows.y_m, "o-", color=colour, ms=3, lw=1, label=vehicle)
+    for k, (vehicle, rows) in enumerate(plan.trajectory.groupby("vehicle")):
+        ax.plot(rows.x_m, rows.y_m, "o-", color=VEHICLE_COLOURS[k % len(VEHICLE_COLOURS)], ms=3, lw=1, label=vehicle)
     ax.set_xlabel("east [m]")
     ax.set_ylabel("north [m]")
     ax.set_aspect("equal")
     ax.set_title(title)
     ax.legend(fontsize=8)
+
+
+def top_view(scenario, grid, plan, title):
+    """Fig. 7/9/13: the planned paths over terrain contours, waypoints and the base station."""
+    fig, ax = plt.subplots(figsize=(6, 7))
+    _draw_top_view(ax, scenario, grid, plan, title)
+    return fig
+
+
+def top_views_sheet(scenario, grid, plans: dict, missions: dict):
+    """Every iteration's top view side by side on one sheet (the paper's Figs 9 and 13 compare the
+    first and the last), each titled with its mission time [s]."""
+    ks = sorted(plans)
+    fig, axes = plt.subplots(1, len(ks), figsize=(4.6 * len(ks), 6), squeeze=False)
+    for ax, k in zip(axes[0], ks):
+        _draw_top_view(ax, scenario, grid, plans[k], f"iteration {k}: mission {missions.get(k)} s")
+    fig.suptitle(f"{scenario.name}: the plan of every iteration")
+    fig.tight_layout()
+    return fig
+
+
+def r_con_per_iteration(links: pd.DataFrame, title):
+    """R_con of each node pair over the steps, one line per iteration (the loop's tightenings)."""
+    pairs = links[links.tx < links.rx][["tx", "rx"]].drop_duplicates().itertuples(index=False)
+    pairs = list(pairs)
+    fig, axes = plt.subplots(len(pairs), 1, figsize=(8, 2.2 * len(pairs)), squeeze=False, sharex=True)
+    for ax, (tx, rx) in zip(axes[:, 0], pairs):
+        rows = links[(links.tx == tx) & (links.rx == rx)]
+        for k, it in rows.groupby("iteration"):
+            ax.step(it.t_s, it.r_con_m, where="mid", lw=1, label=f"iteration {k}")
+        ax.set_ylabel(f"{tx}-{rx}\nR_con [m]", fontsize=8)
+        ax.grid(alpha=0.3)
+    axes[0, 0].set_title(title)
+    axes[0, 0].legend(fontsize=7, ncol=4)
+    axes[-1, 0].set_xlabel("time [s]")
+    fig.tight_layout()
     return fig
 
 
@@ -139,5 +178,12 @@ def write_figures(out_dir, scenario, grid, plans: dict, frames: dict, traces: di
         paths.append(_save(altitude(scenario, traj, f"{scenario.name}: altitude, iteration {k}"), out_dir / "altitude.png"))
         paths.append(_save(buffers(plans[k].buffers, scenario.dt_s, f"{scenario.name}: stored data, iteration {k}"),
                            out_dir / "buffers.png"))
+    if plans:
+        missions = {k: float(plans[k].mission_s) for k in plans}
+        paths.append(_save(top_views_sheet(scenario, grid, plans, missions), out_dir / "top_views_all_iterations.png"))
+    links_all = [f for f in frames["links"] if len(f)]
+    if links_all:
+        paths.append(_save(r_con_per_iteration(pd.concat(links_all), f"{scenario.name}: R_con per pair and iteration"),
+                           out_dir / "r_con_per_iteration.png"))
     paths.append(_save(solver_trace(traces, f"{scenario.name}: solver incumbent and bound"), out_dir / "solver_trace.png"))
     return paths

@@ -72,6 +72,11 @@ def test_loop_iterates_and_reports_read_back(first):
     assert set(read_table(d, "trajectory").iteration) == set(its.iteration)
     assert (d / "scenario.json").exists() and (d / "terrain.tif").exists()
     assert len(list((d / "figures").glob("*.png"))) >= 6
+    import matplotlib.image as mpimg
+
+    sheet = mpimg.imread(d / "figures" / "top_views_all_iterations.png")
+    assert sheet.shape[1] == round(4.6 * result["iterations"] * 110)  # one top view per iteration
+    assert mpimg.imread(d / "figures" / "r_con_per_iteration.png").shape[0] > 0
     m = manifest(result)
     assert m["node_numbers"] == {"base": 1, "uav1": 2, "uav2": 3}  # stable ipn numbers for the contact plans
     for key in ("run_id", "created", "scenario_sha256", "code_version", "versions", "solver", "inputs"):

@@ -30,13 +30,14 @@ import terrain as terrain_lib
 from planner import load_scenario
 from planner.exports.contacts import node_numbers
 from planner.rcon import reintroduced_violations
+from planner.report_html import write_report_html
 from planner.reports import trajectory_with_ground, write_table
 from planner.terrain_setup import scenario_dem
 from tasks.caching import code_version
 from tasks.settings import artifacts_root
 from tasks.stages import (analyse_plan_links, build_milp, build_tin_stage, ingest_dem, load_plan, save_array,
                           scenario_of, solve_milp, tighten_rcon)
-from tasks.store import ArtifactRef, store_file
+from tasks.store import ArtifactRef, sha256_file, store_file
 from terrain.atomic import atomic_path
 
 from .pipeline import run_stage
@@ -175,6 +176,9 @@ def plan_flow(scenario: str = "paper-s2", terrain: str | None = None, origin: li
     manifest["status"] = status
     reports = write_reports_task.with_options(task_run_name="write-reports")(str(run_dir), scenario_json, results, grid)
     manifest["reports"] = reports
+    links = {r["iteration"]: None if r["links"] is None else pd.read_parquet(r["links"].path) for r in results}
+    report = write_report_html(run_dir, manifest, links)
+    manifest["reports"]["report.html"] = sha256_file(report)
     write_json(run_dir / "manifest.json", manifest)
     create_markdown_artifact(key="run-summary", markdown=summary_markdown(manifest), description=run_id)
     return {"run_id": run_id, "run_dir": str(run_dir), "status": status, "iterations": len(manifest["iterations"])}
@@ -188,7 +192,6 @@ def write_reports_task(run_dir: str, scenario_json: str, results: list, grid_ref
 
 def write_reports(run_dir: Path, scenario_json: str, results: list, grid_ref: ArtifactRef) -> dict:
     from planner.figures import write_figures
-    from tasks.store import sha256_file
 
     grid = terrain_lib.read_grid_geotiff(grid_ref.path)
     frames = {name: [] for name in ("trajectory", "visits", "links", "flows", "buffers", "iterations")}

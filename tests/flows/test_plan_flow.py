@@ -85,6 +85,31 @@ def test_loop_iterates_and_reports_read_back(first):
     assert all("r_con_changes" in it and "outputs" in it for it in m["iterations"])
 
 
+def test_report_html_opens_in_headless_chromium_with_every_figure(first):
+    # the page a reviewer opens: Debian's chromium renders it and its script counts the loaded figures
+    import re
+    import shutil
+    import subprocess
+
+    _, result = first
+    d = Path(result["run_dir"])
+    page = d / "report.html"
+    browser = shutil.which("chromium") or shutil.which("chromium-browser")
+    assert browser, "the report's test needs Debian's chromium (apt-get install chromium; .ci/run installs it)"
+    dom = subprocess.run([browser, "--headless", "--no-sandbox", "--disable-gpu", "--virtual-time-budget=10000",
+                          "--dump-dom", page.as_uri()], capture_output=True, text=True, timeout=120).stdout
+    figures = len(list((d / "figures").glob("*.png")))
+    assert re.search(rf'data-figures-loaded="{figures}"', dom), dom[:300]
+    assert 'data-figures-failed="0"' in dom
+    m = manifest(result)
+    assert m["reports"]["report.html"] == sha256_file(page)
+    text = page.read_text()
+    for it in m["iterations"]:
+        assert f"<h3>Iteration {it['iteration']}</h3>" in text
+    assert "uav1 -&gt; uav2" in text or "uav2 -&gt; uav1" in text  # the link that forced the first tightening
+    assert "href='trajectory.parquet'" in text and "href='manifest.json'" in text
+
+
 def test_second_run_executes_no_task(first):
     inputs, result = first
     again = run(inputs, "second")

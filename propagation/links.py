@@ -158,15 +158,18 @@ def distance_meeting_limit_m(tx_m, rx_m, grid: TerrainGrid, config: RadioConfig,
     on the line, from one batched ITM call, then bisection (eight halvings) between the last point that
     meets the limit and the first that does not. 0 where even the nearest sample exceeds it; the whole
     distance where none does. The receiver's height follows the line (the same bearing and elevation
-    angle)."""
+    angle); a point of the line inside the terrain counts as over the limit."""
     tx, rx = np.asarray(tx_m, dtype=float), np.asarray(rx_m, dtype=float)
     full_m = float(np.linalg.norm(rx - tx))
 
     def losses(fractions):
         points = tx[None] + np.asarray(fractions, dtype=float)[:, None] * (rx - tx)[None]
-        df = analyse_links({"tx": np.repeat(tx[None], len(points), axis=0), "rx": points}, grid, config)
-        df = df[df.tx == "tx"].sort_values("step")
-        return df.loss_db.to_numpy()
+        out = np.full(len(points), np.inf)  # a point inside the terrain receives nothing
+        above = points[:, 2] - grid.height_at(points[:, 0], points[:, 1], "z") >= MIN_AGL_M
+        if above.any():
+            df = analyse_links({"tx": np.repeat(tx[None], int(above.sum()), axis=0), "rx": points[above]}, grid, config)
+            out[above] = df[df.tx == "tx"].sort_values("step").loss_db.to_numpy()
+        return out
 
     fractions = np.linspace(1.0 / MEET_SAMPLES, 1.0, MEET_SAMPLES)
     over = losses(fractions) > limit_db

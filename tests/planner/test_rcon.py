@@ -75,3 +75,21 @@ def test_a_violation_that_comes_back_is_reported_with_its_iterations():
     # a link violated in consecutive iterations is still being tightened, not coming back
     crawling = [changes(("uav1", "uav2", 6)), changes(("uav1", "uav2", 6), ("uav2", "base", 6)), changes()]
     assert reintroduced_violations(crawling) == []
+
+
+def test_itm_informed_radius_stops_at_a_hill_the_link_passes_through(grid):
+    # a hill between the nodes: the line from tx to rx runs through it, and the radius ends before it
+    from dataclasses import replace
+
+    from propagation import RadioConfig
+    from propagation.links import distance_meeting_limit_m
+
+    z = grid.z_m.copy()
+    hill = (np.abs(grid.x_m[None, :] - 600.0) <= 60.0) & (np.abs(grid.y_m[:, None] - 500.0) <= 200.0)
+    z[hill] += 400.0
+    hilly = replace(grid, z_m=z, elevation_m=z)
+    tx, rx = np.array([100.0, 500.0, 150.0]), np.array([1100.0, 500.0, 250.0])
+    d = distance_meeting_limit_m(tx, rx, hilly, RadioConfig(), 200.0)  # a limit no LOS link reaches here
+    # the hill's grid nodes start at x = 550 m (50 m cells), so the line meets it before 450 m of
+    # ground distance, 452.3 m along the rising line
+    assert 0.0 < d <= 450.0 * np.linalg.norm(rx - tx) / 1000.0 + 1e-6

@@ -5,10 +5,10 @@ from-scratch solve of the same model (the default strategy, its own time limit).
     python benchmarks/loop.py [--scenario paper-s1 ...] [--rule paper --rule itm] [--time-limit 60]
                               [--scratch-limit 600] [--max-iterations 6]
 
-Per scenario and rule it prints one line per iteration (how the solve started, mission, gap,
-checker violations, R_con changes and the links they shrank), then the loop's status, iterations,
-final mission and total solve seconds against the from-scratch mission and gap at the final R_con.
-One JSON line per scenario and rule follows, with the keys scenario, rule, status, iterations,
+Per scenario and rule, as soon as it is done, it prints one line per iteration (how the solve
+started, mission, gap, checker violations, R_con changes and the links they shrank), the loop's
+status, iterations, final mission and total solve seconds against the from-scratch mission and gap
+at the final R_con, and one JSON line with the keys scenario, rule, status, iterations,
 loop_mission_s, loop_solve_s, scratch_mission_s, scratch_gap, scratch_s, iterations_table.
 Runs go to a temporary artifacts folder (DTNPLAN_ARTIFACTS), so nothing is served from an earlier
 run's cache.
@@ -79,6 +79,20 @@ def iteration_rows(manifest: dict) -> list[dict]:
     return rows
 
 
+def report(r: dict) -> None:
+    f = lambda v, spec: "-" if v is None else format(v, spec)  # noqa: E731
+    print(f"\n{r['scenario']} / {r['rule']}: {r['status']} after {r['iterations']} iteration(s), "
+          f"loop solves {r['loop_solve_s']} s")
+    for it in r["iterations_table"]:
+        print(f"  {it['iteration']:>2} from {it['started_from']:<9} {it['status']:<9} mission {f(it['mission_s'], '.0f'):>4} s"
+              f"  gap {f(None if it['gap'] is None else 100 * it['gap'], '5.1f')} %  {it['solve_s']:>6} s"
+              f"  violations {it['violations']}  R_con {it['r_con_changes']}: {' '.join(it['links'])}")
+    print(f"  final loop mission {f(r['loop_mission_s'], '.0f')} s; from scratch at the final R_con "
+          f"{f(r['scratch_mission_s'], '.0f')} s (gap {f(None if r['scratch_gap'] is None else 100 * r['scratch_gap'], '.1f')} %, "
+          f"{r['scratch_s']} s, checker {r['scratch_checker_ok']})")
+    print(json.dumps(r, default=str), flush=True)
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--scenario", action="append", help="scenario name or file (default paper-s1, paper-s2)")
@@ -87,7 +101,6 @@ def main() -> None:
     parser.add_argument("--scratch-limit", type=float, default=600.0, help="seconds of the from-scratch solve")
     parser.add_argument("--max-iterations", type=int, default=6)
     args = parser.parse_args()
-    results = []
     with tempfile.TemporaryDirectory() as tmp:
         os.environ["DTNPLAN_ARTIFACTS"] = str(Path(tmp) / "artifacts")
         for name in args.scenario or ("paper-s1", "paper-s2"):
@@ -99,23 +112,9 @@ def main() -> None:
                 r_con = np.load(last["inputs"]["r_con"]["path"])
                 print(f"{name} / {rule}: from scratch at the final R_con ({args.scratch_limit:g} s) ...", flush=True)
                 scratch = scratch_solve(name, r_con, args.scratch_limit, Path(tmp))
-                results.append({"scenario": name, "rule": rule, "status": manifest["status"],
-                                "iterations": len(rows), "loop_mission_s": rows[-1]["mission_s"],
-                                "loop_solve_s": round(sum(r["solve_s"] for r in rows), 1), **scratch,
-                                "iterations_table": rows})
-    f = lambda v, spec: "-" if v is None else format(v, spec)  # noqa: E731
-    for r in results:
-        print(f"\n{r['scenario']} / {r['rule']}: {r['status']} after {r['iterations']} iteration(s), "
-              f"loop solves {r['loop_solve_s']} s")
-        for it in r["iterations_table"]:
-            print(f"  {it['iteration']:>2} from {it['started_from']:<9} {it['status']:<9} mission {f(it['mission_s'], '.0f'):>4} s"
-                  f"  gap {f(None if it['gap'] is None else 100 * it['gap'], '5.1f')} %  {it['solve_s']:>6} s"
-                  f"  violations {it['violations']}  R_con {it['r_con_changes']}: {' '.join(it['links'])}")
-        print(f"  final loop mission {f(r['loop_mission_s'], '.0f')} s; from scratch at the final R_con "
-              f"{f(r['scratch_mission_s'], '.0f')} s (gap {f(None if r['scratch_gap'] is None else 100 * r['scratch_gap'], '.1f')} %, "
-              f"{r['scratch_s']} s, checker {r['scratch_checker_ok']})")
-    for r in results:
-        print(json.dumps(r, default=str))
+                report({"scenario": name, "rule": rule, "status": manifest["status"], "iterations": len(rows),
+                        "loop_mission_s": rows[-1]["mission_s"], "loop_solve_s": round(sum(r["solve_s"] for r in rows), 1),
+                        **scratch, "iterations_table": rows})
 
 
 if __name__ == "__main__":

@@ -21,10 +21,8 @@ The plan found is then the MIP start of the full model; the assignment probes
 
 from __future__ import annotations
 
-from dataclasses import replace
-
 from ..data import PlannerData
-from ..solve import NO_PLAN, SolveOptions, SolveResult, relative_gap
+from ..solve import NO_PLAN, SolveOptions, SolveResult
 from .budget import Budget
 from .candidate import candidate_from_values
 from .geometry import link_need_m
@@ -89,9 +87,11 @@ def retime(data: PlannerData, built, previous, budget: Budget) -> SolveResult:
 
 def solve_from_previous(data: PlannerData, built, values: dict, options: SolveOptions, started_at: float):
     """Keep, repair, re-plan a window of or retime the previous plan (module docstring), then solve the full model from
-    it for what is left of the time limit (counted from ``started_at``). Returns (the final
-    SolveResult, "keep" | "repair" | "window <steps>" | "retime"), or None when none gives a plan."""
-    from .solve import StrategyOptions, complete_candidate
+    it for what is left of the time limit (counted from ``started_at``) by the default strategy's final
+    phase (planner.strategy.solve.final_solve and settle: the plan found stands where the final solve
+    finds none in its time). Returns (the SolveResult, "keep" | "repair" | "window <steps>" |
+    "retime"), or None when none of them gives a plan."""
+    from .solve import StrategyOptions, complete_candidate, final_solve, settle
 
     budget = Budget(options.time_limit_s, started_at)
     limit = min(STEP_MAX_S, options.time_limit_s * STEP_SHARE)
@@ -118,19 +118,12 @@ def solve_from_previous(data: PlannerData, built, values: dict, options: SolveOp
     found_s = budget.elapsed()
     m = built.model
     strategy = StrategyOptions()
+    found_objective = found.objective
     if strategy.assignment_probes:  # proofs that no plan lands sooner raise the model's bound on eta
         eta = int(round(m.tasks__eta.value))
-        probe_missions(built, eta, min(strategy.assignment_probes_budget_s, PROBES_SHARE * budget.left()),
-                       strategy.assignment_probe_time_s)
-    result = built.session().solve(replace(options, time_limit_s=max(budget.left(), 0.5)), sync=[m.tasks__eta],
-                                   start="model")
-    if not result.has_plan:
-        return None
-    floor = data.scenario.gamma_finish * float(m.tasks__eta.lb)  # J_acc >= 0 and eta >= its bound
-    if result.bound is None or result.bound < floor:
-        result.bound, result.gap = floor, relative_gap(result.objective, floor)
-    offset = budget.elapsed() - result.solve_s  # the times count from ``started_at``, as the limit does
-    result.solve_s = budget.elapsed()
-    result.trace = [(t + offset, inc, bnd) for t, inc, bnd in result.trace]
-    result.first_plan_s = found_s
+        outcomes = probe_missions(built, eta, min(strategy.assignment_probes_budget_s, PROBES_SHARE * budget.left()),
+                                  strategy.assignment_probe_time_s)
+        if outcomes and outcomes[-1].outcome == "plan":  # a shorter mission, loaded in the model
+            found_objective = float(m.objective.expr())
+    result = settle(final_solve(built, options, budget, "model"), data, built, budget, found_s, found_objective)
     return result, how

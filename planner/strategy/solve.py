@@ -231,6 +231,42 @@ def _snapshot(model) -> list:
     return [(v, v.value) for v in model.component_data_objects(pyo.Var)]
 
 
+def final_solve(built, options: SolveOptions, budget: Budget, start: str | None) -> SolveResult:
+    """The final phase: the full model on the HiGHS session the completions translated (eta's bound
+    synced: probes raise it), warm-started from the plan loaded in the model where ``start`` is
+    "model", for what is left of ``budget``."""
+    left = budget.left()
+    budget.say(f"final solve of the full model ({left:.0f} s left)")
+    if left < 0.5:
+        return SolveResult(NO_PLAN, None, None, None, 0.0, None, [], "no time left for the final solve")
+    final = replace(options, time_limit_s=left, clock_offset_s=budget.elapsed())
+    return built.session().solve(final, sync=[built.model.tasks__eta], start=start)
+
+
+def settle(result: SolveResult, data: PlannerData, built, budget: Budget, start_s: float | None,
+           start_objective: float | None) -> SolveResult:
+    """The final solve's result as the whole solve's: the bound at least gamma lb(eta) (J_acc >= 0 and
+    eta >= its valid lower bound), the start plan (still loaded in the model) where the final solve
+    found none, and every time counted from the budget's start, as the time limit is."""
+    floor = data.scenario.gamma_finish * float(built.model.tasks__eta.lb)
+    if result.has_plan:
+        if result.bound is None or result.bound < floor:
+            result.bound = floor
+            result.gap = relative_gap(result.objective, floor)
+    elif start_s is not None:
+        result = SolveResult(FEASIBLE, start_objective, floor, relative_gap(start_objective, floor), result.solve_s,
+                             None, result.trace, "the start plan: the final solve found no better one in its time")
+    offset = budget.elapsed() - result.solve_s
+    result.solve_s = budget.elapsed()
+    result.trace = [(t + offset, inc, bnd) for t, inc, bnd in result.trace]
+    if start_s is not None:
+        result.first_plan_s = start_s if result.first_plan_s is None else min(start_s, result.first_plan_s + offset)
+        result.trace.insert(0, (start_s, start_objective, None))
+    elif result.first_plan_s is not None:
+        result.first_plan_s += offset
+    return result
+
+
 def solve_with_strategy(data: PlannerData, options: SolveOptions, strategy: StrategyOptions = StrategyOptions(),
                         built=None, started_at: float | None = None) -> StrategyResult:
     """Solve ``data``'s model within ``options.time_limit_s`` in all, counted from ``started_at``
@@ -331,16 +367,10 @@ def solve_with_strategy(data: PlannerData, options: SolveOptions, strategy: Stra
             if proven:
                 m.tasks__eta.fix(eta)
     with budget.phase("final"):
-        left = budget.left()
-        budget.say(f"final solve of the full model ({left:.0f} s left)")
-        offset = budget.elapsed()
-        final = replace(options, time_limit_s=left, clock_offset_s=offset)
+        final = options
         if data.tin.n_triangles > strategy.no_probing_above_triangles:  # HiGHS's probing: long, late to stop
             final = replace(final, highs_options={"presolve_rule_off": PROBING_RULE_BIT, **final.highs_options})
-        if left >= 0.5:  # on the session the completions translated (eta's bound synced: probes raise it)
-            result = built.session().solve(final, sync=[m.tasks__eta], start=start)
-        else:
-            result = SolveResult(NO_PLAN, None, None, None, 0.0, None, [], "no time left for the final solve")
+        result = final_solve(built, final, budget, start)
     if proven:
         m.tasks__eta.unfix()
         # plans with a longer mission cost at least gamma (eta + 1): a valid bound for the full problem
@@ -351,24 +381,7 @@ def solve_with_strategy(data: PlannerData, options: SolveOptions, strategy: Stra
             result.gap = relative_gap(result.objective, result.bound)
             if result.status == OPTIMAL and result.gap is not None and result.gap > options.mip_gap:
                 result.status = FEASIBLE
-    if result.has_plan:  # J_acc >= 0 and eta >= its (valid) lower bound: gamma lb(eta) bounds J too
-        floor = s.gamma_finish * float(m.tasks__eta.lb)
-        if result.bound is None or result.bound < floor:
-            result.bound = floor
-            result.gap = relative_gap(result.objective, floor)
-    if not result.has_plan and start is not None:
-        # the final solve found nothing in its time: the completed start is still in the model
-        floor = s.gamma_finish * float(m.tasks__eta.lb)  # J_acc >= 0 and eta >= its bound
-        result = SolveResult(FEASIBLE, start_objective, floor, relative_gap(start_objective, floor), result.solve_s,
-                             None, result.trace, "the start plan: the final solve found no better one in its time")
-    offset = budget.elapsed() - result.solve_s
-    result.solve_s = budget.elapsed()
-    result.trace = [(t + offset, inc, bnd) for t, inc, bnd in result.trace]
-    if start_s is not None:
-        result.first_plan_s = start_s if result.first_plan_s is None else min(start_s, result.first_plan_s + offset)
-        result.trace.insert(0, (start_s, start_objective, None))
-    elif result.first_plan_s is not None:
-        result.first_plan_s += offset
+    result = settle(result, data, built, budget, start_s, start_objective)
     budget.say(f"done: {result.status}" + (f", objective {result.objective:.2f}" if result.objective is not None else ""))
     return StrategyResult(result, start_s, start_objective, tried, built, proven or eta_proven, probes,
                           dict(budget.phases))

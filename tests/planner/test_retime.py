@@ -82,3 +82,22 @@ def test_retime_keeps_the_previous_assignment(first, grid, tin):
     again = extract_plan(built)
     assert verify_plan(sc, again, tin=tin, grid=grid, r_con_m=r_con).empty
     assert again.visits.groupby("task").vehicle.first().to_dict() == plan.visits.groupby("task").vehicle.first().to_dict()
+
+
+def test_the_plan_found_stands_when_the_final_solve_finds_none(first, tin):
+    """The final phase shared with the default strategy (planner.strategy.solve.settle): a final solve
+    that found nothing in its time leaves the start plan, with a bound of gamma lb(eta), its time
+    counted from the solve's start."""
+    from planner.solve import FEASIBLE, NO_PLAN, SolveResult
+    from planner.strategy.solve import settle
+
+    sc, values, plan, relayed = first
+    data = PlannerData(sc, tin)
+    built = build_model(data)
+    budget = Budget(30.0)
+    nothing = SolveResult(NO_PLAN, None, None, None, 0.0, None, [], "time limit")
+    out = settle(nothing, data, built, budget, start_s=1.5, start_objective=1234.0)
+    assert out.status == FEASIBLE and out.objective == 1234.0
+    assert out.bound == pytest.approx(sc.gamma_finish * built.model.tasks__eta.lb)
+    assert out.first_plan_s == 1.5 and out.trace[0] == (1.5, 1234.0, None)
+    assert 0.0 <= out.solve_s <= budget.elapsed()

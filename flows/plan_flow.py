@@ -104,6 +104,8 @@ def plan_flow(scenario: str = "paper-s2", terrain: str | None = None, origin: li
                          max_triangles=sc.tin.max_triangles)
     manifest["stages"]["build-tin"] = {"cache_hit": hit, "output": tin.model_dump()}
     shutil.copyfile(grid.path, run_dir / "terrain.tif")
+    # the frame as the ingest completed it: its geoid undulation N from the geoid model (terrain.geoid)
+    manifest["frame"] = terrain_lib.read_grid_geotiff(run_dir / "terrain.tif").frame.as_dict()
 
     n_nodes = len(sc.node_names)
     r_con = save_array(np.full((n_nodes, n_nodes, sc.n_steps + 1), sc.communication.r_con_initial_m), "r-con")

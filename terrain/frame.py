@@ -33,12 +33,15 @@ class EnuFrame:
     lat_deg, lon_deg : geodetic latitude and longitude of the origin [degrees, WGS 84]
     h_m : height of the origin in the DEM's vertical datum [m]
     geoid_undulation_m : N, ellipsoidal minus datum height over the area [m] (constant)
+    geoid_model : where N comes from (terrain.geoid's model at the origin, set by the DEM ingest);
+        empty while unset
     """
 
     lat_deg: float
     lon_deg: float
     h_m: float = 0.0
     geoid_undulation_m: float = 0.0
+    geoid_model: str = ""
 
     def __post_init__(self) -> None:
         for name, lo, hi in (("lat_deg", -90.0, 90.0), ("lon_deg", -180.0, 360.0)):
@@ -73,7 +76,7 @@ class EnuFrame:
 
     def as_dict(self) -> dict:
         return {"lat_deg": self.lat_deg, "lon_deg": self.lon_deg, "h_m": self.h_m,
-                "geoid_undulation_m": self.geoid_undulation_m}
+                "geoid_undulation_m": self.geoid_undulation_m, "geoid_model": self.geoid_model}
 
 
 @dataclass(frozen=True)

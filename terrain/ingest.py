@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import math
 import warnings
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -22,6 +23,7 @@ from rasterio.windows import Window
 
 from .errors import DemCoverageError, DemCrsError, DemNodataError, DemReadError, VoidFilledWarning
 from .frame import Box, EnuFrame
+from .geoid import GEOID_MODEL, geoid_undulation_m
 from .grid import DemSource, TerrainGrid
 from .hgt import HGT_VERTICAL_DATUM, hgt_first_sample_centre, is_hgt
 
@@ -82,6 +84,17 @@ def describe_vertical_datum(src, path, declared: str | None) -> str:
         if crs.is_compound and len(crs.sub_crs_list) > 1:
             return crs.sub_crs_list[1].name
     return UNSPECIFIED_DATUM
+
+
+def frame_with_geoid(frame: EnuFrame, datum: str) -> EnuFrame:
+    """The frame with its geoid undulation N (ellipsoidal minus datum height) for a DEM whose heights
+    are in ``datum``: 0 where the datum is the ellipsoid itself, otherwise the geoid model's value at
+    the origin (terrain.geoid, EGM2008); a frame that already names its model is kept as given."""
+    if frame.geoid_model:
+        return frame
+    if "ellipsoid" in datum.lower():
+        return replace(frame, geoid_undulation_m=0.0, geoid_model=f"none: the DEM's heights are ellipsoidal ({datum})")
+    return replace(frame, geoid_undulation_m=geoid_undulation_m(frame.lat_deg, frame.lon_deg), geoid_model=GEOID_MODEL)
 
 
 class _DemSampler:
@@ -199,6 +212,7 @@ def load_terrain(path: str | Path, frame: EnuFrame, box: Box, cell_m: float = 10
             raise DemReadError(f"has {src.count} band(s); band {band} does not exist", path=path)
         crs = dem_crs(src, path, local_metric=local_metric)
         datum = LOCAL_METRIC_DATUM if local_metric else describe_vertical_datum(src, path, vertical_datum)
+        frame = frame_with_geoid(frame, datum)
         if crs is None:
             sampler = _DemSampler(src, path, band, gx, gy, max_void_fraction, (gx, gy))
             elevation = sampler.sample(gx, gy, src.transform)

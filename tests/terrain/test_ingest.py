@@ -30,7 +30,10 @@ def test_real_dem_heights_match_an_independent_resampling(jacksboro_tif, jacksbo
     interp = RegularGridInterpolator((lats[::-1], lons), elevation[::-1])
     gx, gy = np.meshgrid(grid.x_m, grid.y_m)
     enu = np.stack([gx, gy, grid.z_m], axis=-1)
-    lat, lon, h = ref.enu_to_geodetic(enu, (36.59, -84.25, 300.0))
+    # heights in the DEM's datum are ellipsoidal heights less the geoid undulation N at the origin
+    n_m = grid.frame.geoid_undulation_m
+    lat, lon, h = ref.enu_to_geodetic(enu, (36.59, -84.25, 300.0 + n_m))
+    h = h - n_m
     expected = interp(np.stack([lat, lon], axis=-1))
     assert np.max(np.abs(grid.elevation_m - expected)) < 1e-3
     # the ground point's own geodetic height is the DEM height: z is exact, not flat-earth

@@ -1,5 +1,11 @@
-"""KML (gx:Track, altitudeMode absolute: above mean sea level) and GeoJSON (RFC 7946: heights above
-the WGS 84 ellipsoid) tracks of a plan, with waypoints and base stations."""
+"""KML (altitudeMode absolute: above mean sea level) and GeoJSON (RFC 7946: heights above the WGS 84
+ellipsoid, h = MSL + N with N from the geoid model at the origin, terrain.geoid) tracks of a plan,
+with waypoints and base stations.
+
+Each vehicle's track runs from its start to its landing (the step it reaches the landing waypoint;
+then a pilot takes over), not on to the horizon. In KML each vehicle has a timed ``gx:Track`` and,
+for readers without the gx extension (GDAL's plain KML driver), a ``LineString`` of the same route.
+"""
 
 from __future__ import annotations
 
@@ -10,6 +16,7 @@ import numpy as np
 import pandas as pd
 
 from .geo import ELLIPSOID, MSL, to_geodetic
+from .missions import flown_rows
 
 KML_NS = "http://www.opengis.net/kml/2.2"
 GX_NS = "http://www.google.com/kml/ext/2.2"
@@ -27,15 +34,22 @@ def kml_document(frame, scenario, trajectory: pd.DataFrame, t0: dt.datetime, run
     ET.SubElement(doc, f"{{{KML_NS}}}name").text = f"dtnplan {run_id}: {scenario.name}"
     ET.SubElement(doc, f"{{{KML_NS}}}description").text = f"altitudes: {MSL} (altitudeMode absolute)"
     for vehicle, rows in trajectory.sort_values("step").groupby("vehicle", sort=False):
+        rows = flown_rows(rows)
+        geo = to_geodetic(frame, rows[["x_m", "y_m", "z_m"]].to_numpy())
         pm = ET.SubElement(doc, f"{{{KML_NS}}}Placemark")
         ET.SubElement(pm, f"{{{KML_NS}}}name").text = vehicle
         track = ET.SubElement(pm, f"{{{GX_NS}}}Track")
         ET.SubElement(track, f"{{{KML_NS}}}altitudeMode").text = "absolute"
-        geo = to_geodetic(frame, rows[["x_m", "y_m", "z_m"]].to_numpy())
         for t in rows.t_s:
             ET.SubElement(track, f"{{{KML_NS}}}when").text = iso(t0, t)
         for lat, lon, h in zip(geo.lat_deg, geo.lon_deg, geo.msl_m):
             ET.SubElement(track, f"{{{GX_NS}}}coord").text = f"{lon:.10f} {lat:.10f} {h:.4f}"
+        route = ET.SubElement(doc, f"{{{KML_NS}}}Placemark")
+        ET.SubElement(route, f"{{{KML_NS}}}name").text = f"{vehicle} route"
+        line = ET.SubElement(route, f"{{{KML_NS}}}LineString")
+        ET.SubElement(line, f"{{{KML_NS}}}altitudeMode").text = "absolute"
+        ET.SubElement(line, f"{{{KML_NS}}}coordinates").text = " ".join(
+            f"{lon:.10f},{lat:.10f},{h:.4f}" for lat, lon, h in zip(geo.lat_deg, geo.lon_deg, geo.msl_m))
     points = [(f"{t.name}[{k}]", wp) for t in scenario.tasks for k, wp in enumerate(t.waypoints_m)]
     points += [("landing", scenario.landing_m)] + [(b.name, b.position_m) for b in scenario.base_stations]
     for name, xyz in points:
@@ -67,6 +81,7 @@ def geojson_document(frame, scenario, trajectory: pd.DataFrame, buffers: pd.Data
     features = []
     stored = {(r.node, int(r.step)): float(r.stored_mbit) for r in buffers.itertuples()} if len(buffers) else {}
     for vehicle, rows in trajectory.sort_values("step").groupby("vehicle", sort=False):
+        rows = flown_rows(rows)
         geo = to_geodetic(frame, rows[["x_m", "y_m", "z_m"]].to_numpy())
         coords = [[float(lon), float(lat), float(h)] for lat, lon, h in zip(geo.lat_deg, geo.lon_deg, geo.ellipsoid_m)]
         times = [iso(t0, t) for t in rows.t_s]
@@ -78,4 +93,4 @@ def geojson_document(frame, scenario, trajectory: pd.DataFrame, buffers: pd.Data
                                             "stored_mbit": stored.get((vehicle, int(r.step)), 0.0)}})
     return {"type": "FeatureCollection", "features": features,
             "properties": {"run_id": run_id, "scenario": scenario.name, "height_reference": ELLIPSOID,
-                           "geoid_undulation_m": frame.geoid_undulation_m}}
+                           "geoid_undulation_m": frame.geoid_undulation_m, "geoid_model": frame.geoid_model}}

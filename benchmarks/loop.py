@@ -3,7 +3,7 @@ Prefect flow) on a scenario with each tightening rule, then, for the R_con the l
 from-scratch solve of the same model (the default strategy, its own time limit).
 
     python benchmarks/loop.py [--scenario paper-s1 ...] [--rule paper --rule itm] [--time-limit 60]
-                              [--scratch-limit 600] [--max-iterations 6]
+                              [--scratch-limit 600] [--scratch-gap 0] [--max-iterations 6]
 
 Per scenario and rule, as soon as it is done, it prints one line per iteration (how the solve
 started, mission, gap, checker violations, R_con changes and the links they shrank), the loop's
@@ -44,8 +44,9 @@ def loop_run(name: str, rule: str, time_limit_s: float, max_iterations: int, dir
     return json.loads((Path(result["run_dir"]) / "manifest.json").read_text())
 
 
-def scratch_solve(name: str, r_con_m: np.ndarray, time_limit_s: float, directory: Path) -> dict:
-    """The default strategy on the final R_con, from scratch, over the same terrain and TIN."""
+def scratch_solve(name: str, r_con_m: np.ndarray, time_limit_s: float, directory: Path, mip_gap: float = 0.0) -> dict:
+    """The default strategy on the final R_con, from scratch, over the same terrain and TIN, to
+    ``mip_gap`` (default 0: the whole time limit unless HiGHS proves the plan optimal sooner)."""
     from planner import PlannerData, SolveOptions, build_model, extract_plan, load_scenario, verify_plan
     from planner.strategy.solve import solve_with_strategy
     from planner.terrain_setup import scenario_dem, scenario_terrain
@@ -55,7 +56,7 @@ def scratch_solve(name: str, r_con_m: np.ndarray, time_limit_s: float, directory
     data = PlannerData(sc, tin, r_con_m=r_con_m)
     started = time.perf_counter()
     built = build_model(data)
-    result = solve_with_strategy(data, SolveOptions(time_limit_s=time_limit_s, mip_gap=sc.solver.mip_gap,
+    result = solve_with_strategy(data, SolveOptions(time_limit_s=time_limit_s, mip_gap=mip_gap,
                                                     threads=sc.solver.threads, progress=False),
                                  built=built, started_at=started).solve
     out = {"scratch_s": round(time.perf_counter() - started, 1), "scratch_gap": result.gap,
@@ -99,6 +100,8 @@ def main() -> None:
     parser.add_argument("--rule", action="append", choices=("paper", "itm"), help="tightening rule (default both)")
     parser.add_argument("--time-limit", type=float, default=60.0, help="seconds per loop solve (default 60)")
     parser.add_argument("--scratch-limit", type=float, default=600.0, help="seconds of the from-scratch solve")
+    parser.add_argument("--scratch-gap", type=float, default=0.0,
+                        help="relative gap at which the from-scratch solve stops (default 0: its whole time)")
     parser.add_argument("--max-iterations", type=int, default=6)
     args = parser.parse_args()
     with tempfile.TemporaryDirectory() as tmp:
@@ -111,7 +114,7 @@ def main() -> None:
                 last = manifest["iterations"][-1]
                 r_con = np.load(last["inputs"]["r_con"]["path"])
                 print(f"{name} / {rule}: from scratch at the final R_con ({args.scratch_limit:g} s) ...", flush=True)
-                scratch = scratch_solve(name, r_con, args.scratch_limit, Path(tmp))
+                scratch = scratch_solve(name, r_con, args.scratch_limit, Path(tmp), args.scratch_gap)
                 report({"scenario": name, "rule": rule, "status": manifest["status"], "iterations": len(rows),
                         "loop_mission_s": rows[-1]["mission_s"], "loop_solve_s": round(sum(r["solve_s"] for r in rows), 1),
                         **scratch, "iterations_table": rows})

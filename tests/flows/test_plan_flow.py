@@ -83,6 +83,11 @@ def test_loop_iterates_and_reports_read_back(first):
         assert key in m
     assert m["inputs"]["dem"]["sha256"] == sha256_file(inputs[1])
     assert all("r_con_changes" in it and "outputs" in it for it in m["iterations"])
+    # the frame as the ingest completed it: N of the geoid model at the origin, named
+    from terrain.geoid import geoid_undulation_m
+    f = m["frame"]
+    assert f["geoid_model"].startswith("EGM2008")
+    assert f["geoid_undulation_m"] == pytest.approx(geoid_undulation_m(f["lat_deg"], f["lon_deg"]), abs=1e-6)
 
 
 def test_report_html_opens_in_headless_chromium_with_every_figure(first):

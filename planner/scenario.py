@@ -15,6 +15,8 @@ from typing import Literal
 import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 
+from propagation.itm.attenuation import free_space_loss_db
+
 Vec3 = tuple[float, float, float]
 SCENARIO_SUFFIXES = (".toml", ".yaml", ".yml")
 
@@ -288,6 +290,23 @@ def check_semantics(s: Scenario, path=None) -> None:
     for b, base in enumerate(s.base_stations):
         if not all(math.isfinite(c) for c in base.position_m):
             fail(f"base_stations[{b}].position_m", base.position_m, "position must be finite")
+    if s.communication is not None:
+        reach_m = free_space_range_m(s.communication.l_max_db, s.radio.f_mhz)
+        closest_m = min(s.safety_distance_m)
+        if reach_m < closest_m:
+            fail("communication.l_max_db", s.communication.l_max_db,
+                 f"L_max {s.communication.l_max_db:g} dB is exceeded by the free-space loss alone beyond "
+                 f"{reach_m:.3g} m at {s.radio.f_mhz:g} MHz (the link analysis takes max(ITM, free space)), "
+                 f"so no link longer than that can meet it; vehicles keep {closest_m:g} m apart "
+                 f"(safety_distance_m). Raise l_max_db: a link of r_con_initial_m = "
+                 f"{s.communication.r_con_initial_m:g} m needs at least "
+                 f"{float(free_space_loss_db(s.communication.r_con_initial_m, s.radio.f_mhz)):.1f} dB")
+
+
+def free_space_range_m(l_max_db: float, f_mhz: float) -> float:
+    """The distance [m] at which the free-space loss (propagation.itm.free_space_loss_db: 32.45 +
+    20 log10(f MHz) + 20 log10(d km)) reaches l_max_db [dB] at f_mhz [MHz]."""
+    return 1000.0 * 10.0 ** ((l_max_db - 32.45 - 20.0 * math.log10(f_mhz)) / 20.0)
 
 
 def parse_scenario(data: dict, path=None) -> Scenario:

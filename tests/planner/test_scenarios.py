@@ -193,3 +193,18 @@ def test_a_model_too_large_is_refused_at_once_and_a_raised_limit_lets_it_through
     assert estimated_binaries(small) >= built.size()["binaries"]  # an upper bound on what is built
     with pytest.raises(ScenarioError, match=r"more than solver\.max_binaries 100"):
         build_model(PlannerData(scenario(solver=dict(max_binaries=100)), tin))
+
+
+BASE = [{"name": "base", "position_m": [100.0, 100.0, 20.0]}]
+
+
+def test_a_path_loss_limit_below_free_space_at_any_separation_is_refused():
+    from planner.scenario import free_space_range_m
+    from propagation.itm import free_space_loss_db
+
+    assert float(free_space_loss_db(free_space_range_m(98.0, 2400.0), 2400.0)) == pytest.approx(98.0, abs=1e-9)
+    with pytest.raises(ScenarioError, match=r"exceeded by the free-space loss alone beyond 0\.994 m at 2400 MHz") as err:
+        scenario(communication={"l_max_db": 40.0}, base_stations=BASE)
+    assert err.value.field == "communication.l_max_db" and err.value.value == 40.0
+    assert "needs at least 97.6 dB" in str(err.value)
+    scenario(communication={"l_max_db": 80.0}, base_stations=BASE)  # reaches 99 m: usable, with a short R_con

@@ -9,7 +9,7 @@ from .errors import (DemCoverageError, DemCrsError, DemNodataError, DemReadError
 from .frame import Box, EnuFrame
 from .geotiff import read_grid_geotiff, write_grid_geotiff
 from .grid import DemSource, TerrainGrid
-from .ingest import dem_centre, dem_enu_extent, load_terrain
+from .ingest import dem_centre, dem_enu_extent, dem_resolution_m, load_terrain
 from .profiles import Profiles, terrain_profiles
 from .tin import Tin, build_tin
 
@@ -17,6 +17,6 @@ __all__ = [
     "BUILTIN_BOX", "BUILTIN_FRAME", "BUILTIN_SEED", "Box", "DemCoverageError", "DemCrsError",
     "DemNodataError", "DemReadError", "DemSource", "EnuFrame", "Profiles", "TerrainError",
     "TerrainGrid", "TerrainQueryError", "Tin", "VoidFilledWarning", "build_tin", "builtin_dem_path",
-    "dem_centre", "dem_enu_extent", "load_terrain", "read_grid_geotiff", "terrain_profiles",
+    "dem_centre", "dem_enu_extent", "dem_resolution_m", "load_terrain", "read_grid_geotiff", "terrain_profiles",
     "write_builtin_dem", "write_grid_geotiff",
 ]

@@ -186,7 +186,7 @@ class _DemSampler:
 
 def load_terrain(path: str | Path, frame: EnuFrame, box: Box, cell_m: float = 10.0, *,
                  local_metric: bool = False, vertical_datum: str | None = None,
-                 max_void_fraction: float = 0.01, band: int = 1) -> TerrainGrid:
+                 max_void_fraction: float = 0.01, band: int = 1, max_grid_nodes: int | None = None) -> TerrainGrid:
     """Read a DEM and resample it onto a regular ENU grid covering ``box``.
 
     Parameters
@@ -200,10 +200,13 @@ def load_terrain(path: str | Path, frame: EnuFrame, box: Box, cell_m: float = 10
     vertical_datum : the DEM's vertical datum, if the file does not say (stated in the result)
     max_void_fraction : largest share of the cells the box needs that may be nodata and filled by
         interpolation (with a :class:`VoidFilledWarning`); more is a :class:`DemNodataError`
+    max_grid_nodes : the most grid nodes the box may need (default MAX_GRID_NODES); more is refused
+        at once with a :class:`DemReadError` naming the size, the memory and a cell that fits
     """
     path = Path(path)
     if not (0 <= max_void_fraction < 1):
         raise ValueError(f"max_void_fraction {max_void_fraction!r} must lie in [0, 1)")
+    check_grid_size(box, cell_m, path, max_grid_nodes)
     xs, ys = box.node_axes(cell_m)
     gx, gy = np.meshgrid(xs, ys)
     src = open_dem(path)
@@ -274,3 +277,42 @@ def dem_centre(path: str | Path) -> tuple[float, float]:
         u, v = src.transform @ (src.width / 2, src.height / 2)
         lon, lat = Transformer.from_crs(crs, CRS.from_epsg(4326), always_xy=True).transform(u, v)
     return float(lat), float(lon)
+
+
+def dem_resolution_m(path: str | Path, *, local_metric: bool = False) -> float:
+    """The DEM's sample spacing on the ground [m], the finer of its two axes, at its centre (a
+    geographic DEM's degrees become metres there: 3 arc-seconds are about 93 m north-south)."""
+    path = Path(path)
+    with open_dem(path) as src:
+        crs = dem_crs(src, path, local_metric=local_metric)
+        du, dv = abs(src.transform.a), abs(src.transform.e)
+        if crs is None or not crs.is_geographic:
+            factor = 1.0 if crs is None else crs.axis_info[0].unit_conversion_factor
+            return float(min(du, dv) * factor)
+        u, v = src.transform @ (src.width / 2, src.height / 2)
+    lat = math.radians(v)
+    metres_per_degree = math.pi * 6371008.8 / 180.0  # mean Earth radius: a spacing, not a position
+    return float(min(du * metres_per_degree * math.cos(lat), dv * metres_per_degree))
+
+
+#: grid nodes the ingest and TIN may hold before a box is refused (about 1.5 GB of arrays)
+MAX_GRID_NODES = 20_000_000
+
+
+def check_grid_size(box: Box, cell_m: float, path: str | Path, max_nodes: int | None = None) -> int:
+    """The number of ENU grid nodes ``box`` at ``cell_m`` needs; DemReadError past ``max_nodes``, with
+    the memory it would take and a cell that would fit."""
+    max_nodes = MAX_GRID_NODES if max_nodes is None else max_nodes
+    if not (math.isfinite(cell_m) and cell_m > 0):
+        raise ValueError(f"cell size {cell_m!r} m must be a positive number")
+    nx = max(2, math.ceil(box.width_m / cell_m - 1e-9) + 1)  # as Box.node_axes, without the arrays
+    ny = max(2, math.ceil(box.height_m / cell_m - 1e-9) + 1)
+    nodes = nx * ny
+    if nodes > max_nodes:
+        need = cell_m * math.sqrt(nodes / max_nodes)
+        raise DemReadError(f"the box x [{box.x_min_m:.0f}, {box.x_max_m:.0f}] m, y [{box.y_min_m:.0f}, {box.y_max_m:.0f}] m at a "
+                           f"{cell_m:g} m cell needs {nodes:,} grid nodes (about "
+                           f"{nodes * 80 / 1e9:.1f} GB while the TIN is built), over the limit of {max_nodes:,}: "
+                           f"use a coarser cell (at least {math.ceil(need)} m) or a smaller box",
+                           path=Path(path))
+    return nodes

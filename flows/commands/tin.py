@@ -22,9 +22,14 @@ def add_parser(sub) -> None:
     p.add_argument("--origin", nargs=3, type=float, metavar=("LAT", "LON", "H"),
                    help="ENU origin: latitude, longitude [deg] and height in the DEM's datum [m] "
                         "(default: the built-in origin, else the DEM's centre at 0 m)")
-    p.add_argument("--cell", type=float, default=10.0, help="largest ENU grid spacing [m] (default 10)")
-    p.add_argument("--max-error", type=float, default=10.0, help="stop at this vertical error [m]")
-    p.add_argument("--max-triangles", type=int, default=32, help="triangle budget (default 32)")
+    p.add_argument("--cell", type=float,
+                   help="largest ENU grid spacing [m] (default: the DEM's own ground resolution; 10 m built in)")
+    p.add_argument("--max-error", type=float,
+                   help="stop at this vertical error [m] (default 10; given alone, no triangle budget applies)")
+    p.add_argument("--max-triangles", type=int,
+                   help="triangle budget (default 32, unless --max-error is given alone)")
+    p.add_argument("--max-grid-nodes", type=int, default=terrain.ingest.MAX_GRID_NODES,
+                   help=f"refuse a box needing more grid nodes (default {terrain.ingest.MAX_GRID_NODES:,})")
     p.add_argument("--no-lift", action="store_true", help="do not lift the TIN above the DEM")
     p.add_argument("--lift", choices=terrain.tin.LIFT_MODES, default="vertex",
                    help="conservative lift: least per-vertex (default) or uniform")
@@ -33,6 +38,14 @@ def add_parser(sub) -> None:
     p.add_argument("--vertical-datum", help="the DEM's vertical datum, where the file does not say")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(handler=run)
+
+
+def tin_targets(max_error_m: float | None, max_triangles: int | None) -> tuple[float, int | None]:
+    """The error target [m] and triangle budget: 10 m and 32 triangles by default; an explicit
+    error target given alone is honoured with no budget."""
+    if max_error_m is not None and max_triangles is None:
+        return max_error_m, None
+    return (10.0 if max_error_m is None else max_error_m), (32 if max_triangles is None else max_triangles)
 
 
 def run(args: argparse.Namespace) -> int:
@@ -51,15 +64,17 @@ def run(args: argparse.Namespace) -> int:
             frame = terrain.EnuFrame(*terrain.dem_centre(dem), 0.0)
         box = terrain.Box(*args.box) if args.box else terrain.dem_enu_extent(
             dem, frame, local_metric=args.local_metric)
-    grid = terrain.load_terrain(dem, frame, box, args.cell, local_metric=args.local_metric,
-                                vertical_datum=args.vertical_datum)
+    cell_m = args.cell or max(1.0, terrain.dem_resolution_m(dem, local_metric=args.local_metric))
+    max_error_m, max_triangles = tin_targets(args.max_error, args.max_triangles)
+    grid = terrain.load_terrain(dem, frame, box, cell_m, local_metric=args.local_metric,
+                                vertical_datum=args.vertical_datum, max_grid_nodes=args.max_grid_nodes)
     t1 = time.perf_counter()
-    tin = terrain.build_tin(grid, args.max_error, args.max_triangles, conservative=not args.no_lift,
-                            lift=args.lift)
+    tin = terrain.build_tin(grid, max_error_m, max_triangles, conservative=not args.no_lift, lift=args.lift)
     t2 = time.perf_counter()
     result = {
         "dem": str(dem), "builtin": args.dem is None, "frame": frame.as_dict(),
-        "box_m": list(grid.box.as_tuple()), "grid_nodes": list(grid.shape[::-1]),
+        "box_m": list(grid.box.as_tuple()), "cell_m": cell_m, "grid_nodes": list(grid.shape[::-1]),
+        "max_error_target_m": max_error_m, "max_triangles": max_triangles,
         "vertical_datum": grid.source.vertical_datum, "filled_void_cells": grid.source.filled_void_cells,
         **tin.summary(), "ingest_s": t1 - t0, "tin_s": t2 - t1,
     }
@@ -74,7 +89,10 @@ def run(args: argparse.Namespace) -> int:
     print(f"  vertical datum: {grid.source.vertical_datum}")
     stop = "triangle budget" if tin.stop_reason == "max_triangles" else "error target"
     print(f"  {tin.n_vertices} vertices, {tin.n_triangles} triangles (stopped at the {stop})")
-    print(f"  true max error {tin.max_error_m:.2f} m over all {nx * ny} grid nodes")
+    print(f"  true max error {tin.max_error_m:.2f} m over all {nx * ny} grid nodes ({cell_m:.3g} m cell)")
+    if tin.stop_reason == "max_triangles" and tin.max_error_m > max_error_m:
+        print(f"  WARNING: the triangle budget ({max_triangles}) stopped the TIN at {tin.max_error_m:.1f} m, "
+              f"short of the {max_error_m:g} m error target: raise --max-triangles, or give --max-error alone")
     if args.no_lift:
         print("  not lifted: the TIN lies up to {:.2f} m below the DEM".format(tin.max_below_m))
     else:

@@ -7,9 +7,9 @@ import sys
 
 from terrain.errors import TerrainError
 
-from .commands import audit, export, inspect, plan, run, schedule, tin
+from .commands import audit, export, inspect, plan, run, scenario, schedule, tin
 
-COMMANDS = {"run": run, "plan": plan, "tin": tin, "inspect": inspect, "audit": audit,
+COMMANDS = {"run": run, "plan": plan, "scenario": scenario, "tin": tin, "inspect": inspect, "audit": audit,
             "schedule": schedule, "export": export}
 
 

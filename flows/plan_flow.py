@@ -33,12 +33,14 @@ from planner.rcon import reintroduced_violations
 from planner.report_html import write_report_html
 from planner.reports import trajectory_with_ground, write_table
 from planner.terrain_setup import scenario_dem
+from planner.tin_budget import scenario_tin
 from tasks.caching import code_version
 from tasks.settings import artifacts_root
 from tasks.stages import (analyse_plan_links, build_milp, build_tin_stage, ingest_dem, load_plan, save_array,
                           scenario_of, solve_milp, tighten_rcon)
 from tasks.store import ArtifactRef, sha256_file, store_file
 from terrain.atomic import atomic_path
+from terrain.tin_io import load_tin
 
 from .pipeline import run_stage
 
@@ -99,10 +101,22 @@ def plan_flow(scenario: str = "paper-s2", terrain: str | None = None, origin: li
     grid, hit = run_stage(ingest_dem, "ingest-dem", dem=dem, frame=frame, box_m=box, cell_m=sc.tin.cell_m,
                           local_metric=local_metric)
     manifest["stages"]["ingest-dem"] = {"cache_hit": hit, "output": grid.model_dump()}
-    say(f"[{run_id}] TIN ({sc.tin.max_triangles} triangles at most){' (cached)' if hit else ''}")
-    tin, hit = run_stage(build_tin_stage, "build-tin", grid=grid, max_error_m=sc.tin.max_error_m,
-                         max_triangles=sc.tin.max_triangles)
+    say(f"[{run_id}] TIN ({sc.tin.max_triangles} triangles at most)")
+    built_tins = {}  # triangles budget -> (ArtifactRef, cache hit, Tin): one cached stage per budget tried
+
+    def tin_of(budget: int):
+        ref, stage_hit = run_stage(build_tin_stage, "build-tin", grid=grid, max_error_m=sc.tin.max_error_m,
+                                   max_triangles=budget)
+        built_tins[budget] = (ref, stage_hit, load_tin(ref.path))
+        return built_tins[budget][2]
+
+    chosen = scenario_tin(sc, tin_of)  # the budget "auto" picks; a budget too small is refused here
+    tin, hit = next((ref, h) for ref, h, t in built_tins.values() if t is chosen)
     manifest["stages"]["build-tin"] = {"cache_hit": hit, "output": tin.model_dump()}
+    manifest["tin"] = {"max_triangles": sc.tin.max_triangles, "triangles": chosen.n_triangles,
+                       "max_lift_m": chosen.max_lift_m, "budgets_tried": sorted(built_tins)}
+    say(f"[{run_id}] TIN: {chosen.n_triangles} triangles, lift up to {chosen.max_lift_m:.0f} m"
+        f"{' (cached)' if hit else ''}")
     shutil.copyfile(grid.path, run_dir / "terrain.tif")
     # the frame as the ingest completed it: its geoid undulation N from the geoid model (terrain.geoid)
     manifest["frame"] = terrain_lib.read_grid_geotiff(run_dir / "terrain.tif").frame.as_dict()

@@ -39,7 +39,7 @@ def check_clearance(data: PlannerData) -> None:
     clearance = s.terrain_clearance_m
     tol = s.waypoint_tolerance_m
     lift = f"; the conservative TIN lies up to {tin.max_lift_m:.0f} m above the DEM's ground" if tin.max_lift_m > 1 else ""
-    hint = ("raise it, or build the TIN with more triangles (tin.max_triangles) so that it lies closer "
+    hint = ("raise it, or build the TIN with more triangles (tin.max_triangles, or \"auto\") so that it lies closer "
             "to the ground" if tin.max_lift_m > 1 else "raise it")
 
     def fail(field, position, need_m, what):

@@ -25,6 +25,7 @@ class ScenarioError(ValueError):
     """A scenario that cannot be used; names the file, the field and the value."""
 
     def __init__(self, message: str, *, path: str | Path | None = None, field: str | None = None, value=None):
+        self.message = message
         self.path = None if path is None else str(path)
         self.field = field
         self.value = value
@@ -177,9 +178,20 @@ class TerrainSource(_Strict):
 
 
 class TinOptions(_Strict):
-    max_triangles: int = Field(32, ge=2)
+    """The TIN of eqs. (17)-(24): its triangle budget (at least 2, or "auto": the smallest of
+    planner.tin_budget.TIN_BUDGETS that every start, waypoint and landing clears), its error target
+    [m] and the ENU grid's cell [m]."""
+
+    max_triangles: int | Literal["auto"] = 32
     max_error_m: float = Field(1.0, gt=0)
     cell_m: float = Field(10.0, gt=0)
+
+    @field_validator("max_triangles")
+    @classmethod
+    def _budget(cls, v):
+        if v != "auto" and v < 2:
+            raise ValueError(f"max_triangles {v} must be at least 2 (the box's two triangles), or \"auto\"")
+        return v
 
 
 class SolverOptions(_Strict):

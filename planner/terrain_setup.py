@@ -8,14 +8,16 @@ from terrain import BUILTIN_FRAME, Box, EnuFrame, TerrainGrid, Tin, build_tin, b
 from terrain.samples import JACKSBORO_FRAME, jacksboro_dem_path
 
 from .scenario import Scenario
+from .tin_budget import scenario_tin
 
 
 def scenario_terrain(scenario: Scenario, dem_path: str | Path, frame: EnuFrame, **ingest) -> tuple[TerrainGrid, Tin]:
-    """Ingest ``dem_path`` over the scenario's box (10)-(11) and build the TIN its ``tin`` options ask for."""
+    """Ingest ``dem_path`` over the scenario's box (10)-(11) and build the TIN its ``tin`` options ask for
+    (planner.tin_budget.scenario_tin: "auto" picks the budget; a budget too small is refused)."""
     lim = scenario.limits
     grid = load_terrain(dem_path, frame, Box(lim.x_min_m, lim.x_max_m, lim.y_min_m, lim.y_max_m),
                         scenario.tin.cell_m, **ingest)
-    return grid, build_tin(grid, scenario.tin.max_error_m, scenario.tin.max_triangles)
+    return grid, scenario_tin(scenario, lambda budget: build_tin(grid, scenario.tin.max_error_m, budget))
 
 
 def scenario_dem(scenario: Scenario, directory: str | Path, dem: str | Path | None = None,

@@ -1,0 +1,61 @@
+"""``dtnplan scenario check|list``: a scenario's every check without a solve, and the shipped ones."""
+
+from __future__ import annotations
+
+import argparse
+import json
+
+from tasks.settings import artifacts_root
+
+from .common import add_scenario_and_terrain
+
+
+def add_parser(sub) -> None:
+    p = sub.add_parser("scenario", help="check a scenario without solving it, or list the shipped ones")
+    actions = p.add_subparsers(dest="action", metavar="ACTION", required=True)
+    check = actions.add_parser("check", help="run every check (schema, radio, terrain, TIN, clearance, horizon, "
+                                             "size) without solving; exit 2 naming what is wrong")
+    add_scenario_and_terrain(check)
+    check.add_argument("--local-metric", action="store_true", help="the DEM has no CRS: its coordinates are ENU metres")
+    check.add_argument("--json", action="store_true", help="print one JSON object")
+    check.set_defaults(handler=run_check)
+    listing = actions.add_parser("list", help="the shipped scenarios, one line each")
+    listing.set_defaults(handler=run_list)
+
+
+def run_check(args: argparse.Namespace) -> int:
+    from planner import load_scenario
+    from planner.checks import check_scenario
+
+    scenario = load_scenario(args.scenario)
+    found = check_scenario(scenario, artifacts_root() / "builtin", args.terrain, args.origin,
+                           local_metric=args.local_metric)
+    if args.json:
+        print(json.dumps(found))
+        return 0
+    print(f"{scenario.name}: every check passed")
+    print(f"  {found['vehicles']} UAVs, {found['tasks']} tasks, {found['base_stations']} base station(s), "
+          f"N = {found['steps']} steps")
+    print(f"  terrain {found['dem']}: grid {found['grid_nodes'][0]} x {found['grid_nodes'][1]}, TIN "
+          f"{found['tin_triangles']} triangles (lift up to {found['tin_max_lift_m']:.0f} m); every start, waypoint "
+          f"and landing clears it")
+    print(f"  model: about {found['estimated_binaries']:,} binaries (limit {found['max_binaries']:,})")
+    if "free_space_reach_m" in found:
+        print(f"  radio: L_max is met by free space up to {found['free_space_reach_m']:.0f} m "
+              f"(R_con starts at {found['r_con_initial_m']:g} m)")
+    return 0
+
+
+def run_list(args: argparse.Namespace) -> int:
+    from planner import load_scenario
+    from planner.scenario import SCENARIO_SUFFIXES, scenario_dirs
+
+    seen = set()
+    for d in scenario_dirs():
+        for path in sorted(d.iterdir()) if d.exists() else ():
+            if path.suffix in SCENARIO_SUFFIXES and path.stem not in seen:
+                seen.add(path.stem)
+                s = load_scenario(path)
+                print(f"{path.stem:<14} {len(s.vehicles)} UAVs, {len(s.tasks)} tasks, horizon {s.horizon_s:g} s: "
+                      f"{s.description or ''}")
+    return 0

@@ -1,0 +1,44 @@
+"""``dtnplan scenario check|list``, and ``dtnplan run`` refusing a bad scenario before its flow starts."""
+
+import json
+import time
+
+from flows.cli import main
+from planner.scenario import find_scenario
+
+
+def four_uav_with(tmp_path, old, new):
+    path = tmp_path / "four.toml"
+    text = find_scenario("four-uav").read_text()
+    assert old in text
+    path.write_text(text.replace(old, new))
+    return path
+
+
+def test_check_passes_and_reports_what_it_found(tmp_path, monkeypatch, capsys):
+    monkeypatch.setenv("DTNPLAN_ARTIFACTS", str(tmp_path))
+    assert main(["scenario", "check", "paper-s1", "--json"]) == 0
+    found = json.loads(capsys.readouterr().out)
+    assert found["tin_triangles"] <= 32 and found["steps"] == 32 and 0 < found["estimated_binaries"] < found["max_binaries"]
+    assert 780 < found["free_space_reach_m"] < 800  # 98 dB at 2.4 GHz
+    path = four_uav_with(tmp_path, "max_triangles = 56", 'max_triangles = "auto"')
+    assert main(["scenario", "check", str(path)]) == 0
+    assert "every check passed" in capsys.readouterr().out
+
+
+def test_check_and_run_refuse_a_tin_too_coarse_in_seconds_naming_the_field(tmp_path, monkeypatch, capsys):
+    monkeypatch.setenv("DTNPLAN_ARTIFACTS", str(tmp_path))
+    path = four_uav_with(tmp_path, "max_triangles = 56", "max_triangles = 32")
+    for command in (["scenario", "check"], ["run"]):
+        t0 = time.perf_counter()
+        assert main([*command, str(path)]) == 2
+        err = capsys.readouterr().err
+        assert time.perf_counter() - t0 < 5.0
+        assert "tasks[0].waypoints_m[0]" in err and "set tin.max_triangles = 48" in err and "Traceback" not in err
+    assert not (tmp_path / "runs").exists()  # refused before a run folder was made
+
+
+def test_list_names_every_shipped_scenario(capsys):
+    assert main(["scenario", "list"]) == 0
+    names = {line.split()[0] for line in capsys.readouterr().out.splitlines()}
+    assert {"paper-s0", "paper-s1", "paper-s2", "three-uav", "four-uav", "ridge-valley"} <= names

@@ -1,0 +1,52 @@
+"""The TIN budget a scenario needs (planner.tin_budget): "auto" picks the smallest budget every start,
+waypoint and landing clears; a budget too small is refused naming one that would do."""
+
+import pytest
+
+from planner import ScenarioError, load_scenario
+from planner.clearance import check_clearance
+from planner.data import PlannerData
+from planner.terrain_setup import scenario_dem, scenario_terrain
+from planner.tin_budget import TIN_BUDGETS
+
+from .tiny import scenario
+
+
+def with_budget(sc, budget):
+    return sc.model_copy(update={"tin": sc.tin.model_copy(update={"max_triangles": budget})})
+
+
+@pytest.fixture(scope="module")
+def four_uav(tmp_path_factory):
+    """four-uav over the built-in terrain: its starts and waypoints do not clear the 32-triangle TIN."""
+    sc = load_scenario("four-uav")
+    return sc, scenario_dem(sc, tmp_path_factory.mktemp("builtin"))
+
+
+def test_a_budget_too_small_is_refused_naming_one_that_clears(four_uav):
+    sc, dem = four_uav
+    with pytest.raises(ScenarioError, match=r"set tin\.max_triangles = (\d+), or \"auto\"") as err:
+        scenario_terrain(with_budget(sc, 32), *dem)
+    assert err.value.field and "TIN height" in str(err.value)
+    budget = int(err.value.message.split("set tin.max_triangles = ")[1].split(",")[0])
+    assert budget in TIN_BUDGETS and budget > 32
+    _, tin = scenario_terrain(with_budget(sc, budget), *dem)  # the budget named does clear
+    check_clearance(PlannerData(sc, tin))
+
+
+def test_auto_takes_the_smallest_budget_that_clears(four_uav):
+    sc, dem = four_uav
+    _, tin = scenario_terrain(with_budget(sc, "auto"), *dem)
+    check_clearance(PlannerData(sc, tin))
+    smaller = [b for b in TIN_BUDGETS if b < tin.n_triangles]
+    for b in smaller:  # every smaller budget of the ladder fails (refused, naming a budget)
+        with pytest.raises(ScenarioError):
+            scenario_terrain(with_budget(sc, b), *dem)
+    _, paper = scenario_terrain(with_budget(load_scenario("paper-s1"), "auto"), *dem)
+    assert paper.n_triangles <= TIN_BUDGETS[0]  # the paper's tables clear the 32-triangle TIN
+
+
+@pytest.mark.parametrize("value", [1, "many"])
+def test_the_budget_is_at_least_two_or_auto(value):
+    with pytest.raises(ScenarioError, match=r"tin\.max_triangles"):
+        scenario(tin={"max_triangles": value})

@@ -28,13 +28,13 @@ def run(args: argparse.Namespace) -> int:
     if scenario.communication is None:
         raise ValueError(f"scenario {scenario.name!r} has no communication section, so there is no radio loop to "
                          f"run; solve it once with `dtnplan plan {args.scenario}`")
-    from flows.plan_flow import plan_flow
     from planner.checks import check_scenario
-    from planner.reports import read_table
     from tasks.settings import artifacts_root
 
-    # every check short of a solve, before Prefect starts: a bad scenario is refused in seconds
+    # every check short of a solve, before Prefect is even imported: a bad scenario is refused in seconds
     check_scenario(scenario, artifacts_root() / "builtin", args.terrain, args.origin, local_metric=args.local_metric)
+    from flows.plan_flow import plan_flow
+    from planner.reports import read_table
 
     result = plan_flow(scenario=args.scenario, terrain=args.terrain, origin=args.origin,
                        local_metric=args.local_metric, max_iterations=args.max_iterations,

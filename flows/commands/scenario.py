@@ -1,4 +1,5 @@
-"""``dtnplan scenario check|list``: a scenario's every check without a solve, and the shipped ones."""
+"""``dtnplan scenario check|show|list``: a scenario's every check without a solve, its positions in ENU
+and geographic form, and the shipped scenarios."""
 
 from __future__ import annotations
 
@@ -19,8 +20,47 @@ def add_parser(sub) -> None:
     check.add_argument("--local-metric", action="store_true", help="the DEM has no CRS: its coordinates are ENU metres")
     check.add_argument("--json", action="store_true", help="print one JSON object")
     check.set_defaults(handler=run_check)
+    show = actions.add_parser("show", help="every position of a scenario in ENU metres and as lat, lon and "
+                                           "height in the DEM's datum")
+    add_scenario_and_terrain(show)
+    show.add_argument("--json", action="store_true", help="print one JSON object")
+    show.set_defaults(handler=run_show)
     listing = actions.add_parser("list", help="the shipped scenarios, one line each")
     listing.set_defaults(handler=run_list)
+
+
+def scenario_positions(scenario) -> list[tuple[str, tuple[float, float, float]]]:
+    """(field, ENU position [m]) of every position a scenario gives."""
+    out = [(f"vehicles[{i}].initial_position_m ({v.name})", v.initial_position_m) for i, v in enumerate(scenario.vehicles)]
+    out += [(f"base_stations[{i}].position_m ({b.name})", b.position_m) for i, b in enumerate(scenario.base_stations)]
+    out += [(f"tasks[{t}].waypoints_m[{j}] ({task.name})", w) for t, task in enumerate(scenario.tasks)
+            for j, w in enumerate(task.waypoints_m)]
+    out.append(("landing_m", scenario.landing_m))
+    return out
+
+
+def run_show(args: argparse.Namespace) -> int:
+    from planner import load_scenario
+    from planner.terrain_setup import scenario_dem
+
+    scenario = load_scenario(args.scenario)
+    dem, frame = scenario_dem(scenario, artifacts_root() / "builtin", args.terrain, args.origin)
+    rows = []
+    for field, (x, y, z) in scenario_positions(scenario):
+        lat, lon, h = frame.enu_to_geodetic(x, y, z)
+        rows.append({"field": field, "enu_m": [x, y, z], "lat_deg": float(lat), "lon_deg": float(lon),
+                     "height_m": float(h)})
+    if args.json:
+        print(json.dumps({"scenario": scenario.name, "origin": frame.as_dict(), "dem": str(dem), "positions": rows}))
+        return 0
+    print(f"{scenario.name}: ENU origin {frame.lat_deg:.6f} N, {frame.lon_deg:.6f} E, {frame.h_m:g} m; heights in "
+          f"the DEM's vertical datum ({dem.name}; mean sea level for the built-in terrain and SRTM)")
+    print(f"  {'field':<44} {'x_m':>9} {'y_m':>9} {'z_m':>7}  {'lat_deg':>11} {'lon_deg':>11} {'height_m':>10}")
+    for r in rows:
+        x, y, z = r["enu_m"]
+        print(f"  {r['field']:<44} {x:>9.1f} {y:>9.1f} {z:>7.1f}  {r['lat_deg']:>11.6f} {r['lon_deg']:>11.6f} "
+              f"{r['height_m']:>10.1f}")
+    return 0
 
 
 def run_check(args: argparse.Namespace) -> int:

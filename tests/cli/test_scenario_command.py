@@ -42,3 +42,19 @@ def test_list_names_every_shipped_scenario(capsys):
     assert main(["scenario", "list"]) == 0
     names = {line.split()[0] for line in capsys.readouterr().out.splitlines()}
     assert {"paper-s0", "paper-s1", "paper-s2", "three-uav", "four-uav", "ridge-valley"} <= names
+
+
+def test_show_gives_every_position_in_geographic_form_that_maps_back(tmp_path, monkeypatch, capsys):
+    import numpy as np
+
+    from terrain import BUILTIN_FRAME
+
+    monkeypatch.setenv("DTNPLAN_ARTIFACTS", str(tmp_path))
+    assert main(["scenario", "show", "paper-s1", "--json"]) == 0
+    shown = json.loads(capsys.readouterr().out)
+    rows = shown["positions"]
+    assert len(rows) == 2 + 1 + (3 + 3 + 1 + 4) + 1  # vehicles, base, the waypoints of Table 1, landing
+    assert rows[0]["field"].startswith("vehicles[0].initial_position_m")
+    lat, lon, h = (np.array([r[k] for r in rows]) for k in ("lat_deg", "lon_deg", "height_m"))
+    back = np.column_stack(BUILTIN_FRAME.geodetic_to_enu(lat, lon, h))
+    assert np.max(np.abs(back - np.array([r["enu_m"] for r in rows]))) < 1e-3

@@ -343,6 +343,16 @@ def scenario_dirs() -> list[Path]:
     return dirs
 
 
+def known_scenarios() -> dict[str, Path]:
+    """Scenario name -> file, over the scenario folders (``$DTNPLAN_SCENARIOS`` first: it shadows)."""
+    out: dict[str, Path] = {}
+    for d in scenario_dirs():
+        for c in sorted(d.iterdir()) if d.exists() else ():
+            if c.suffix in SCENARIO_SUFFIXES:
+                out.setdefault(c.stem, c)
+    return out
+
+
 def find_scenario(name_or_path: str | Path) -> Path:
     """A scenario file by path, or by name (``paper-s2``) in the scenarios folder."""
     p = Path(name_or_path)
@@ -355,7 +365,7 @@ def find_scenario(name_or_path: str | Path) -> Path:
             candidate = d / f"{name_or_path}{suffix}"
             if candidate.exists():
                 return candidate
-    known = sorted({c.stem for d in scenario_dirs() if d.exists() for c in d.iterdir() if c.suffix in SCENARIO_SUFFIXES})
+    known = sorted(known_scenarios())
     raise ScenarioError(f"no scenario named {str(name_or_path)!r}; known: {', '.join(known)}")
 
 

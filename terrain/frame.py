@@ -105,12 +105,15 @@ class Box:
     def height_m(self) -> float:
         return self.y_max_m - self.y_min_m
 
-    def node_axes(self, cell_m: float) -> tuple[np.ndarray, np.ndarray]:
-        """Grid node coordinates covering the box exactly, spacing at most ``cell_m`` [m]."""
+    def node_counts(self, cell_m: float) -> tuple[int, int]:
+        """How many grid nodes along x and y cover the box exactly, spacing at most ``cell_m`` [m]."""
         if not (math.isfinite(cell_m) and cell_m > 0):
             raise ValueError(f"cell size {cell_m!r} m must be a positive number")
-        nx = max(2, math.ceil(self.width_m / cell_m - 1e-9) + 1)
-        ny = max(2, math.ceil(self.height_m / cell_m - 1e-9) + 1)
+        return (max(2, math.ceil(self.width_m / cell_m - 1e-9) + 1), max(2, math.ceil(self.height_m / cell_m - 1e-9) + 1))
+
+    def node_axes(self, cell_m: float) -> tuple[np.ndarray, np.ndarray]:
+        """Grid node coordinates covering the box exactly, spacing at most ``cell_m`` [m]."""
+        nx, ny = self.node_counts(cell_m)
         return (np.linspace(self.x_min_m, self.x_max_m, nx), np.linspace(self.y_min_m, self.y_max_m, ny))
 
     def as_tuple(self) -> tuple[float, float, float, float]:

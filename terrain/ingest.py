@@ -303,10 +303,7 @@ def check_grid_size(box: Box, cell_m: float, path: str | Path, max_nodes: int | 
     """The number of ENU grid nodes ``box`` at ``cell_m`` needs; DemReadError past ``max_nodes``, with
     the memory it would take and a cell that would fit."""
     max_nodes = MAX_GRID_NODES if max_nodes is None else max_nodes
-    if not (math.isfinite(cell_m) and cell_m > 0):
-        raise ValueError(f"cell size {cell_m!r} m must be a positive number")
-    nx = max(2, math.ceil(box.width_m / cell_m - 1e-9) + 1)  # as Box.node_axes, without the arrays
-    ny = max(2, math.ceil(box.height_m / cell_m - 1e-9) + 1)
+    nx, ny = box.node_counts(cell_m)
     nodes = nx * ny
     if nodes > max_nodes:
         need = cell_m * math.sqrt(nodes / max_nodes)

@@ -88,14 +88,9 @@ def run_check(args: argparse.Namespace) -> int:
 
 def run_list(args: argparse.Namespace) -> int:
     from planner import load_scenario
-    from planner.scenario import SCENARIO_SUFFIXES, scenario_dirs
+    from planner.scenario import known_scenarios
 
-    seen = set()
-    for d in scenario_dirs():
-        for path in sorted(d.iterdir()) if d.exists() else ():
-            if path.suffix in SCENARIO_SUFFIXES and path.stem not in seen:
-                seen.add(path.stem)
-                s = load_scenario(path)
-                print(f"{path.stem:<14} {len(s.vehicles)} UAVs, {len(s.tasks)} tasks, horizon {s.horizon_s:g} s: "
-                      f"{s.description or ''}")
+    for name, path in sorted(known_scenarios().items()):
+        s = load_scenario(path)
+        print(f"{name:<14} {len(s.vehicles)} UAVs, {len(s.tasks)} tasks, horizon {s.horizon_s:g} s: {s.description or ''}")
     return 0

@@ -24,6 +24,7 @@ import pandas as pd
 
 from ..directions import unit_directions
 from ..solution import vehicle_positions
+from .missions import landing_index
 
 
 def node_numbers(scenario) -> dict[str, int]:
@@ -37,8 +38,8 @@ def airborne_until_s(scenario, trajectory: pd.DataFrame) -> dict[str, float]:
     out = {}
     for v in scenario.vehicles:
         rows = trajectory[trajectory.vehicle == v.name].sort_values("step")
-        landed = rows.landed.to_numpy(dtype=bool) if "landed" in rows else np.zeros(len(rows), bool)
-        out[v.name] = float(rows.step.to_numpy()[np.argmax(landed)] * scenario.dt_s) if landed.any() else scenario.horizon_s
+        k = landing_index(rows)
+        out[v.name] = scenario.horizon_s if k is None else float(rows.step.iloc[k] * scenario.dt_s)
     return out
 
 

@@ -23,6 +23,15 @@ RELATIVE = "above the vehicle's home (the DEM's ground under its start, or the d
 
 
 @dataclass(frozen=True)
+class Home:
+    """A vehicle's home position: geodetic [deg] and its ground height above mean sea level [m]."""
+
+    lat_deg: float
+    lon_deg: float
+    msl_m: float
+
+
+@dataclass(frozen=True)
 class GeoPoints:
     lat_deg: np.ndarray
     lon_deg: np.ndarray
@@ -47,10 +56,8 @@ def ground_msl_m(frame: EnuFrame, grid, x_m: float, y_m: float) -> float:
 
 
 def home_point(frame: EnuFrame, grid, start_xyz_m, declared_lat_lon=None):
-    """The vehicle's home (missions.Home): the ground point under its start, or under a declared
-    take-off site (lat, lon [deg]); either must lie on the run's terrain grid."""
-    from .missions import Home
-
+    """The vehicle's home: the ground point under its start, or under a declared take-off site
+    (lat, lon [deg]); either must lie on the run's terrain grid."""
     if declared_lat_lon is None:
         x, y = float(start_xyz_m[0]), float(start_xyz_m[1])
     else:

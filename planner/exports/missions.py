@@ -34,7 +34,7 @@ from dataclasses import dataclass
 import numpy as np
 import pandas as pd
 
-from .geo import MSL, RELATIVE, to_geodetic
+from .geo import MSL, RELATIVE, Home, to_geodetic
 
 NAV_WAYPOINT, NAV_LOITER_UNLIM, NAV_RTL, NAV_LAND, NAV_TAKEOFF = 16, 17, 20, 21, 22
 DO_CHANGE_SPEED, DO_LAND_START = 178, 189
@@ -67,21 +67,17 @@ class MissionOptions:
             raise ValueError(f"mission end {self.end!r}: use one of {ENDINGS}")
 
 
-@dataclass(frozen=True)
-class Home:
-    """The home position: geodetic [deg] and its ground height above mean sea level [m]."""
-
-    lat_deg: float
-    lon_deg: float
-    msl_m: float
+def landing_index(rows: pd.DataFrame) -> int | None:
+    """The position, in one vehicle's step-ordered rows, of the step it lands at (None: it does not)."""
+    landed = rows.landed.to_numpy(dtype=bool) if "landed" in rows else np.zeros(len(rows), bool)
+    return int(np.argmax(landed)) if landed.any() else None
 
 
 def flown_rows(trajectory: pd.DataFrame) -> pd.DataFrame:
     """One vehicle's rows from the start to its landing step (inclusive), in step order."""
     rows = trajectory.sort_values("step")
-    landed = rows.landed.to_numpy(dtype=bool) if "landed" in rows else np.zeros(len(rows), bool)
-    last = int(np.argmax(landed)) if landed.any() else len(rows) - 1
-    return rows.iloc[: last + 1]
+    last = landing_index(rows)
+    return rows if last is None else rows.iloc[: last + 1]
 
 
 def leg_speeds(xyz_m: np.ndarray, dt_s: float, v_max_mps: float) -> tuple[np.ndarray, np.ndarray]:

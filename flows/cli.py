@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 import sys
 
-from terrain.errors import TerrainError
+from terrain.errors import DtnplanError
 
 from .commands import audit, export, inspect, plan, run, scenario, schedule, tin
 
@@ -28,7 +28,10 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     try:
         return int(args.handler(args) or 0)
-    except (TerrainError, ValueError, OSError, KeyError) as exc:
+    except DtnplanError as exc:  # bad input, named; any other exception is a bug and keeps its traceback
+        print(f"dtnplan {args.command}: error: {exc}", file=sys.stderr)
+        return 2
+    except OSError as exc:  # the file system refused (a folder not writable, a disk full): it names the file
         print(f"dtnplan {args.command}: error: {exc}", file=sys.stderr)
         return 2
 

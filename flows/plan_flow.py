@@ -27,7 +27,7 @@ from prefect.cache_policies import NO_CACHE
 from prefect.artifacts import create_markdown_artifact, create_table_artifact
 
 import terrain as terrain_lib
-from planner import load_scenario
+from planner import ScenarioError, load_scenario
 from planner.exports.contacts import node_numbers
 from planner.rcon import reintroduced_violations
 from planner.report_html import write_report_html
@@ -75,8 +75,8 @@ def plan_flow(scenario: str = "paper-s2", terrain: str | None = None, origin: li
     """Plan a scenario (name or file) over a DEM (default: the built-in terrain); returns the summary."""
     sc = load_scenario(scenario)
     if sc.communication is None:
-        raise ValueError(f"scenario {sc.name!r} has no communication section, so there is no radio loop to run; "
-                         f"solve it once with `dtnplan plan {scenario}`")
+        raise ScenarioError(f"scenario {sc.name!r} has no communication section, so there is no radio loop to run; "
+                            f"solve it once with `dtnplan plan {scenario}`", field="communication")
     run_id = run_id or f"{dt.datetime.now(dt.timezone.utc):%Y%m%dT%H%M%SZ}-{uuid.uuid4().hex[:6]}"
     run_dir = artifacts_root() / "runs" / run_id
     run_dir.mkdir(parents=True, exist_ok=True)

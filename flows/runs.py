@@ -8,6 +8,8 @@ from pathlib import Path
 from tasks.settings import artifacts_root
 from tasks.store import ArtifactRef, sha256_file
 
+from .errors import RunNotFoundError
+
 
 def run_dir(run: str) -> Path:
     """A run by id (under artifacts/runs) or by path."""
@@ -19,7 +21,7 @@ def run_dir(run: str) -> Path:
         return candidate
     known = sorted(d.name for d in (artifacts_root() / "runs").glob("*") if (d / "manifest.json").exists()) \
         if (artifacts_root() / "runs").exists() else []
-    raise FileNotFoundError(f"no run {run!r} (no manifest.json there); known runs: {', '.join(known[-5:]) or 'none'}")
+    raise RunNotFoundError(f"no run {run!r} (no manifest.json there); known runs: {', '.join(known[-5:]) or 'none'}")
 
 
 def load_manifest(run: str) -> tuple[Path, dict]:

@@ -15,14 +15,15 @@ import pandas as pd
 
 from .build import BuiltModel, build_model, model_size
 from .data import FormulationOptions, PlannerData
+from .errors import DtnplanError, ExportError, SolverError
 from .scenario import Scenario, ScenarioError, load_scenario, parse_scenario
 from .solution import Plan, extract_plan
 from .solve import SolveOptions, SolveResult, solve_model, write_mps
 from .strategy.solve import StrategyOptions, solve_with_strategy
 from .verify import verify_plan
 
-__all__ = ["BuiltModel", "FormulationOptions", "Plan", "PlannerData", "PlanResult", "Scenario", "ScenarioError",
-           "SolveOptions", "SolveResult", "StrategyOptions", "build_model", "extract_plan", "load_scenario", "model_size",
+__all__ = ["BuiltModel", "DtnplanError", "ExportError", "FormulationOptions", "Plan", "PlannerData", "PlanResult", "Scenario", "ScenarioError",
+           "SolveOptions", "SolveResult", "SolverError", "StrategyOptions", "build_model", "extract_plan", "load_scenario", "model_size",
            "parse_scenario", "plan_once", "solve_model", "verify_plan", "write_mps"]
 
 

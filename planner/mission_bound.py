@@ -24,6 +24,7 @@ import numpy as np
 from scipy.optimize import linprog
 
 from .data import PlannerData
+from .errors import SolverError
 
 _TOL = 1e-6
 #: progress vectors of one task set up to which its least route is the exact interleaving DP
@@ -42,7 +43,7 @@ def gauge_distance_m(directions: np.ndarray, delta_lo: np.ndarray, delta_hi: np.
     res = linprog(cost, A_ub=a_ub, b_ub=np.zeros(k),
                   bounds=[*zip(delta_lo, delta_hi), (None, None)], method="highs")
     if res.status != 0:
-        raise RuntimeError(f"gauge LP failed: {res.message}")
+        raise SolverError(f"gauge LP failed: {res.message}")
     return max(float(res.fun), 0.0)
 
 

@@ -16,12 +16,13 @@ import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 
 from propagation.itm.attenuation import free_space_loss_db
+from terrain.errors import DtnplanError
 
 Vec3 = tuple[float, float, float]
 SCENARIO_SUFFIXES = (".toml", ".yaml", ".yml")
 
 
-class ScenarioError(ValueError):
+class ScenarioError(DtnplanError, ValueError):
     """A scenario that cannot be used; names the file, the field and the value."""
 
     def __init__(self, message: str, *, path: str | Path | None = None, field: str | None = None, value=None):

@@ -12,6 +12,7 @@ from dataclasses import dataclass, field, fields
 import numpy as np
 import pandas as pd
 
+from terrain.errors import DtnplanError
 from terrain.grid import TerrainGrid
 from terrain.profiles import terrain_profiles
 
@@ -23,7 +24,7 @@ MIN_AGL_M, MAX_AGL_M = 0.5, 3000.0
 MIN_ITM_DISTANCE_M = 1.0
 
 
-class LinkInputError(ValueError):
+class LinkInputError(DtnplanError, ValueError):
     """Node positions that the link analysis cannot use (the message names node and step)."""
 
 

@@ -1,7 +1,12 @@
-"""Errors and warnings of the terrain stage.
+"""Errors and warnings of the terrain stage, and the base of every error dtnplan reports.
 
-Every error subclasses both :class:`TerrainError` and a builtin exception, so callers can catch
-either; each carries the file (where there is one) and says what is wrong with it.
+:class:`DtnplanError` is the one base of the project's errors (terrain's, propagation's, the
+scenario's, the solver's, the exports' and the command line's): the ``dtnplan`` command catches it
+and prints its message, while any other exception is a bug and keeps its traceback. It lives here
+because the terrain stage is the lowest layer: every other package may import it, it imports none.
+
+Every error subclasses both its stage's base and a builtin exception (ValueError, OSError, ...), so
+callers can catch either; each carries the file (where there is one) and says what is wrong with it.
 """
 
 from __future__ import annotations
@@ -9,7 +14,12 @@ from __future__ import annotations
 from pathlib import Path
 
 
-class TerrainError(Exception):
+class DtnplanError(Exception):
+    """Base class of every error dtnplan reports to its user (bad input, a file that cannot be read,
+    a solve that cannot run): the message says what is wrong and where."""
+
+
+class TerrainError(DtnplanError):
     """Base class of every terrain-stage error."""
 
     def __init__(self, message: str, *, path: str | Path | None = None) -> None:
@@ -49,6 +59,11 @@ class DemNodataError(TerrainError, ValueError):
         self.void_box_m = void_box_m
         self.void_cells = void_cells
         super().__init__(message, path=path)
+
+
+class TerrainInputError(TerrainError, ValueError):
+    """A terrain parameter that cannot be used (an origin off the Earth, an empty box, a cell size or
+    TIN budget out of range)."""
 
 
 class TerrainQueryError(TerrainError, ValueError):

@@ -23,6 +23,8 @@ from functools import cached_property
 import numpy as np
 from pyproj import Transformer
 
+from .errors import TerrainInputError
+
 
 @dataclass(frozen=True)
 class EnuFrame:
@@ -47,10 +49,10 @@ class EnuFrame:
         for name, lo, hi in (("lat_deg", -90.0, 90.0), ("lon_deg", -180.0, 360.0)):
             value = getattr(self, name)
             if not (math.isfinite(value) and lo <= value <= hi):
-                raise ValueError(f"EnuFrame.{name} = {value!r} is outside [{lo}, {hi}]")
+                raise TerrainInputError(f"EnuFrame.{name} = {value!r} is outside [{lo}, {hi}]")
         for name in ("h_m", "geoid_undulation_m"):
             if not math.isfinite(getattr(self, name)):
-                raise ValueError(f"EnuFrame.{name} = {getattr(self, name)!r} is not finite")
+                raise TerrainInputError(f"EnuFrame.{name} = {getattr(self, name)!r} is not finite")
 
     @cached_property
     def _to_enu(self) -> Transformer:
@@ -91,9 +93,9 @@ class Box:
     def __post_init__(self) -> None:
         values = (self.x_min_m, self.x_max_m, self.y_min_m, self.y_max_m)
         if not all(math.isfinite(v) for v in values):
-            raise ValueError(f"Box {values} has a non-finite bound")
+            raise TerrainInputError(f"Box {values} has a non-finite bound")
         if not (self.x_min_m < self.x_max_m and self.y_min_m < self.y_max_m):
-            raise ValueError(
+            raise TerrainInputError(
                 f"Box x [{self.x_min_m}, {self.x_max_m}] m, y [{self.y_min_m}, {self.y_max_m}] m is empty: "
                 "each minimum must be below its maximum")
 
@@ -108,7 +110,7 @@ class Box:
     def node_counts(self, cell_m: float) -> tuple[int, int]:
         """How many grid nodes along x and y cover the box exactly, spacing at most ``cell_m`` [m]."""
         if not (math.isfinite(cell_m) and cell_m > 0):
-            raise ValueError(f"cell size {cell_m!r} m must be a positive number")
+            raise TerrainInputError(f"cell size {cell_m!r} m must be a positive number")
         return (max(2, math.ceil(self.width_m / cell_m - 1e-9) + 1), max(2, math.ceil(self.height_m / cell_m - 1e-9) + 1))
 
     def node_axes(self, cell_m: float) -> tuple[np.ndarray, np.ndarray]:

@@ -21,7 +21,7 @@ import rasterio.fill
 from pyproj import CRS, Transformer
 from rasterio.windows import Window
 
-from .errors import DemCoverageError, DemCrsError, DemNodataError, DemReadError, VoidFilledWarning
+from .errors import DemCoverageError, DemCrsError, DemNodataError, DemReadError, TerrainInputError, VoidFilledWarning
 from .frame import Box, EnuFrame
 from .geoid import GEOID_MODEL, geoid_undulation_m
 from .grid import DemSource, TerrainGrid
@@ -205,7 +205,7 @@ def load_terrain(path: str | Path, frame: EnuFrame, box: Box, cell_m: float = 10
     """
     path = Path(path)
     if not (0 <= max_void_fraction < 1):
-        raise ValueError(f"max_void_fraction {max_void_fraction!r} must lie in [0, 1)")
+        raise TerrainInputError(f"max_void_fraction {max_void_fraction!r} must lie in [0, 1)")
     check_grid_size(box, cell_m, path, max_grid_nodes)
     xs, ys = box.node_axes(cell_m)
     gx, gy = np.meshgrid(xs, ys)

@@ -6,6 +6,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .errors import TerrainInputError
 from .grid import TerrainGrid
 
 
@@ -56,7 +57,7 @@ def terrain_profiles(grid: TerrainGrid, start_xyz_m, end_xyz_m, spacing_m: float
         raise ValueError(f"start and end points must be (n, 3) arrays of the same shape, got "
                          f"{start.shape} and {end.shape}")
     if not (np.isfinite(spacing_m) and spacing_m > 0):
-        raise ValueError(f"profile spacing {spacing_m!r} m must be a positive number")
+        raise TerrainInputError(f"profile spacing {spacing_m!r} m must be a positive number")
     delta = end[:, :2] - start[:, :2]
     distance = np.hypot(delta[:, 0], delta[:, 1])
     n_int = np.maximum(1, np.ceil(distance / spacing_m - 1e-9)).astype(np.int64)

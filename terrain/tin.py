@@ -26,6 +26,7 @@ from pydelatin import Delatin
 from scipy import sparse
 from scipy.optimize import linprog
 
+from .errors import TerrainInputError
 from .grid import TerrainGrid
 
 LIFT_MODES = ("vertex", "uniform")
@@ -125,11 +126,11 @@ def build_tin(grid: TerrainGrid, max_error_m: float = 10.0, max_triangles: int |
     lift : ``"vertex"`` (least per-vertex lift, by LP) or ``"uniform"``
     """
     if not (math.isfinite(max_error_m) and max_error_m > 0):
-        raise ValueError(f"max_error_m {max_error_m!r} must be a positive number of metres")
+        raise TerrainInputError(f"max_error_m {max_error_m!r} must be a positive number of metres")
     if max_triangles is not None and max_triangles < 2:
-        raise ValueError(f"max_triangles {max_triangles!r} must be at least 2 (the box's two triangles)")
+        raise TerrainInputError(f"max_triangles {max_triangles!r} must be at least 2 (the box's two triangles)")
     if lift not in LIFT_MODES:
-        raise ValueError(f"lift {lift!r} is not one of {LIFT_MODES}")
+        raise TerrainInputError(f"lift {lift!r} is not one of {LIFT_MODES}")
     iy, ix, triangles = _greedy_insertion(grid.z_m, max_error_m, max_triangles)
     xy = np.column_stack([grid.x_m[ix], grid.y_m[iy]])
     h = grid.z_m[iy, ix].astype(float)

@@ -6,6 +6,8 @@ import argparse
 
 import pandas as pd
 
+from ..errors import CommandError
+
 
 def add_parser(sub) -> None:
     p = sub.add_parser("audit", help="verify a run's recorded hashes and re-run an iteration")
@@ -67,7 +69,7 @@ def run(args: argparse.Namespace) -> int:
     ok = bad.empty
     if k is not None:
         if not any(i["iteration"] == k for i in m["iterations"]):
-            raise ValueError(f"run {m['run_id']} has no iteration {k} (it has {len(m['iterations'])})")
+            raise CommandError(f"run {m['run_id']} has no iteration {k} (it has {len(m['iterations'])})")
         rows = pd.DataFrame(rerun_iteration(m, k, args.resolve))
         print(f"\niteration {k} re-run from its recorded inputs:")
         print(rows.to_string(index=False))

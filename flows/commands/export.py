@@ -7,6 +7,8 @@ import datetime as dt
 import json
 from pathlib import Path
 
+from ..errors import CommandError
+
 FORMATS = ("qgc", "wpl", "kml", "geojson", "ion", "hdtn")
 
 
@@ -40,11 +42,11 @@ def plan_start(start: str | None, created: str) -> dt.datetime:
     try:
         t0 = dt.datetime.fromisoformat(text)
     except ValueError as exc:
-        raise ValueError(f"--start {text!r} is not an ISO 8601 time (e.g. 2026-06-01T08:00:00Z)") from exc
+        raise CommandError(f"--start {text!r} is not an ISO 8601 time (e.g. 2026-06-01T08:00:00Z)") from exc
     if t0.tzinfo is None:
-        raise ValueError(f"--start {text!r} has no time zone: give it in UTC (e.g. {text}Z)")
+        raise CommandError(f"--start {text!r} has no time zone: give it in UTC (e.g. {text}Z)")
     if start is not None and t0.microsecond:
-        raise ValueError(f"--start {text!r} has fractions of a second: ION's contact plan reference takes whole "
+        raise CommandError(f"--start {text!r} has fractions of a second: ION's contact plan reference takes whole "
                          "seconds, so every export starts on one")
     return t0.astimezone(dt.timezone.utc).replace(microsecond=0)
 
@@ -63,7 +65,7 @@ def export_run(run: str, formats, iteration=None, relative_alt=False, start=None
     from planner.exports import contacts, missions, tracks
     from planner.exports.geo import ground_msl_m, home_point
     from planner.reports import read_table
-    from planner.scenario import Scenario
+    from planner.scenario import Scenario, ScenarioError
     from terrain import read_grid_geotiff
     from terrain.ingest import frame_with_geoid
 
@@ -73,10 +75,10 @@ def export_run(run: str, formats, iteration=None, relative_alt=False, start=None
     frame = frame_with_geoid(grid.frame, grid.source.vertical_datum)  # runs from before the geoid model: N now
     traj_all = read_table(directory, "trajectory")
     if traj_all.empty:
-        raise ValueError(f"run {manifest['run_id']} has no plan to export")
+        raise CommandError(f"run {manifest['run_id']} has no plan to export")
     k = iteration or int(traj_all.iteration.max())
     if k not in set(traj_all.iteration):
-        raise ValueError(f"run {manifest['run_id']} has no plan for iteration {k} (it has {sorted(set(traj_all.iteration))})")
+        raise CommandError(f"run {manifest['run_id']} has no plan for iteration {k} (it has {sorted(set(traj_all.iteration))})")
     traj = traj_all[traj_all.iteration == k]
     t0 = plan_start(start, manifest["created"])
     out = out or directory / "exports"
@@ -114,7 +116,7 @@ def export_run(run: str, formats, iteration=None, relative_alt=False, start=None
         written.append(write_text(out / "plan.geojson", json.dumps(doc)))
     if {"ion", "hdtn"} & set(formats):
         if scenario.communication is None:
-            raise ValueError(f"scenario {scenario.name!r} has no communication: no contact plan")
+            raise ScenarioError(f"scenario {scenario.name!r} has no communication: no contact plan", field="communication")
         links = read_table(directory, "links")
         links = links[links.iteration == k]
         numbers = contacts.node_numbers(scenario)

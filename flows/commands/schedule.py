@@ -8,6 +8,8 @@ from __future__ import annotations
 
 import argparse
 
+from ..errors import CommandError
+
 
 def add_parser(sub) -> None:
     p = sub.add_parser("schedule", help="serve scheduled re-planning runs against a Prefect server")
@@ -34,7 +36,7 @@ def run(args: argparse.Namespace) -> int:
     from prefect import serve
 
     if not os.environ.get("PREFECT_API_URL"):
-        raise ValueError("scheduled runs need a running Prefect server: start one with `prefect server start` "
+        raise CommandError("scheduled runs need a running Prefect server: start one with `prefect server start` "
                          "and set PREFECT_API_URL (e.g. http://127.0.0.1:4200/api)")
     deployment = build_deployment(args.scenario, args.cron, args.name, args.terrain, args.max_iterations)
     print(f"serving {deployment.name} on cron {args.cron!r}; Ctrl-C stops")

@@ -10,6 +10,8 @@ from pathlib import Path
 import terrain
 from tasks.settings import artifacts_root
 
+from ..errors import CommandError
+
 
 def add_parser(sub) -> None:
     p = sub.add_parser("tin", help="build the TIN of a DEM (default: the built-in terrain)",
@@ -59,7 +61,7 @@ def run(args: argparse.Namespace) -> int:
         if args.origin is not None:
             frame = terrain.EnuFrame(*args.origin)
         elif args.local_metric:
-            raise ValueError("--origin LAT LON H is required with --local-metric")
+            raise CommandError("--origin LAT LON H is required with --local-metric")
         else:
             frame = terrain.EnuFrame(*terrain.dem_centre(dem), 0.0)
         box = terrain.Box(*args.box) if args.box else terrain.dem_enu_extent(

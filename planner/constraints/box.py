@@ -8,11 +8,14 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..scenario import ScenarioError
+
 
 def add_box(m, data) -> None:
     b = data.position_bounds
     bad = (b[..., 0] > b[..., 1] + 1e-9)
     if bad.any():
         p, i, d = (int(v) for v in np.argwhere(bad)[0])
-        raise ValueError(f"vehicle {data.scenario.vehicles[p].name!r} cannot satisfy the box (10)-(12) on axis "
-                         f"{'xyz'[d]} at step {i}: it cannot reach the box or the landing site in time")
+        raise ScenarioError(f"vehicle {data.scenario.vehicles[p].name!r} cannot satisfy the box (10)-(12) on axis "
+                            f"{'xyz'[d]} at step {i}: it cannot reach the box or the landing site in time",
+                            field=f"vehicles[{p}].initial_position_m", value=data.scenario.vehicles[p].initial_position_m)

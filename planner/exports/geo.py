@@ -17,6 +17,8 @@ import numpy as np
 
 from terrain import EnuFrame
 
+from ..errors import ExportError
+
 MSL = "mean sea level (the DEM's vertical datum)"
 ELLIPSOID = "WGS 84 ellipsoid (DEM datum height + geoid undulation N)"
 RELATIVE = "above the vehicle's home (the DEM's ground under its start, or the declared take-off site)"
@@ -65,7 +67,7 @@ def home_point(frame: EnuFrame, grid, start_xyz_m, declared_lat_lon=None):
         ex, ey, _ = frame.geodetic_to_enu(lat, lon, 0.0)
         x, y = float(ex), float(ey)
         if not (grid.x_m[0] <= x <= grid.x_m[-1] and grid.y_m[0] <= y <= grid.y_m[-1]):
-            raise ValueError(f"--home {lat} {lon} lies outside the run's terrain (ENU {x:.0f}, {y:.0f} m; the grid "
+            raise ExportError(f"--home {lat} {lon} lies outside the run's terrain (ENU {x:.0f}, {y:.0f} m; the grid "
                              f"covers x {grid.x_m[0]:.0f}..{grid.x_m[-1]:.0f}, y {grid.y_m[0]:.0f}..{grid.y_m[-1]:.0f} m)")
     z = float(grid.height_at(np.atleast_1d(x), np.atleast_1d(y))[0])
     geo = to_geodetic(frame, [[x, y, z]])

@@ -34,6 +34,7 @@ from dataclasses import dataclass
 import numpy as np
 import pandas as pd
 
+from ..errors import ExportError
 from .geo import MSL, RELATIVE, Home, to_geodetic
 
 NAV_WAYPOINT, NAV_LOITER_UNLIM, NAV_RTL, NAV_LAND, NAV_TAKEOFF = 16, 17, 20, 21, 22
@@ -60,11 +61,11 @@ class MissionOptions:
 
     def __post_init__(self) -> None:
         if self.altitude_frame not in (FRAME_MSL, FRAME_RELATIVE):
-            raise ValueError(f"altitude frame {self.altitude_frame!r}: use {FRAME_MSL} (MSL) or {FRAME_RELATIVE} (relative)")
+            raise ExportError(f"altitude frame {self.altitude_frame!r}: use {FRAME_MSL} (MSL) or {FRAME_RELATIVE} (relative)")
         if self.firmware not in FIRMWARE_TYPES:
-            raise ValueError(f"firmware {self.firmware!r}: use one of {sorted(FIRMWARE_TYPES)}")
+            raise ExportError(f"firmware {self.firmware!r}: use one of {sorted(FIRMWARE_TYPES)}")
         if self.end not in ENDINGS:
-            raise ValueError(f"mission end {self.end!r}: use one of {ENDINGS}")
+            raise ExportError(f"mission end {self.end!r}: use one of {ENDINGS}")
 
 
 def landing_index(rows: pd.DataFrame) -> int | None:
@@ -198,7 +199,7 @@ def parse_mission_waypoints(items):
 def read_qgc(text: str):
     plan = json.loads(text)
     if plan.get("fileType") != "Plan":
-        raise ValueError("not a QGroundControl plan (fileType is not 'Plan')")
+        raise ExportError("not a QGroundControl plan (fileType is not 'Plan')")
     m = plan["mission"]
     items = [(i["command"], i["frame"], i["params"]) for i in m["items"]]
     return tuple(m["plannedHomePosition"]), parse_mission_waypoints(items)
@@ -207,7 +208,7 @@ def read_qgc(text: str):
 def read_wpl(text: str):
     lines = text.strip().splitlines()
     if not lines or lines[0].strip() != "QGC WPL 110":
-        raise ValueError("not a QGC WPL 110 file")
+        raise ExportError("not a QGC WPL 110 file")
     rows = [ln.split("\t") for ln in lines[1:]]
     home = (float(rows[0][8]), float(rows[0][9]), float(rows[0][10]))
     items = [(int(r[3]), int(r[2]), [float(v) for v in r[4:11]]) for r in rows[1:]]

@@ -7,8 +7,10 @@ from functools import cached_property
 
 import numpy as np
 
+from terrain.errors import DtnplanError
 
-class ItmInputError(ValueError):
+
+class ItmInputError(DtnplanError, ValueError):
     """An input ITM cannot evaluate; the message names the link index and the value."""
 
 

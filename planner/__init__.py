@@ -16,7 +16,8 @@ import pandas as pd
 from .build import BuiltModel, build_model, model_size
 from .data import FormulationOptions, PlannerData
 from .errors import DtnplanError, ExportError, SolverError
-from .scenario import Scenario, ScenarioError, load_scenario, parse_scenario
+from .scenario import Scenario, ScenarioError, parse_scenario
+from .scenario_files import load_scenario
 from .solution import Plan, extract_plan
 from .solve import SolveOptions, SolveResult, solve_model, write_mps
 from .strategy.solve import StrategyOptions, solve_with_strategy

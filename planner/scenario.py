@@ -1,25 +1,22 @@
 """Scenarios as validated data: vehicles, base stations, tasks, limits, radio and solver options.
 
-Loaded from TOML or YAML files (``scenarios/paper-s0.toml`` ...). Every error names the file, the field
+Read from TOML or YAML files (``scenarios/paper-s0.toml`` ...) by planner.scenario_files, positions
+given in geographic form converted first (planner.geographic). Every error names the file, the field
 and the value. Units are in the field names; times are seconds and are converted to steps of ``dt_s``.
 """
 
 from __future__ import annotations
 
 import math
-import os
-import tomllib
 from pathlib import Path
 from typing import Literal
 
-import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 
 from propagation.itm.attenuation import free_space_loss_db
 from terrain.errors import DtnplanError
 
 Vec3 = tuple[float, float, float]
-SCENARIO_SUFFIXES = (".toml", ".yaml", ".yml")
 
 
 class ScenarioError(DtnplanError, ValueError):
@@ -233,6 +230,9 @@ class Scenario(_Strict):
     solver: SolverOptions = SolverOptions()
     terrain: TerrainSource = TerrainSource()
     no_fly_zones: list[NoFlyZone] = Field(default_factory=list)
+    #: the record of positions given in geographic form (planner.geographic): the frame and DEM they
+    #: were converted with and each field's entry as written; empty for an ENU scenario
+    geographic: dict = Field(default_factory=dict)
 
     # derived, in steps
     @property
@@ -322,6 +322,17 @@ def free_space_range_m(l_max_db: float, f_mhz: float) -> float:
     return 1000.0 * 10.0 ** ((l_max_db - 32.45 - 20.0 * math.log10(f_mhz)) / 20.0)
 
 
+def validated(model: type[BaseModel], raw, field: str, path=None):
+    """``raw`` validated as ``model``, a ScenarioError naming the file and ``field`` (with the failing
+    part's location) otherwise."""
+    try:
+        return model.model_validate(raw)
+    except ValidationError as exc:
+        err = exc.errors()[0]
+        where = ".".join([field, *(str(p) for p in err["loc"])])
+        raise ScenarioError(f"{err['msg']} (value {raw!r})", path=path, field=where, value=raw) from None
+
+
 def parse_scenario(data: dict, path=None) -> Scenario:
     """Validate a scenario given as a mapping (as read from a file)."""
     try:
@@ -334,56 +345,3 @@ def parse_scenario(data: dict, path=None) -> Scenario:
                             value=value) from None
     check_semantics(scenario, path)
     return scenario
-
-
-def scenario_dirs() -> list[Path]:
-    dirs = []
-    if os.environ.get("DTNPLAN_SCENARIOS"):
-        dirs.append(Path(os.environ["DTNPLAN_SCENARIOS"]))
-    dirs.append(Path(__file__).resolve().parents[1] / "scenarios")
-    return dirs
-
-
-def known_scenarios() -> dict[str, Path]:
-    """Scenario name -> file, over the scenario folders (``$DTNPLAN_SCENARIOS`` first: it shadows)."""
-    out: dict[str, Path] = {}
-    for d in scenario_dirs():
-        for c in sorted(d.iterdir()) if d.exists() else ():
-            if c.suffix in SCENARIO_SUFFIXES:
-                out.setdefault(c.stem, c)
-    return out
-
-
-def find_scenario(name_or_path: str | Path) -> Path:
-    """A scenario file by path, or by name (``paper-s2``) in the scenarios folder."""
-    p = Path(name_or_path)
-    if p.suffix in SCENARIO_SUFFIXES or p.exists():
-        if not p.exists():
-            raise ScenarioError("scenario file not found", path=p)
-        return p
-    for d in scenario_dirs():
-        for suffix in SCENARIO_SUFFIXES:
-            candidate = d / f"{name_or_path}{suffix}"
-            if candidate.exists():
-                return candidate
-    known = sorted(known_scenarios())
-    raise ScenarioError(f"no scenario named {str(name_or_path)!r}; known: {', '.join(known)}")
-
-
-def load_scenario(name_or_path: str | Path) -> Scenario:
-    """Load and validate a scenario from a TOML or YAML file, by name or path."""
-    path = find_scenario(name_or_path)
-    try:
-        text = path.read_text(encoding="utf-8")
-        data = tomllib.loads(text) if path.suffix == ".toml" else yaml.safe_load(text)
-    except UnicodeDecodeError as exc:
-        raise ScenarioError(f"is not a text file (byte {exc.start} is not UTF-8): a scenario is TOML or YAML text",
-                            path=path) from None
-    except (OSError, tomllib.TOMLDecodeError, yaml.YAMLError) as exc:
-        raise ScenarioError(f"cannot be read ({exc})", path=path) from None
-    if not isinstance(data, dict):
-        raise ScenarioError("must hold a mapping of fields", path=path)
-    dem = data.get("terrain", {}).get("dem") if isinstance(data.get("terrain"), dict) else None
-    if isinstance(dem, str) and dem != "builtin" and not dem.startswith("sample:") and not Path(dem).is_absolute():
-        data["terrain"]["dem"] = str((path.parent / dem).resolve())  # relative to the scenario file
-    return parse_scenario(data, path)

@@ -7,7 +7,7 @@ from pathlib import Path
 from terrain import BUILTIN_FRAME, Box, EnuFrame, TerrainGrid, Tin, build_tin, builtin_dem_path, load_terrain
 from terrain.samples import JACKSBORO_FRAME, jacksboro_dem_path
 
-from .scenario import Scenario
+from .scenario import Scenario, ScenarioError, TerrainSource
 from .tin_budget import scenario_tin
 
 
@@ -24,8 +24,20 @@ def scenario_dem(scenario: Scenario, directory: str | Path, dem: str | Path | No
                  origin: tuple[float, float, float] | None = None) -> tuple[Path, EnuFrame]:
     """The DEM file and ENU frame a scenario is planned over: ``dem`` and ``origin`` where given (a
     user's command line), else the scenario's ``terrain`` table. The built-in and sample DEMs are
-    written into ``directory`` when missing."""
-    source = scenario.terrain
+    written into ``directory`` when missing. A scenario whose positions were given in geographic form
+    was converted over its own terrain, so another DEM or origin is refused (ScenarioError)."""
+    if scenario.geographic and (dem is not None or origin is not None):
+        raise ScenarioError("the scenario gives positions in geographic form, converted into ENU over its own "
+                            f"[terrain] (DEM {scenario.geographic['dem']}, origin {scenario.geographic['frame']['lat_deg']:g}, "
+                            f"{scenario.geographic['frame']['lon_deg']:g}); another --terrain or --origin would move "
+                            "them: change the scenario's [terrain] table instead", field="terrain")
+    return dem_and_frame(scenario.terrain, directory, dem, origin)
+
+
+def dem_and_frame(source: TerrainSource, directory: str | Path, dem: str | Path | None = None,
+                  origin: tuple[float, float, float] | None = None) -> tuple[Path, EnuFrame]:
+    """The DEM file and ENU frame of a ``terrain`` table, ``dem`` and ``origin`` overriding it (see
+    :func:`scenario_dem`)."""
     frame = EnuFrame(*origin) if origin else None
     if dem is not None:
         return Path(dem), frame or _origin(source) or BUILTIN_FRAME
@@ -36,7 +48,7 @@ def scenario_dem(scenario: Scenario, directory: str | Path, dem: str | Path | No
     return Path(source.dem), frame or _origin(source)
 
 
-def _origin(source) -> EnuFrame | None:
+def _origin(source: TerrainSource) -> EnuFrame | None:
     if source.origin_lat_deg is None:
         return None
     return EnuFrame(source.origin_lat_deg, source.origin_lon_deg, source.origin_h_m)

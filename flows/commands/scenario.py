@@ -1,5 +1,6 @@
-"""``dtnplan scenario check|show|list``: a scenario's every check without a solve, its positions in ENU
-and geographic form, and the shipped scenarios."""
+"""``dtnplan scenario check|show|convert|list`` (and ``dtnplan scenarios``): a scenario's every check
+without a solve, its positions in ENU and geographic form, its ENU form as a file, and the shipped
+scenarios."""
 
 from __future__ import annotations
 
@@ -25,8 +26,15 @@ def add_parser(sub) -> None:
     add_scenario_and_terrain(show)
     show.add_argument("--json", action="store_true", help="print one JSON object")
     show.set_defaults(handler=run_show)
+    convert = actions.add_parser("convert", help="write the scenario in ENU form (a geographic scenario's positions "
+                                                 "converted, every field explicit) as TOML or YAML")
+    convert.add_argument("scenario", help="scenario name or file")
+    convert.add_argument("-o", "--output", required=True, help="the file to write (.toml, .yaml or .yml)")
+    convert.set_defaults(handler=run_convert)
     listing = actions.add_parser("list", help="the shipped scenarios, one line each")
     listing.set_defaults(handler=run_list)
+    sub.add_parser("scenarios", help="the shipped scenarios, one line each (as `dtnplan scenario list`)"
+                   ).set_defaults(handler=run_list)
 
 
 def scenario_positions(scenario) -> list[tuple[str, tuple[float, float, float]]]:
@@ -86,9 +94,19 @@ def run_check(args: argparse.Namespace) -> int:
     return 0
 
 
+def run_convert(args: argparse.Namespace) -> int:
+    from planner import load_scenario
+    from planner.scenario_files import write_scenario
+
+    scenario = load_scenario(args.scenario, dem_directory=artifacts_root() / "builtin")
+    path = write_scenario(scenario, args.output)
+    print(f"{scenario.name}: ENU form written to {path}" + (" (geographic positions converted)" if scenario.geographic else ""))
+    return 0
+
+
 def run_list(args: argparse.Namespace) -> int:
     from planner import load_scenario
-    from planner.scenario import known_scenarios
+    from planner.scenario_files import known_scenarios
 
     for name, path in sorted(known_scenarios().items()):
         s = load_scenario(path)

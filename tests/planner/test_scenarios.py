@@ -120,7 +120,7 @@ def test_a_dem_path_is_relative_to_the_scenario_file(tmp_path):
     import tomllib
 
     src = tmp_path / "s.toml"
-    from planner.scenario import find_scenario
+    from planner.scenario_files import find_scenario
 
     text = find_scenario("paper-s0").read_text()
     src.write_text(text + '\n[terrain]\ndem = "dems/my.tif"\norigin_lat_deg = 63.4\norigin_lon_deg = 10.4\n')

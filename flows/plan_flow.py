@@ -36,14 +36,16 @@ from planner.terrain_setup import scenario_dem
 from planner.tin_budget import scenario_tin
 from tasks.caching import code_version
 from tasks.settings import artifacts_root
-from tasks.stages import (analyse_plan_links, build_milp, build_tin_stage, ingest_dem, load_plan, save_array,
-                          scenario_of, solve_milp, tighten_rcon)
+from tasks.stages import (analyse_plan_links, build_milp, build_tin_stage, diagnose_milp, ingest_dem, load_plan,
+                          save_array, scenario_of, solve_milp, tighten_rcon)
 from tasks.store import ArtifactRef, sha256_file, store_file
 from terrain.atomic import atomic_path
 from terrain.tin_io import load_tin
 
 from .pipeline import run_stage
 
+#: seconds for each constraint group's feasibility solve when an infeasible model is diagnosed
+DIAGNOSIS_UNIT_S = 10.0
 STATUSES = ("converged", "iteration_limit", "r_con_exhausted", "oscillating", "infeasible", "no_plan")
 
 
@@ -148,6 +150,12 @@ def plan_flow(scenario: str = "paper-s2", terrain: str | None = None, origin: li
             f"{' (cached)' if hit else ''}")
         if solved["plan"] is None:
             status = "infeasible" if summary["status"] == "infeasible" else "no_plan"
+            if status == "infeasible":  # which constraint group, and which inputs, make it so
+                diagnosis, _ = run_stage(diagnose_milp, f"diagnose-milp [iteration {k}]", scenario_json=scenario_json,
+                                         tin=tin, r_con=r_con, time_limit_s=DIAGNOSIS_UNIT_S)
+                manifest["diagnosis"] = {"iteration": k, **diagnosis}
+                for line in diagnosis["causes"]:
+                    say(f"[{run_id}] likely cause: {line}")
             record["n_rcon_changes"] = 0
             manifest["iterations"].append(record)
             results.append({"iteration": k, "solved": solved, "links": None, "changes": []})
@@ -260,4 +268,6 @@ def summary_markdown(manifest: dict) -> str:
         gap = "-" if it.get("gap") is None else f"{100 * it['gap']:.1f} %"
         lines.append(f"| {it['iteration']} | {it['status']} | {it.get('objective')} | {gap} | {it.get('mission_s')} | "
                      f"{it.get('n_violations')} | {it.get('n_rcon_changes')} |")
+    if manifest.get("diagnosis"):
+        lines += ["", "Likely causes of the infeasibility:", *(f"- {c}" for c in manifest["diagnosis"]["causes"])]
     return "\n".join(lines)

@@ -70,6 +70,9 @@ def write_report_html(run_dir: Path, manifest: dict, links_by_iteration: dict) -
                      "solve s": it.get("solve_s"), "checker": None if n is None else ("passes" if n == 0 else f"{n} violations"),
                      "R_con changes": it.get("n_rcon_changes")})
     parts += ["<h2>Iterations</h2>", _table(rows, list(rows[0]) if rows else ["iteration"])]
+    if manifest.get("diagnosis"):  # an infeasible model: which constraint group, and which inputs
+        parts.append(f"<h2>Why iteration {manifest['diagnosis']['iteration']} has no plan</h2>")
+        parts.append("<ul>" + "".join(f"<li>{html.escape(c)}</li>" for c in manifest["diagnosis"]["causes"]) + "</ul>")
     parts.append("<h2>Links that forced each tightening</h2>")
     for it in manifest["iterations"]:
         k = it["iteration"]

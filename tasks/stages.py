@@ -18,6 +18,7 @@ import pyomo.environ as pyo
 from prefect import task
 
 from planner import PlannerData, SolveOptions, build_model, extract_plan, verify_plan, write_mps
+from planner.diagnose import diagnose_infeasibility, explain
 from planner.rcon import link_report, tighten_r_con
 from planner.scenario import Scenario
 from planner.solution import Plan, vehicle_positions
@@ -127,6 +128,16 @@ def solve_milp(scenario_json: str, tin: ArtifactRef, grid: ArtifactRef, r_con: A
     solution = store_bytes(json.dumps(values, sort_keys=True).encode(), ".json", "solution")
     return {**out, "plan": save_plan(plan), "solution": solution, "violations": save_table(violations, "violations"),
             "n_violations": int(len(violations)), "mission_s": plan.mission_s}
+
+
+@task(name="diagnose-milp", persist_result=True)
+def diagnose_milp(scenario_json: str, tin: ArtifactRef, r_con: ArtifactRef | None, time_limit_s: float) -> dict:
+    """Which constraint group makes an infeasible model so, and the scenario's inputs behind it
+    (planner.diagnose): the table's rows and the lines that explain them."""
+    scenario = scenario_of(scenario_json)
+    data = PlannerData(scenario, load_tin(tin.path), r_con_m=None if r_con is None else load_array(r_con))
+    table = diagnose_infeasibility(data, time_limit_s=time_limit_s)
+    return {"table": json.loads(table.to_json(orient="records")), "causes": explain(table, scenario)}
 
 
 @task(name="analyse-links", persist_result=True)

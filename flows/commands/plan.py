@@ -10,6 +10,8 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 
 from planner import SolveOptions, StrategyOptions, load_scenario, plan_once, write_mps
+from planner.diagnose import diagnose_infeasibility, explain
+from planner.solve import INFEASIBLE
 from planner.terrain_setup import scenario_dem, scenario_terrain
 from terrain.atomic import atomic_path
 
@@ -29,6 +31,8 @@ def add_parser(sub) -> None:
     p.add_argument("--out", type=Path, help="write the plan's tables as Parquet files into this folder")
     p.add_argument("--mps", type=Path, help="also write the model as an MPS file")
     p.add_argument("--json", action="store_true", help="print one JSON summary line")
+    p.add_argument("--diagnose-time", type=float, default=10.0, metavar="S",
+                   help="seconds per constraint group when an infeasible model is diagnosed (default 10; 0: no diagnosis)")
     p.set_defaults(handler=run)
 
 
@@ -46,10 +50,19 @@ def run(args: argparse.Namespace) -> int:
                        strategy=StrategyOptions.plain() if args.plain else None)
     if args.mps:
         write_mps(result.built.model, args.mps)
+    causes = None
+    if result.solve.status == INFEASIBLE and args.diagnose_time > 0:  # which group, and which inputs, make it so
+        if not args.json:
+            print(f"the model is infeasible; diagnosing (each constraint group left out in turn, "
+                  f"{args.diagnose_time:g} s each) ...", flush=True)
+        table = diagnose_infeasibility(result.built.data, time_limit_s=args.diagnose_time)
+        causes = explain(table, scenario)
     s = result.solve
     summary = {"scenario": scenario.name, **result.built.size(), "status": s.status, "objective": s.objective,
                "bound": s.bound, "gap": s.gap, "first_plan_s": s.first_plan_s, "solve_s": s.solve_s,
                "mission_s": result.plan.mission_s if result.plan else None, "checker_ok": result.checker_ok}
+    if causes is not None:
+        summary["likely_causes"] = causes
     if args.out and result.plan:
         for name in ("trajectory", "visits", "flows", "buffers", "links"):
             with atomic_path(args.out / f"{name}.parquet") as tmp:
@@ -58,6 +71,8 @@ def run(args: argparse.Namespace) -> int:
         print(json.dumps(summary))
         return 0 if result.plan else 1
     print(f"status: {s.status} ({s.message})")
+    for line in causes or ():
+        print(f"  likely cause: {line}")
     if result.plan:
         print(f"mission time {result.plan.mission_s:.0f} s ({result.plan.mission_steps} steps), objective "
               f"{s.objective:.2f}, bound {s.bound if s.bound is None else round(s.bound, 2)}, gap "

@@ -26,3 +26,48 @@ def test_run_refuses_bad_input_before_starting_prefect(tmp_path, capsys):
     assert "no communication section" in capsys.readouterr().err
     assert main(["run", str(tmp_path / "missing.toml")]) == 2
     assert "missing.toml: scenario file not found" in capsys.readouterr().err
+
+
+INFEASIBLE_SCENARIO = """
+name = "one-uav-out-of-range"
+landing_m = [3000.0, 1450.0, 250.0]
+horizon_s = 160.0
+dt_s = 5.0
+
+[limits]
+x_min_m = 2700.0
+x_max_m = 4200.0
+y_min_m = 500.0
+y_max_m = 2600.0
+z_min_m = 0.0
+z_max_m = 550.0
+
+[[vehicles]]
+name = "uav1"
+initial_position_m = [3000.0, 1350.0, 250.0]
+
+[[base_stations]]
+name = "base"
+position_m = [2800.0, 1000.0, 175.0]
+
+[[tasks]]
+name = "far"
+waypoints_m = [[3900.0, 2350.0, 250.0]]
+
+[communication]
+t_delay_s = 0.0
+"""
+
+
+def test_an_infeasible_plan_names_the_group_and_the_inputs(tmp_path, monkeypatch, capsys):
+    # one UAV, a task 1.9 km from the only base (R_con 750 m) and no delay allowed: no plan can get the
+    # data home, and without the communication constraints the mission is easy
+    monkeypatch.setenv("DTNPLAN_ARTIFACTS", str(tmp_path / "artifacts"))
+    path = tmp_path / "out-of-range.toml"
+    path.write_text(INFEASIBLE_SCENARIO)
+    assert main(["plan", str(path), "--time-limit", "30", "--diagnose-time", "8", "--json"]) == 1
+    summary = json.loads(capsys.readouterr().out)
+    assert summary["status"] == "infeasible"
+    (cause, *rest) = summary["likely_causes"]
+    assert cause.startswith("communication (43)-(57): feasible without it")
+    assert "communication.t_delay_s = 0" in cause and "base_stations[0].position_m" in cause

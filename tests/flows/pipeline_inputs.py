@@ -12,8 +12,8 @@ from tests.planner.tiny import GROUND_M, relay_scenario
 ORIGIN = [60.0, 10.0, 0.0]
 
 
-def write_inputs(directory, l_max_db=94.0, max_triangles=8, tightening="itm"):
-    sc = relay_scenario(0.0).model_copy(update={"horizon_s": 80.0})
+def write_inputs(directory, l_max_db=94.0, max_triangles=8, tightening="itm", vehicles=2):
+    sc = relay_scenario(0.0, vehicles=vehicles).model_copy(update={"horizon_s": 80.0})
     data = sc.model_dump(mode="json")
     data["communication"]["l_max_db"] = l_max_db
     data["communication"]["tightening"] = tightening

@@ -165,6 +165,20 @@ def test_overlapping_runs_compute_each_artifact_once(first, tmp_path):
                 sha256_file(Path(results[2]["run_dir"]) / f"{name}.parquet")
 
 
+def test_an_infeasible_run_records_its_diagnosis(artifacts, tmp_path):
+    # one UAV and a task beyond R_con of the base with no delay allowed: no relay, no ferry
+    result = run(write_inputs(tmp_path, vehicles=1), "infeasible")
+    m = manifest(result)
+    assert result["status"] == m["status"] == "infeasible"
+    assert m["diagnosis"]["iteration"] == 1
+    causes = m["diagnosis"]["causes"]
+    assert any(c.startswith("communication (43)-(57): feasible without it") and "communication.t_delay_s = 0" in c
+               for c in causes)
+    assert "Why iteration 1 has no plan" in (Path(result["run_dir"]) / "report.html").read_text()
+    rows = {r["group"]: r for r in m["diagnosis"]["table"]}
+    assert rows["communication"]["feasible_without"] is True and rows["terrain"]["feasible_without"] is False
+
+
 def test_schedule_builds_a_cron_deployment():
     from flows.commands.schedule import build_deployment
 

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import sys
+from contextlib import nullcontext
 
 from terrain.errors import DtnplanError
 
@@ -23,11 +24,21 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _naming_the_scenario_file(args):
+    """Scenario errors of a command that takes a scenario name the scenario's file (planner.scenario.in_file)."""
+    from planner.scenario import in_file
+    from planner.scenario_files import find_scenario
+
+    name = getattr(args, "scenario", None)
+    return in_file(find_scenario(name)) if isinstance(name, str) else nullcontext()
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     try:
-        return int(args.handler(args) or 0)
+        with _naming_the_scenario_file(args):
+            return int(args.handler(args) or 0)
     except DtnplanError as exc:  # bad input, named; any other exception is a bug and keeps its traceback
         print(f"dtnplan {args.command}: error: {exc}", file=sys.stderr)
         return 2

@@ -14,6 +14,7 @@ from dataclasses import dataclass
 import pandas as pd
 
 from .build import BuiltModel, build_model, model_size
+from .clearance import check_ground
 from .data import FormulationOptions, PlannerData
 from .errors import DtnplanError, ExportError, SolverError
 from .scenario import Scenario, ScenarioError, parse_scenario
@@ -53,6 +54,8 @@ def plan_once(scenario: Scenario, tin, *, r_con_m=None, grid=None, solve_options
     takes the place of the constructed one.
     """
     started = time.perf_counter()  # the time limit covers the build too
+    if grid is not None:
+        check_ground(scenario, grid)
     data = PlannerData(scenario, tin, r_con_m=r_con_m, options=formulation or FormulationOptions())
     built = build_model(data)
     options = solve_options or SolveOptions(time_limit_s=scenario.solver.time_limit_s, mip_gap=scenario.solver.mip_gap,

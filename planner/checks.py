@@ -8,7 +8,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from .build import check_horizon, check_size, estimated_binaries
-from .clearance import check_clearance
+from .clearance import check_clearance, check_ground
 from .data import PlannerData
 from .scenario import Scenario, free_space_range_m
 from .terrain_setup import scenario_dem, scenario_terrain
@@ -20,6 +20,7 @@ def check_scenario(scenario: Scenario, directory: str | Path, dem=None, origin=N
     dem_path, frame = scenario_dem(scenario, directory, dem, origin)
     grid, tin = scenario_terrain(scenario, dem_path, frame, **ingest)
     data = PlannerData(scenario, tin)
+    check_ground(scenario, grid)
     check_size(data)
     check_horizon(data)
     check_clearance(data)

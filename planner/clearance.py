@@ -64,3 +64,22 @@ def check_clearance(data: PlannerData) -> None:
         if start[2] + climb < need:
             fail(f"vehicles[{p}].initial_position_m", start, need,
                  f"the start of {vehicle.name!r}, even after one step's climb of {climb:.0f} m,")
+
+
+def check_ground(scenario, grid) -> None:
+    """ScenarioError where a start, a base station or the landing waypoint lies below the DEM's ground
+    under it (the terrain grid: the TIN lies above the ground, so the TIN checks cannot see this)."""
+    points = [(f"vehicles[{p}].initial_position_m", f"the start of {v.name!r}", v.initial_position_m)
+              for p, v in enumerate(scenario.vehicles)]
+    points += [(f"base_stations[{b}].position_m", f"base station {base.name!r}", base.position_m)
+               for b, base in enumerate(scenario.base_stations)]
+    points.append(("landing_m", "the landing waypoint", scenario.landing_m))
+    xy = np.array([[p[0], p[1]] for _, _, p in points])
+    inside = ((xy[:, 0] >= grid.x_m[0]) & (xy[:, 0] <= grid.x_m[-1]) & (xy[:, 1] >= grid.y_m[0]) & (xy[:, 1] <= grid.y_m[-1]))
+    ground = np.full(len(points), -np.inf)
+    ground[inside] = grid.height_at(xy[inside, 0], xy[inside, 1])
+    for (field, what, position), g in zip(points, ground):
+        if position[2] < g:
+            raise ScenarioError(f"{what} {tuple(position)} lies below the ground: the DEM is {g:.1f} m high there "
+                                f"(ENU z), and a vehicle must also clear it by terrain_clearance_m "
+                                f"{scenario.terrain_clearance_m:g} m from step 1", field=field, value=tuple(position))

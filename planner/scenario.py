@@ -8,6 +8,7 @@ and the value. Units are in the field names; times are seconds and are converted
 from __future__ import annotations
 
 import math
+from contextlib import contextmanager
 from pathlib import Path
 from typing import Literal
 
@@ -29,6 +30,18 @@ class ScenarioError(DtnplanError, ValueError):
         self.value = value
         where = ": ".join(p for p in (self.path, field) if p)
         super().__init__(f"{where}: {message}" if where else message)
+
+
+@contextmanager
+def in_file(path: str | Path):
+    """ScenarioErrors raised inside name ``path`` as their file where they name none (the checks over
+    the terrain see a Scenario, not the file it came from)."""
+    try:
+        yield
+    except ScenarioError as exc:
+        if exc.path is not None:
+            raise
+        raise ScenarioError(exc.message, path=path, field=exc.field, value=exc.value) from None
 
 
 class _Strict(BaseModel):

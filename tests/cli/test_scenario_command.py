@@ -58,3 +58,51 @@ def test_show_gives_every_position_in_geographic_form_that_maps_back(tmp_path, m
     lat, lon, h = (np.array([r[k] for r in rows]) for k in ("lat_deg", "lon_deg", "height_m"))
     back = np.column_stack(BUILTIN_FRAME.geodetic_to_enu(lat, lon, h))
     assert np.max(np.abs(back - np.array([r["enu_m"] for r in rows]))) < 1e-3
+
+
+def _edited_paper_s1(tmp_path, edit):
+    import tomllib
+
+    import tomli_w
+
+    data = tomllib.loads(find_scenario("paper-s1").read_text())
+    edit(data)
+    path = tmp_path / "edited.toml"
+    path.write_text(tomli_w.dumps(data))
+    return path
+
+
+def _set(*keys_and_value):
+    *keys, value = keys_and_value
+
+    def edit(data):
+        node = data
+        for key in keys[:-1]:
+            node = node[key]
+        node[keys[-1]] = value
+    return edit
+
+
+BAD_INPUTS = [  # the table of the inputs issue: (edit of paper-s1, the field the error must name, a phrase of it)
+    (_set("vehicles", 0, "initial_position_m", [3000.0, 1350.0, 5.0]), "vehicles[0].initial_position_m", "below the ground"),
+    (_set("tasks", 0, "waypoints_m", 0, [4100.0, 2150.0, 60.0]), "tasks[0].waypoints_m[0]", "terrain_clearance_m"),
+    (_set("radio", "climate", 42), "radio.climate", "less than or equal to 7"),
+    (_set("radio", "f_mhz", -2400.0), "radio.f_mhz", "greater than or equal to 20"),
+    (_set("horizon_s", 1e6), "horizon_s", "binaries"),
+    (_set("communication", "l_max_db", 40.0), "communication.l_max_db", "free-space loss"),
+]
+
+
+def test_every_bad_input_of_the_table_is_refused_by_check_and_run_naming_file_and_field(tmp_path, monkeypatch, capsys):
+    monkeypatch.setenv("DTNPLAN_ARTIFACTS", str(tmp_path / "artifacts"))
+    for edit, field, phrase in BAD_INPUTS:
+        path = _edited_paper_s1(tmp_path, edit)
+        for command in (["scenario", "check"], ["run"]):
+            assert main([*command, str(path)]) == 2, field
+            err = capsys.readouterr().err
+            assert f"{path}: {field}" in err and phrase in err and "Traceback" not in err, err
+            assert len(err.strip().splitlines()) == 1
+    (tmp_path / "binary.toml").write_bytes(bytes(range(256)))
+    assert main(["scenario", "check", str(tmp_path / "binary.toml")]) == 2
+    assert f"{tmp_path / 'binary.toml'}: is not a text file" in capsys.readouterr().err
+    assert not (tmp_path / "artifacts" / "runs").exists()  # refused before a run folder was made

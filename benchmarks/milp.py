@@ -45,7 +45,7 @@ from planner.terrain_setup import scenario_dem, scenario_terrain  # noqa: E402
 from terrain.atomic import atomic_path  # noqa: E402
 
 SCENARIOS = ("paper-s0", "paper-s1", "paper-s2", "three-uav", "four-uav", "two-bases", "no-fly", "mixed-fleet",
-             "long-horizon", "ridge-valley")
+             "long-horizon", "ridge-valley", "geo-powerline")
 #: plain and strategy run by default; the others switch one lever of the strategy off (--method)
 METHODS = {"plain": StrategyOptions.plain(), "strategy": StrategyOptions(),
            "no-bound-cut": StrategyOptions(), "constructed-start": StrategyOptions(bound_guided_start=False),

@@ -222,3 +222,25 @@ def test_another_origin_for_a_geographic_scenario_is_refused(geo_dir):
     with pytest.raises(ScenarioError, match="geographic form") as err:
         scenario_dem(s, geo_dir / "dems", origin=(36.61, -84.24, 0.0))
     assert err.value.field == "terrain"
+
+
+def test_a_no_fly_zone_in_geographic_form(geo_dir):
+    zone = """
+[[no_fly_zones]]
+name = "substation"
+polygon = [{lat_deg = 36.6080, lon_deg = -84.2420}, {lat_deg = 36.6080, lon_deg = -84.2400},
+           {lat_deg = 36.6095, lon_deg = -84.2400}]
+alt_max_amsl_m = 700.0
+"""
+    (geo_dir / "zone.toml").write_text(SCENARIO + zone)
+    s = load_scenario(geo_dir / "zone.toml", dem_directory=geo_dir / "dems")
+    (z,) = s.no_fly_zones
+    from terrain import EnuFrame
+    f = s.geographic["frame"]
+    frame = EnuFrame(f["lat_deg"], f["lon_deg"], f["h_m"], f["geoid_undulation_m"])
+    x, y, _ = frame.geodetic_to_enu([36.6080, 36.6080, 36.6095], [-84.2420, -84.2400, -84.2400], [0.0, 0.0, 0.0])
+    np.testing.assert_allclose(np.array(z.polygon_m), np.column_stack([x, y]), atol=1e-6)
+    ring = np.array(z.polygon_m)
+    area2 = np.sum(ring[:, 0] * np.roll(ring[:, 1], -1) - np.roll(ring[:, 0], -1) * ring[:, 1])
+    assert area2 > 0  # still counter-clockwise
+    assert z.z_max_m == pytest.approx(700.0, abs=1e-6) and z.z_min_m == -1e4  # at the origin, whose h is 0

@@ -77,7 +77,7 @@ def test_unknown_fields_are_refused():
         parse_scenario({**scenario().model_dump(mode="json"), "horizon_seconds": 3})
 
 
-EXAMPLES = ["three-uav", "four-uav", "two-bases", "no-fly", "mixed-fleet", "long-horizon", "ridge-valley"]
+EXAMPLES = ["three-uav", "four-uav", "two-bases", "no-fly", "mixed-fleet", "long-horizon", "ridge-valley", "geo-powerline"]
 
 
 @pytest.mark.parametrize("name", EXAMPLES)

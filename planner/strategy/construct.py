@@ -321,21 +321,21 @@ def _orders(data: PlannerData, assignment) -> list[tuple[tuple[int, ...], ...]]:
     return out
 
 
-def constructed_plans(data: PlannerData, limit: int = 6, budget: Budget | None = None) -> list[Candidate]:
-    """Feasible constructed plans (positions), shortest mission first, at most ``limit``: assignments
-    least mission first (planner.strategy.routing), each with its orders (:func:`_orders`), until
-    ``limit`` plans are found or ``budget`` (20 s by default) is spent."""
+def constructed_search(data: PlannerData, budget: Budget | None = None):
+    """Feasible constructed plans (positions) in the order they are found: assignments least mission
+    first (planner.strategy.routing), each with its orders (:func:`_orders`) and relay modes, until
+    ``budget`` (20 s by default) is spent. A generator, so that a caller without any plan can take the
+    first at once."""
     budget = budget or Budget(20.0)
     comm = data.scenario.communication is not None
     # relays always work; with t_delay > 0 a plan without relays may ferry the data instead
     modes = (True, False) if comm and data.scenario.t_delay_steps > 0 else (True,)
-    found = []
     for bound in ranked_assignments(data, budget):
-        if len(found) >= limit or budget.expired():
-            break
+        if budget.expired():
+            return
         for orders in _orders(data, bound.assignment):
             if budget.expired():
-                break
+                return
             budget.tick(f"simulating assignment {bound.assignment}")
             for relay_mode in modes:
                 out = _simulate(data, orders, relay_mode)
@@ -346,6 +346,14 @@ def constructed_plans(data: PlannerData, limit: int = 6, budget: Budget | None =
                                  else ferry_deliverable(data, pos, windows)):
                     continue
                 if _feasible(data, pos, steps):
-                    found.append((max(steps), sum(steps), len(found), Candidate(pos, steps, max(steps), orders)))
-    found.sort(key=lambda c: c[:3])
-    return [c[-1] for c in found[:limit]]
+                    yield Candidate(pos, steps, max(steps), orders)
+
+
+def best_first(candidates) -> list[Candidate]:
+    """Candidates shortest mission first, then least sum of landing steps (ties keep their order)."""
+    return sorted(candidates, key=lambda c: (c.mission_steps, sum(c.landing_steps)))
+
+
+def constructed_plans(data: PlannerData, limit: int = 6, budget: Budget | None = None) -> list[Candidate]:
+    """The first ``limit`` plans of :func:`constructed_search` (within ``budget``), shortest mission first."""
+    return best_first(itertools.islice(constructed_search(data, budget), limit))

@@ -7,6 +7,7 @@ Each lever is a named option of :class:`StrategyOptions` and can be switched off
 
 from __future__ import annotations
 
+import itertools
 import time
 from dataclasses import dataclass, field, replace
 
@@ -19,7 +20,7 @@ from ..solve import FEASIBLE, NO_PLAN, OPTIMAL, SolveOptions, SolveResult, relat
 from .budget import Budget
 from .candidate import Candidate
 from .compress import compress
-from .construct import constructed_plans
+from .construct import best_first, constructed_search
 from .bound_guided import bound_guided_plans
 from .probes import probe_missions
 
@@ -199,8 +200,8 @@ def _starts(data: PlannerData, strategy: StrategyOptions, budget: Budget, reserv
                 yield from _offer(guided, strategy.candidates, goal)
             guided = None
     if strategy.constructed_start and not goal.over():
-        plans = constructed_plans(data, strategy.candidates, budget.sub(goal.allow(strategy.constructed_time_s, reserve_s)))
-        for candidate in plans:
+        search = constructed_search(data, budget.sub(goal.allow(strategy.constructed_time_s, reserve_s)))
+        for candidate in _constructed(search, strategy.candidates, goal):
             if goal.over():
                 return
             if strategy.compress_constructed:
@@ -213,6 +214,19 @@ def _starts(data: PlannerData, strategy: StrategyOptions, budget: Budget, reserv
         rest_s = float("inf") if goal.until_s is not None else strategy.bound_guided_time_s - first_s
         sub.extend(goal.allow(rest_s, reserve_s))
         yield from _offer(guided, strategy.candidates, goal)
+
+
+def _constructed(search, limit: int, goal: _Goal):
+    """Up to ``limit`` plans of the constructed search: without any plan yet, the first one found at
+    once (the rest are found while it is completed); then the others, shortest mission first."""
+    taken = 0
+    if goal.until_s is None:
+        first = next(search, None)
+        if first is None:
+            return
+        taken = 1
+        yield first
+    yield from best_first(itertools.islice(search, max(limit - taken, 0)))
 
 
 def _offer(guided, limit: int, goal: _Goal):

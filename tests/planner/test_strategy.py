@@ -115,3 +115,23 @@ def test_relay_check_rejects_a_plan_whose_relay_is_out_of_place(tin):
     relay = 1 - windows[0][0]
     moved[relay, :, 0] = 1900.0  # the relay flown away: the far task has no link home
     assert not relay_deliverable(data, moved, windows)
+
+
+def test_without_a_plan_the_first_constructed_plan_comes_at_once():
+    from planner.strategy.budget import Budget
+    from planner.strategy.candidate import Candidate
+    from planner.strategy.solve import _constructed, _Goal
+
+    found = []
+
+    def search():  # records how far the search had got when each plan was taken
+        for k, steps in enumerate([30, 25, 27, 26]):
+            found.append(k)
+            yield Candidate(np.zeros((1, 2, 3)), [steps], steps, ((0,),))
+
+    goal = _Goal(Budget(60.0))
+    offered = _constructed(search(), 3, goal)
+    assert next(offered).mission_steps == 30 and found == [0]  # taken before the search went on
+    assert [c.mission_steps for c in offered] == [25, 27]       # then the next two, shortest first
+    goal.until_s = 10.0                                          # with a plan: the best of the first three
+    assert [c.mission_steps for c in _constructed(search(), 3, goal)] == [25, 27, 30]

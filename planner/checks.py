@@ -10,8 +10,16 @@ from pathlib import Path
 from .build import check_horizon, check_size, estimated_binaries
 from .clearance import check_clearance, check_ground
 from .data import PlannerData
-from .scenario import Scenario, free_space_range_m
+from .scenario import Scenario, ScenarioError, free_space_range_m
 from .terrain_setup import scenario_dem, scenario_terrain
+
+
+def require_communication(scenario: Scenario, source: str | None = None) -> None:
+    """ScenarioError (field communication) for a scenario without a communication section: it has no
+    radio loop to run (``source``, the name or file the user gave, is named in the hint)."""
+    if scenario.communication is None:
+        raise ScenarioError(f"scenario {scenario.name!r} has no communication section, so there is no radio loop to "
+                            f"run; solve it once with `dtnplan plan {source or scenario.name}`", field="communication")
 
 
 def check_scenario(scenario: Scenario, directory: str | Path, dem=None, origin=None, **ingest) -> dict:

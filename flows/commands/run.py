@@ -22,13 +22,12 @@ def add_parser(sub) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from planner import ScenarioError, load_scenario
+    from planner import load_scenario
 
     scenario = load_scenario(args.scenario)  # bad input fails here, before Prefect starts
-    if scenario.communication is None:
-        raise ScenarioError(f"scenario {scenario.name!r} has no communication section, so there is no radio loop to "
-                            f"run; solve it once with `dtnplan plan {args.scenario}`", field="communication")
-    from planner.checks import check_scenario
+    from planner.checks import check_scenario, require_communication
+
+    require_communication(scenario, args.scenario)
     from tasks.settings import artifacts_root
 
     # every check short of a solve, before Prefect is even imported: a bad scenario is refused in seconds

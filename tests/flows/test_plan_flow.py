@@ -82,6 +82,11 @@ def test_loop_iterates_and_reports_read_back(first):
     for key in ("run_id", "created", "scenario_sha256", "code_version", "versions", "solver", "inputs"):
         assert key in m
     assert m["inputs"]["dem"]["sha256"] == sha256_file(inputs[1])
+    import importlib.metadata
+
+    import highspy
+    assert m["versions"]["highspy"] == importlib.metadata.version("highspy")  # the installed one, not "unknown"
+    assert m["versions"]["highs"].startswith(f"{highspy.Highs().versionMajor()}.")
     assert all("r_con_changes" in it and "outputs" in it for it in m["iterations"])
     # the frame as the ingest completed it: N of the geoid model at the origin, named
     from terrain.geoid import geoid_undulation_m
@@ -182,9 +187,10 @@ def test_an_infeasible_run_records_its_diagnosis(artifacts, tmp_path):
 def test_schedule_builds_a_cron_deployment():
     from flows.commands.schedule import build_deployment
 
-    deployment = build_deployment("paper-s2", "0 5 * * *")
+    deployment = build_deployment("paper-s2", "0 5 * * *", time_limit_s=30, max_iterations=3)
     assert deployment.name == "replan-paper-s2"
-    assert deployment.parameters["scenario"] == "paper-s2"
+    assert deployment.parameters == {"scenario": "paper-s2", "terrain": None, "origin": None, "local_metric": False,
+                                     "max_iterations": 3, "time_limit_s": 30.0}
     assert deployment.schedules[0].schedule.cron == "0 5 * * *"
 
 

@@ -8,10 +8,10 @@ from contextlib import nullcontext
 
 from terrain.errors import DtnplanError
 
-from .commands import audit, export, inspect, plan, run, scenario, schedule, tin
+from .commands import audit, export, inspect, plan, run, scenario, schedule, sweep, tin
 
 COMMANDS = {"run": run, "plan": plan, "scenario": scenario, "tin": tin, "inspect": inspect, "audit": audit,
-            "schedule": schedule, "export": export}
+            "schedule": schedule, "sweep": sweep, "export": export}
 
 
 def build_parser() -> argparse.ArgumentParser:

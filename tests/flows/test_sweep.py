@@ -1,0 +1,64 @@
+"""What-if sweeps: members from settings (planner.sweep), and ``dtnplan sweep`` on a real 2-worker Dask
+LocalCluster, its table and figures read back, the shared stages computed once."""
+
+import json
+from pathlib import Path
+
+import matplotlib.image as mpimg
+import pandas as pd
+import pytest
+
+from planner import ScenarioError, load_scenario
+from planner.sweep import members, parse_setting
+
+from .pipeline_inputs import ORIGIN, write_inputs
+
+
+def test_settings_give_the_cross_product_of_valid_members():
+    s = load_scenario("paper-s1")
+    out = members(s, [parse_setting("communication.t_delay_s=0,25"), parse_setting("vehicles.*.buffer_mbit=50,100.5"),
+                      parse_setting("vehicles.1.v_max_mps=24")])
+    assert [p for p, _ in out] == [
+        {"communication.t_delay_s": 0, "vehicles.*.buffer_mbit": 50, "vehicles.1.v_max_mps": 24},
+        {"communication.t_delay_s": 0, "vehicles.*.buffer_mbit": 100.5, "vehicles.1.v_max_mps": 24},
+        {"communication.t_delay_s": 25, "vehicles.*.buffer_mbit": 50, "vehicles.1.v_max_mps": 24},
+        {"communication.t_delay_s": 25, "vehicles.*.buffer_mbit": 100.5, "vehicles.1.v_max_mps": 24}]
+    last = out[-1][1]
+    assert last.communication.t_delay_s == 25 and [v.buffer_mbit for v in last.vehicles] == [100.5, 100.5]
+    assert [v.v_max_mps for v in last.vehicles] == [28.0, 24.0] and last.name == "paper-s1-m3"
+    assert last.tasks == s.tasks  # everything else as it was
+
+
+@pytest.mark.parametrize("text, message", [
+    ("communication.t_delay_s", "dotted.path=value1,value2"),
+    ("vehicles.7.v_max_mps=20", "not an index of a list of 2"),
+    ("communication.l_max_db=abc", "sweep member 0"),
+    ("radio.climate=9", "less than or equal to 7"),
+])
+def test_bad_settings_are_refused_before_anything_runs(text, message):
+    with pytest.raises(ScenarioError, match=message):
+        members(load_scenario("paper-s1"), [parse_setting(text)])
+
+
+def test_dtnplan_sweep_runs_its_members_on_a_local_dask_cluster(tmp_path, monkeypatch):
+    # no capsys: Prefect's console handlers must not be bound to a capture stream that closes
+    from flows.cli import main
+
+    monkeypatch.setenv("DTNPLAN_ARTIFACTS", str(tmp_path / "artifacts"))
+    scenario, dem = write_inputs(tmp_path)
+    assert main(["sweep", str(scenario), "--terrain", str(dem), "--origin", *map(str, ORIGIN), "--local-metric",
+                 "--set", "communication.l_max_db=94,100", "--max-iterations", "2", "--time-limit", "10",
+                 "--workers", "2", "--sweep-id", "test-sweep"]) == 0
+    folder = tmp_path / "artifacts" / "sweeps" / "test-sweep"
+    table = pd.read_parquet(folder / "sweep.parquet")
+    assert table["communication.l_max_db"].tolist() == [94.0, 100.0]
+    assert set(table.status) <= {"converged", "iteration_limit"} and table.mission_s.notna().all()
+    assert (table.violations == 0).all() and (table.iterations >= 1).all()
+    # a looser L_max never needs more tightening than a tighter one
+    assert table.iterations.iloc[1] <= table.iterations.iloc[0]
+    assert mpimg.imread(folder / "figures" / "mission_vs_communication.l_max_db.png").shape[0] > 0
+    assert json.loads((folder / "sweep.json").read_text())["members"] == 2
+    manifests = [json.loads((Path(tmp_path / "artifacts" / "runs" / r) / "manifest.json").read_text())
+                 for r in table.run_id]
+    ingest_hits = sorted(m["stages"]["ingest-dem"]["cache_hit"] for m in manifests)
+    assert ingest_hits == [False, True]  # the shared stage ran once, the other member hit its cache

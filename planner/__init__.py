@@ -12,6 +12,7 @@ import time
 from dataclasses import dataclass
 
 import pandas as pd
+import pyomo.environ as pyo
 
 from .build import BuiltModel, build_model, model_size
 from .clearance import check_ground
@@ -21,6 +22,7 @@ from .scenario import Scenario, ScenarioError, parse_scenario
 from .scenario_files import load_scenario
 from .solution import Plan, extract_plan
 from .solve import SolveOptions, SolveResult, solve_model, write_mps
+from .strategy.retime import solve_from_previous
 from .strategy.solve import StrategyOptions, solve_with_strategy
 from .verify import verify_plan
 
@@ -37,21 +39,28 @@ class PlanResult:
     plan: Plan | None
     violations: pd.DataFrame | None
     built: BuiltModel
+    started_from: str = "afresh"  # how the solve started: afresh, or how the previous plan was resumed
 
     @property
     def checker_ok(self) -> bool | None:
         return None if self.violations is None else self.violations.empty
 
+    def values(self) -> dict:
+        """The solved model's variable values by name (a plan to resume from in the next iteration)."""
+        return {v.name: v.value for v in self.built.model.component_data_objects(pyo.Var) if v.value is not None}
+
 
 def plan_once(scenario: Scenario, tin, *, r_con_m=None, grid=None, solve_options: SolveOptions | None = None,
               formulation: FormulationOptions | None = None, start: dict | None = None,
-              strategy: StrategyOptions | None = None) -> PlanResult:
+              strategy: StrategyOptions | None = None, previous: dict | None = None) -> PlanResult:
     """Build the model, solve it, extract the plan and pass it through the independent checker.
 
     ``strategy`` defaults to :class:`planner.strategy.solve.StrategyOptions` (bound-guided or
     constructed start, assignment probes);
-    ``StrategyOptions.plain()`` solves cold. A given MIP ``start`` (e.g. the previous iteration's plan)
-    takes the place of the constructed one.
+    ``StrategyOptions.plain()`` solves cold. A given MIP ``start`` takes the place of the constructed one.
+    ``previous`` (the previous iteration's variable values, :meth:`PlanResult.values`) is resumed by
+    planner.strategy.retime.solve_from_previous (keep, repair, window, retime) within the time limit,
+    and the solve starts afresh only where none of those works; ``started_from`` says which.
     """
     started = time.perf_counter()  # the time limit covers the build too
     if grid is not None:
@@ -61,12 +70,19 @@ def plan_once(scenario: Scenario, tin, *, r_con_m=None, grid=None, solve_options
     options = solve_options or SolveOptions(time_limit_s=scenario.solver.time_limit_s, mip_gap=scenario.solver.mip_gap,
                                             threads=scenario.solver.threads, seed=scenario.solver.seed)
     strategy = strategy or StrategyOptions()
-    if start is not None or strategy == StrategyOptions.plain():
-        result = solve_model(built.model, options, start=start)
+    resumed = None
+    if previous is not None:
+        resumed = solve_from_previous(data, built, previous, options, started)
+    if resumed is not None:
+        result, how = resumed
+    elif start is not None or strategy == StrategyOptions.plain():
+        result, how = solve_model(built.model, options, start=start), "mip start" if start is not None else "plain"
     else:
-        result = solve_with_strategy(data, options, strategy, built=built, started_at=started).solve
+        if previous is not None:  # the previous plan could not be resumed: a fresh model, afresh
+            built = build_model(data)
+        result, how = solve_with_strategy(data, options, strategy, built=built, started_at=started).solve, "afresh"
     if not result.has_plan:
-        return PlanResult(result, None, None, built)
+        return PlanResult(result, None, None, built, how)
     plan = extract_plan(built)
     violations = verify_plan(scenario, plan, tin=tin, grid=grid, r_con_m=data.r_con_m)
-    return PlanResult(result, plan, violations, built)
+    return PlanResult(result, plan, violations, built, how)

@@ -9,21 +9,17 @@ from __future__ import annotations
 
 import io
 import json
-import time
 import zipfile
 
 import numpy as np
 import pandas as pd
-import pyomo.environ as pyo
 from prefect import task
 
-from planner import PlannerData, SolveOptions, build_model, extract_plan, verify_plan, write_mps
+from planner import PlannerData, SolveOptions, build_model, plan_once, write_mps
 from planner.diagnose import diagnose_infeasibility, explain
 from planner.rcon import link_report, tighten_r_con
 from planner.scenario import Scenario
 from planner.solution import Plan, vehicle_positions
-from planner.strategy.retime import solve_from_previous
-from planner.strategy.solve import solve_with_strategy
 from propagation import RadioConfig, analyse_links
 from propagation.links import distance_meeting_limit_m
 from terrain import EnuFrame, build_tin, load_terrain, read_grid_geotiff, write_grid_geotiff
@@ -103,31 +99,20 @@ def build_milp(scenario_json: str, tin: ArtifactRef, r_con: ArtifactRef | None) 
 @task(name="solve-milp", persist_result=True)
 def solve_milp(scenario_json: str, tin: ArtifactRef, grid: ArtifactRef, r_con: ArtifactRef | None,
                start: ArtifactRef | None, solver: dict) -> dict:
-    """Solve (from ``start``, the previous plan's variable values, if given: kept, repaired or
-    retimed, planner.strategy.retime), extract the plan and pass it through the checker."""
-    scenario = scenario_of(scenario_json)
-    tin_obj = load_tin(tin.path)
-    started = time.perf_counter()  # the time limit covers every phase from here
-    data = PlannerData(scenario, tin_obj, r_con_m=None if r_con is None else load_array(r_con))
-    built = build_model(data)
-    options = SolveOptions(**solver)
-    resumed = None
-    if start is not None:
-        resumed = solve_from_previous(data, built, json.loads(open(start.path).read()), options, started)
-    if resumed is None:  # no previous plan, or it could not be kept, repaired or retimed: start afresh
-        built = build_model(data)
-        result, how = solve_with_strategy(data, options, built=built, started_at=started).solve, "afresh"
-    else:
-        result, how = resumed
-    out = {"summary": {**result.summary(), "start": how}, "trace": result.trace, "size": built.size()}
-    if not result.has_plan:
+    """Load the inputs, plan once (planner.plan_once: from ``start``, the previous plan's variable
+    values, where given), store the plan, its checker table and its values."""
+    result = plan_once(scenario_of(scenario_json), load_tin(tin.path),
+                       r_con_m=None if r_con is None else load_array(r_con), grid=read_grid_geotiff(grid.path),
+                       solve_options=SolveOptions(**solver),
+                       previous=None if start is None else json.loads(open(start.path).read()))
+    out = {"summary": {**result.solve.summary(), "start": result.started_from}, "trace": result.solve.trace,
+           "size": result.built.size()}
+    if result.plan is None:
         return {**out, "plan": None, "solution": None, "violations": None}
-    plan = extract_plan(built)
-    violations = verify_plan(scenario, plan, tin=tin_obj, grid=read_grid_geotiff(grid.path), r_con_m=data.r_con_m)
-    values = {v.name: v.value for v in built.model.component_data_objects(pyo.Var) if v.value is not None}
-    solution = store_bytes(json.dumps(values, sort_keys=True).encode(), ".json", "solution")
-    return {**out, "plan": save_plan(plan), "solution": solution, "violations": save_table(violations, "violations"),
-            "n_violations": int(len(violations)), "mission_s": plan.mission_s}
+    solution = store_bytes(json.dumps(result.values(), sort_keys=True).encode(), ".json", "solution")
+    return {**out, "plan": save_plan(result.plan), "solution": solution,
+            "violations": save_table(result.violations, "violations"), "n_violations": int(len(result.violations)),
+            "mission_s": result.plan.mission_s}
 
 
 @task(name="diagnose-milp", persist_result=True)

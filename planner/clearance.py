@@ -66,6 +66,11 @@ def check_clearance(data: PlannerData) -> None:
                  f"the start of {vehicle.name!r}, even after one step's climb of {climb:.0f} m,")
 
 
+#: how far below the ingested grid's ground a point may lie before it counts as below the ground [m]: the
+#: grid interpolates between its nodes, a point placed on the DEM's own surface may differ by this much
+GROUND_TOLERANCE_M = 1.0
+
+
 def check_ground(scenario, grid) -> None:
     """ScenarioError where a start, a base station or the landing waypoint lies below the DEM's ground
     under it (the terrain grid: the TIN lies above the ground, so the TIN checks cannot see this)."""
@@ -79,7 +84,7 @@ def check_ground(scenario, grid) -> None:
     ground = np.full(len(points), -np.inf)
     ground[inside] = grid.height_at(xy[inside, 0], xy[inside, 1])
     for (field, what, position), g in zip(points, ground):
-        if position[2] < g:
+        if position[2] < g - GROUND_TOLERANCE_M:
             raise ScenarioError(f"{what} {tuple(position)} lies below the ground: the DEM is {g:.1f} m high there "
                                 f"(ENU z), and a vehicle must also clear it by terrain_clearance_m "
                                 f"{scenario.terrain_clearance_m:g} m from step 1", field=field, value=tuple(position))

@@ -127,7 +127,13 @@ class _Points:
         _check_covered(dem, lat, lon, [f for f, _ in self.entries], self.path)
         amsl = np.array([np.nan if g.alt_amsl_m is None else g.alt_amsl_m for _, g in self.entries])
         agl = np.array([np.nan if g.alt_agl_m is None else g.alt_agl_m for _, g in self.entries])
-        return dem.to_enu(lat, lon, dem.datum_height_m(lat, lon, alt_amsl_m=amsl, alt_agl_m=agl))
+        try:
+            height = dem.datum_height_m(lat, lon, alt_amsl_m=amsl, alt_agl_m=agl)
+        except TerrainError as exc:  # e.g. nodata under a point given above the ground
+            fields = [f for f, g in self.entries if g.alt_agl_m is not None]
+            raise ScenarioError(f"the DEM cannot give the ground under {', '.join(fields)}: {exc}", path=self.path,
+                                field=fields[0] if fields else None) from None
+        return dem.to_enu(lat, lon, height)
 
 
 def _check_covered(dem: DemPoints, lat, lon, fields, path) -> None:
@@ -256,7 +262,9 @@ def resolve_geographic(data: dict, path=None, dem_directory=None) -> dict:
         container[key] = [float(v) for v in enu[k]]
     if "tasks_from" in data:
         record["tasks_from"] = data["tasks_from"]
-        out["tasks"] = list(out.get("tasks", [])) + read_task_sources(data["tasks_from"], dem, path)
+        own = [x.get("name") for key in ("vehicles", "base_stations", "tasks") for x in out.get(key, [])
+               if isinstance(x, dict)]
+        out["tasks"] = list(out.get("tasks", [])) + read_task_sources(data["tasks_from"], dem, path, own)
     out["geographic"] = {"frame": dem.frame.as_dict(), "dem": dem_name, "vertical_datum": dem.datum,
                          "fields": record}
     return out

@@ -29,6 +29,7 @@ import shapely
 from pydantic import BaseModel, ConfigDict, Field
 from pyproj import CRS, Transformer
 
+from terrain.errors import TerrainError
 from terrain.points import DemPoints
 
 from .scenario import ScenarioError, validated
@@ -69,15 +70,24 @@ def line_waypoints(xy_m: np.ndarray, spacing_m: float) -> np.ndarray:
     return np.column_stack([np.interp(s, along, xy_m[:, 0]), np.interp(s, along, xy_m[:, 1])])
 
 
-def _read(source: TasksFrom, file: Path, field: str):
+def _text(value) -> str | None:
+    """An attribute's value as text, None where the feature leaves it empty (None, NaN or "")."""
+    if value is None or (isinstance(value, float) and math.isnan(value)) or str(value) == "":
+        return None
+    return str(value)
+
+
+def _read(source: TasksFrom, file: Path, field: str, scenario_path=None):
     """(lon, lat arrays per geometry part, name per part, group per part or None) of one file."""
     options = CSV_OPEN_OPTIONS if file.suffix.lower() == ".csv" else {}
     try:
         meta, _, wkb, values = pyogrio.raw.read(file, layer=source.layer, force_2d=True, **options)
-    except Exception as exc:  # pyogrio's DataSourceError, DataLayerError, ... name the file
-        raise ScenarioError(f"cannot be read as a GIS file ({exc})", path=file, field=f"{field}.file") from None
+    except (pyogrio.errors.DataSourceError, pyogrio.errors.DataLayerError, pyogrio.errors.FieldError, OSError) as exc:
+        raise ScenarioError(f"{file} cannot be read as a GIS file ({exc})", path=scenario_path, field=f"{field}.file",
+                            value=str(file)) from None
     if wkb is None or len(wkb) == 0:
-        raise ScenarioError("holds no features with a geometry", path=file, field=f"{field}.file")
+        raise ScenarioError(f"{file} holds no features with a geometry", path=scenario_path, field=f"{field}.file",
+                            value=str(file))
     names = {str(n).lower(): k for k, n in enumerate(meta["fields"])}
     crs = CRS.from_user_input(meta["crs"]) if meta.get("crs") else CRS.from_epsg(4326)
     to_wgs84 = None if crs.equals(CRS.from_epsg(4326), ignore_axis_order=True) else \
@@ -88,15 +98,14 @@ def _read(source: TasksFrom, file: Path, field: str):
     for k, geometry in enumerate(shapely.from_wkb(wkb)):
         if geometry is None or geometry.is_empty:
             continue
-        name = None if column is None else values[column][k]
-        name = None if name is None or (isinstance(name, float) and math.isnan(name)) or str(name) == "" else str(name)
-        key = None if group is None else str(values[group][k])
+        name = None if column is None else _text(values[column][k])
+        key = None if group is None else _text(values[group][k])  # an empty group: a task of its own
         pieces = getattr(geometry, "geoms", [geometry])
         for piece in pieces:
             kind = piece.geom_type
             if kind not in ("LineString", "Point"):
-                raise ScenarioError(f"feature {k} is a {kind}: tasks come from LineStrings and Points", path=file,
-                                    field=f"{field}.file")
+                raise ScenarioError(f"feature {k} of {file} is a {kind}: tasks come from LineStrings and Points",
+                                    path=scenario_path, field=f"{field}.file", value=str(file))
             xy = np.asarray(piece.coords, dtype=float)[:, :2]
             if to_wgs84 is not None:
                 xy = np.column_stack(to_wgs84.transform(xy[:, 0], xy[:, 1]))
@@ -120,12 +129,12 @@ def read_tasks_from(source: TasksFrom, dem: DemPoints, scenario_path=None, field
     if not file.is_absolute() and scenario_path is not None:
         file = Path(scenario_path).parent / file
     if not file.exists():
-        raise ScenarioError("GIS file not found", path=file, field=f"{field}.file")
+        raise ScenarioError(f"GIS file {file} not found", path=scenario_path, field=f"{field}.file", value=str(file))
     taken = set() if taken is None else taken
     frame = dem.frame
     tasks: list[tuple[str | None, np.ndarray, np.ndarray]] = []  # (name, lat, lon) of each task's waypoints
     groups: dict[str, int] = {}
-    for kind, lon, lat, name, key in _read(source, file, field):
+    for kind, lon, lat, name, key in _read(source, file, field, scenario_path):
         if kind == "LineString":
             x, y, _ = frame.geodetic_to_enu(lat, lon, np.zeros_like(lat))
             xy = line_waypoints(np.column_stack([x, y]), source.spacing_m)
@@ -145,18 +154,23 @@ def read_tasks_from(source: TasksFrom, dem: DemPoints, scenario_path=None, field
             j = int(np.flatnonzero(~inside)[0])
             raise ScenarioError(f"task {k + 1} of {file.name}: lat {lat[j]:.6f}, lon {lon[j]:.6f} lies outside the DEM "
                                 f"{dem.path}", path=scenario_path, field=f"{field}.file", value=str(file))
-        height = dem.datum_height_m(lat, lon, alt_agl_m=np.full(len(lat), source.standoff_agl_m))
+        try:
+            height = dem.datum_height_m(lat, lon, alt_agl_m=np.full(len(lat), source.standoff_agl_m))
+        except TerrainError as exc:  # e.g. nodata under a waypoint
+            raise ScenarioError(f"task {k + 1} of {file.name}: {exc}", path=scenario_path, field=f"{field}.file",
+                                value=str(file)) from None
         enu = dem.to_enu(lat, lon, height)
         out.append({"name": _unique(name or f"{file.stem}-{k + 1}", taken),
                     "waypoints_m": [[float(v) for v in row] for row in enu]})
     return out
 
 
-def read_task_sources(raw, dem: DemPoints, scenario_path=None) -> list[dict]:
-    """The tasks of a scenario's ``tasks_from`` list, in order (ScenarioError naming the entry on bad input)."""
+def read_task_sources(raw, dem: DemPoints, scenario_path=None, taken_names=()) -> list[dict]:
+    """The tasks of a scenario's ``tasks_from`` list, in order (ScenarioError naming the entry on bad input);
+    a name in ``taken_names`` (the scenario's own vehicles, bases and tasks) or met before gets ``-2`` ..."""
     if not isinstance(raw, list):
         raise ScenarioError("must be a list of tables ([[tasks_from]])", path=scenario_path, field="tasks_from", value=raw)
-    taken: set[str] = set()
+    taken: set[str] = set(taken_names)
     out: list[dict] = []
     for i, entry in enumerate(raw):
         field = f"tasks_from[{i}]"

@@ -4,8 +4,10 @@ A setting is ``dotted.path=v1,v2,...`` (``communication.t_delay_s=0,10,25``, ``v
 ``vehicles.*.buffer_mbit=50,100`` for every vehicle): the path walks the scenario's mapping (its ENU
 form, planner.scenario_files.enu_form, so a geographic scenario sweeps as converted), a number picks a
 list item and ``*`` every item; each value is read as JSON (a number, ``true``, a quoted string), else
-kept as text. The members are the cross product of every setting's values, each validated as a whole
-scenario: a bad value is refused before anything runs, naming the setting and the member.
+kept as text (commas inside brackets or quotes do not split: ``safety_distance_m=[40,40,40],[60,60,60]``).
+The members are the cross product of every setting's values, each validated against the schema as a
+whole scenario: a bad value is refused before anything runs, naming the setting and the member (the
+checks over the terrain run on the base scenario before the sweep, and on each member in its run).
 """
 
 from __future__ import annotations
@@ -37,13 +39,33 @@ def parse_setting(text: str) -> Setting:
         raise ScenarioError(f"--set {text!r}: write a setting as dotted.path=value1,value2 "
                             "(e.g. communication.t_delay_s=0,10,25)")
     parsed = []
-    for raw in values.split(","):
+    for raw in _split(values):
         raw = raw.strip()
         try:
             parsed.append(json.loads(raw))
         except json.JSONDecodeError:
             parsed.append(raw)
     return Setting(path, tuple(parsed))
+
+
+def _split(values: str) -> list[str]:
+    """Split on the commas outside brackets and quotes: ``[40,40,40],[60,60,60]`` is two values."""
+    out, depth, quote, current = [], 0, None, ""
+    for ch in values:
+        if quote:
+            quote = None if ch == quote else quote
+        elif ch in "\"'":
+            quote = ch
+        elif ch in "[{":
+            depth += 1
+        elif ch in "]}":
+            depth -= 1
+        elif ch == "," and depth == 0:
+            out.append(current)
+            current = ""
+            continue
+        current += ch
+    return out + [current]
 
 
 def _assign(node, path: tuple[str, ...], value, name: str) -> None:

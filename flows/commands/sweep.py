@@ -49,4 +49,6 @@ def run(args: argparse.Namespace) -> int:
     print(f"sweep {result['sweep_id']}: {result['members']} members; folder {result['folder']}")
     with pd.option_context("display.width", 160, "display.max_columns", 20):
         print(table.drop(columns=["error"]).to_string(index=False, float_format=lambda v: f"{v:.4g}"))
+    for row in table[table.status == "failed"].itertuples():
+        print(f"member {row.member} failed: {row.error}")
     return 0 if (table.status != "failed").all() else 1

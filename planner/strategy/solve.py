@@ -200,8 +200,12 @@ def _starts(data: PlannerData, strategy: StrategyOptions, budget: Budget, reserv
                 yield from _offer(guided, strategy.candidates, goal)
             guided = None
     if strategy.constructed_start and not goal.over():
-        search = constructed_search(data, budget.sub(goal.allow(strategy.constructed_time_s, reserve_s)))
-        for candidate in _constructed(search, strategy.candidates, goal):
+        sub = budget.sub(goal.allow(strategy.constructed_time_s, reserve_s))
+        search = constructed_search(data, sub)
+
+        def resume(used_s: float) -> None:  # the search's time left after the first plan, from now
+            sub.extend(goal.allow(strategy.constructed_time_s - used_s, reserve_s))
+        for candidate in _constructed(search, strategy.candidates, goal, resume):
             if goal.over():
                 return
             if strategy.compress_constructed:
@@ -216,16 +220,22 @@ def _starts(data: PlannerData, strategy: StrategyOptions, budget: Budget, reserv
         yield from _offer(guided, strategy.candidates, goal)
 
 
-def _constructed(search, limit: int, goal: _Goal):
+def _constructed(search, limit: int, goal: _Goal, resume=None):
     """Up to ``limit`` plans of the constructed search: without any plan yet, the first one found at
-    once (the rest are found while it is completed); then the others, shortest mission first."""
+    once; the search then goes on (``resume`` is called with the seconds the first took, to give the
+    search what is left of its time from now: the caller spent its own on completing it), and the
+    others come shortest mission first."""
     taken = 0
     if goal.until_s is None:
+        t0 = time.perf_counter()
         first = next(search, None)
         if first is None:
             return
+        used_s = time.perf_counter() - t0
         taken = 1
         yield first
+        if resume is not None:
+            resume(used_s)
     yield from best_first(itertools.islice(search, max(limit - taken, 0)))
 
 

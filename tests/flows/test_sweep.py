@@ -27,6 +27,8 @@ def test_settings_give_the_cross_product_of_valid_members():
     assert last.communication.t_delay_s == 25 and [v.buffer_mbit for v in last.vehicles] == [100.5, 100.5]
     assert [v.v_max_mps for v in last.vehicles] == [28.0, 24.0] and last.name == "paper-s1-m3"
     assert last.tasks == s.tasks  # everything else as it was
+    (_, wide), (_, tight) = members(s, [parse_setting("safety_distance_m=[40,40,40],[60,60,60.5]")])
+    assert wide.safety_distance_m == (40, 40, 40) and tight.safety_distance_m == (60, 60, 60.5)
 
 
 @pytest.mark.parametrize("text, message", [

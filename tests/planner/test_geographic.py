@@ -244,3 +244,19 @@ alt_max_amsl_m = 700.0
     area2 = np.sum(ring[:, 0] * np.roll(ring[:, 1], -1) - np.roll(ring[:, 0], -1) * ring[:, 1])
     assert area2 > 0  # still counter-clockwise
     assert z.z_max_m == pytest.approx(700.0, abs=1e-6) and z.z_min_m == -1e4  # at the origin, whose h is 0
+
+
+def test_points_with_an_empty_task_field_are_tasks_of_their_own_and_names_do_not_clash(tmp_path):
+    features = [_geojson([lon, lat], {"task": None, "name": "uav1" if k == 0 else None}, "Point")
+                for k, (lat, lon) in enumerate(LINE)]
+    (tmp_path / "points.geojson").write_text(json.dumps({"type": "FeatureCollection", "features": features}))
+    s = _load_with_tasks(tmp_path, '[[tasks_from]]\nfile = "points.geojson"\nstandoff_agl_m = 150.0\n')
+    assert [t.name for t in s.tasks] == ["uav1-2", "points-2", "points-3"]  # "uav1" is a vehicle's name
+
+
+def test_a_gis_file_that_cannot_be_read_names_the_scenario_and_the_entry(tmp_path):
+    (tmp_path / "broken.kml").write_text("<kml><not closed")
+    with pytest.raises(ScenarioError) as err:
+        _load_with_tasks(tmp_path, '[[tasks_from]]\nfile = "broken.kml"\nstandoff_agl_m = 150.0\n')
+    assert err.value.path == str(tmp_path / "s.toml") and err.value.field == "tasks_from[0].file"
+    assert "broken.kml cannot be read as a GIS file" in str(err.value)

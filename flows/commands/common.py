@@ -9,3 +9,10 @@ def add_scenario_and_terrain(p) -> None:
     p.add_argument("--terrain", help="DEM file (default: the scenario's terrain table, else the built-in terrain)")
     p.add_argument("--origin", nargs=3, type=float, metavar=("LAT", "LON", "H"),
                    help="ENU origin of the DEM (default: the scenario's, else the built-in origin)")
+
+
+def add_run_options(p) -> None:
+    """The plan flow's options that ``run``, ``schedule`` and ``sweep`` share."""
+    p.add_argument("--local-metric", action="store_true", help="the DEM has no CRS: its coordinates are ENU metres")
+    p.add_argument("--max-iterations", type=int, default=6)
+    p.add_argument("--time-limit", type=float, help="seconds per MILP solve (default: the scenario's)")

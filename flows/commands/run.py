@@ -6,7 +6,7 @@ import argparse
 
 import pandas as pd
 
-from .common import add_scenario_and_terrain
+from .common import add_run_options, add_scenario_and_terrain
 
 
 def add_parser(sub) -> None:
@@ -14,9 +14,7 @@ def add_parser(sub) -> None:
                        description="Run the plan flow: DEM ingest, TIN, then MILP solve, ITM link analysis and "
                                    "R_con tightening until every data-carrying link meets L_max.")
     add_scenario_and_terrain(p)
-    p.add_argument("--local-metric", action="store_true", help="the DEM has no CRS: its coordinates are ENU metres")
-    p.add_argument("--max-iterations", type=int, default=6)
-    p.add_argument("--time-limit", type=float, help="seconds per MILP solve (default: the scenario's)")
+    add_run_options(p)
     p.add_argument("--run-id", help="name of the run folder (default: time and a random suffix)")
     p.set_defaults(handler=run)
 

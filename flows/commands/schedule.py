@@ -15,7 +15,7 @@ import argparse
 from pathlib import Path
 
 from ..errors import CommandError
-from .common import add_scenario_and_terrain
+from .common import add_run_options, add_scenario_and_terrain
 
 
 def add_parser(sub) -> None:
@@ -23,9 +23,7 @@ def add_parser(sub) -> None:
     add_scenario_and_terrain(p)
     p.add_argument("--cron", required=True, help='cron expression, e.g. "0 5 * * *" (05:00 every day)')
     p.add_argument("--name", help="deployment name (default: replan-<scenario>)")
-    p.add_argument("--local-metric", action="store_true", help="the DEM has no CRS: its coordinates are ENU metres")
-    p.add_argument("--max-iterations", type=int, default=6)
-    p.add_argument("--time-limit", type=float, help="seconds per MILP solve (default: the scenario's)")
+    add_run_options(p)
     p.set_defaults(handler=run)
 
 

@@ -6,7 +6,7 @@ import argparse
 
 import pandas as pd
 
-from .common import add_scenario_and_terrain
+from .common import add_run_options, add_scenario_and_terrain
 
 
 def add_parser(sub) -> None:
@@ -20,9 +20,7 @@ def add_parser(sub) -> None:
                         "vehicles.0.v_max_mps, vehicles.*.buffer_mbit address list items)")
     p.add_argument("--dask-address", help="an existing Dask scheduler, e.g. tcp://HOST:8786 (default: a local cluster)")
     p.add_argument("--workers", type=int, default=2, help="local cluster's worker processes (default 2)")
-    p.add_argument("--local-metric", action="store_true", help="the DEM has no CRS: its coordinates are ENU metres")
-    p.add_argument("--max-iterations", type=int, default=6)
-    p.add_argument("--time-limit", type=float, help="seconds per MILP solve (default: the scenario's)")
+    add_run_options(p)
     p.add_argument("--sweep-id", help="name of the sweep folder (default: time and a random suffix)")
     p.set_defaults(handler=run)
 

@@ -5,7 +5,6 @@ GDAL through pyogrio (KML, GeoJSON), geojson-pydantic (RFC 7946)."""
 
 import datetime as dt
 import json
-import xml.etree.ElementTree as ET
 
 import numpy as np
 import pytest

@@ -37,6 +37,14 @@ def _wait(predicate, timeout_s: float, what: str, log: Path | None = None):
     raise AssertionError(f"{what} not ready after {timeout_s:g} s\n{tail}")
 
 
+def _stop(proc) -> None:
+    proc.terminate()
+    try:
+        proc.wait(30)
+    except subprocess.TimeoutExpired:
+        proc.kill()
+
+
 def _healthy(url: str) -> bool:
     try:
         with urllib.request.urlopen(f"{url}/health", timeout=2) as r:
@@ -61,11 +69,7 @@ def server(tmp_path_factory):
         _wait(lambda: _healthy(url), 240, "prefect server", log)
         yield url, {**env, "PREFECT_API_URL": url}
     finally:
-        proc.terminate()
-        try:
-            proc.wait(30)
-        except subprocess.TimeoutExpired:
-            proc.kill()
+        _stop(proc)
 
 
 def _prefect(env, *args, timeout=120):
@@ -124,8 +128,4 @@ def test_a_served_schedule_runs_on_a_real_server_and_reruns_from_the_cache(serve
         assert hits["ingest-dem"] and hits["build-tin"], hits  # the terrain stages do not read it
         assert not hits["build-milp [1]"] and not hits["solve-milp [1]"], hits
     finally:
-        serve.terminate()
-        try:
-            serve.wait(30)
-        except subprocess.TimeoutExpired:
-            serve.kill()
+        _stop(serve)

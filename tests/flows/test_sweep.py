@@ -64,3 +64,20 @@ def test_dtnplan_sweep_runs_its_members_on_a_local_dask_cluster(tmp_path, monkey
                  for r in table.run_id]
     ingest_hits = sorted(m["stages"]["ingest-dem"]["cache_hit"] for m in manifests)
     assert ingest_hits == [False, True]  # the shared stage ran once, the other member hit its cache
+
+
+def test_a_sweep_runs_on_an_existing_dask_scheduler_by_its_address(tmp_path, monkeypatch):
+    from distributed import LocalCluster
+
+    from flows.sweep_flow import run_sweep, shared_api
+
+    monkeypatch.setenv("DTNPLAN_ARTIFACTS", str(tmp_path / "artifacts"))
+    scenario, dem = write_inputs(tmp_path)
+    with shared_api():  # an existing cluster's workers reach the Prefect API through their environment
+        with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as cluster:
+            result = run_sweep(str(scenario), ["communication.l_max_db=94,100"], dask_address=cluster.scheduler_address,
+                               terrain=str(dem), origin=ORIGIN, local_metric=True, max_iterations=1, time_limit_s=10,
+                               sweep_id="by-address")
+            workers = {w["name"] for w in cluster.scheduler_info["workers"].values()}
+    table = pd.read_parquet(result["table"])
+    assert len(workers) == 2 and table.mission_s.notna().all() and (table.violations == 0).all()

@@ -62,10 +62,10 @@ def sweep_flow(scenario: str, settings: list[str], terrain: str | None = None, o
             str(path), terrain, origin, local_metric, max_iterations, time_limit_s, f"{sweep_id}-m{k}"))
     rows = []
     for k, ((params, member), future) in enumerate(zip(variants, futures)):
-        state = future.wait() or future.state
-        summary = future.result(raise_on_failure=False) if state.is_completed() else None
-        rows.append(member_row(k, params, summary if isinstance(summary, dict) else None,
-                               None if state.is_completed() else str(state.message or state.name)))
+        future.wait()
+        done = future.state.is_completed()
+        rows.append(member_row(k, params, future.result() if done else None,
+                               None if done else str(future.state.message or future.state.name)))
         print(f"[sweep {sweep_id}] m{k} {params}: {rows[-1]['status']}, mission {rows[-1]['mission_s']} s")
     record = {"sweep_id": sweep_id, "scenario": base.name, "source": scenario, "settings": settings,
               "created": dt.datetime.now(dt.timezone.utc).isoformat(), "members": len(rows)}

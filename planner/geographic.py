@@ -42,8 +42,11 @@ from .gis_tasks import read_task_sources
 from .scenario import ScenarioError, TerrainSource, validated
 from .terrain_setup import dem_and_frame
 
-#: (list in the scenario, geographic key, ENU key) of the single positions
-POINT_FIELDS = (("vehicles", "initial_position", "initial_position_m"), ("base_stations", "position", "position_m"))
+#: (list in the scenario, geographic key, ENU key) of the positions of list items (a task's: a list of points)
+ITEM_FIELDS = (("vehicles", "initial_position", "initial_position_m"), ("base_stations", "position", "position_m"),
+               ("tasks", "waypoints", "waypoints_m"))
+#: the geographic keys of a no-fly zone
+NOFLY_KEYS = ("polygon", "alt_min_amsl_m", "alt_max_amsl_m")
 LIMIT_KEYS = ("south_deg", "north_deg", "west_deg", "east_deg", "alt_min_amsl_m", "alt_max_amsl_m")
 #: points per edge of a latitude-longitude box when its inscribed ENU rectangle is found
 EDGE_SAMPLES = 64
@@ -100,8 +103,7 @@ def is_geographic(data: dict) -> bool:
         return True
     if isinstance(data.get("limits"), dict) and any(k in data["limits"] for k in LIMIT_KEYS):
         return True
-    for name, keys in (("vehicles", ("initial_position",)), ("base_stations", ("position",)), ("tasks", ("waypoints",)),
-                       ("no_fly_zones", ("polygon", "alt_min_amsl_m", "alt_max_amsl_m"))):
+    for name, keys in [(name, (geo_key,)) for name, geo_key, _ in ITEM_FIELDS] + [("no_fly_zones", NOFLY_KEYS)]:
         items = data.get(name)
         if isinstance(items, list) and any(isinstance(x, dict) and any(k in x for k in keys) for x in items):
             return True
@@ -161,21 +163,13 @@ def _inscribed_limits(dem: DemPoints, box: GeoLimits) -> dict:
     t = np.linspace(0.0, 1.0, EDGE_SAMPLES)
     lat_edge = box.south_deg + t * (box.north_deg - box.south_deg)
     lon_edge = box.west_deg + t * (box.east_deg - box.west_deg)
-    frame = dem.frame
-
-    def xy(lat, lon):
-        x, y, _ = frame.geodetic_to_enu(lat, lon, np.zeros_like(lat))
-        return np.asarray(x), np.asarray(y)
-
-    west_x, _ = xy(lat_edge, np.full_like(t, box.west_deg))
-    east_x, _ = xy(lat_edge, np.full_like(t, box.east_deg))
-    _, south_y = xy(np.full_like(t, box.south_deg), lon_edge)
-    _, north_y = xy(np.full_like(t, box.north_deg), lon_edge)
-    lat0, lon0 = np.array([frame.lat_deg]), np.array([frame.lon_deg])
-    z_lo, z_hi = (float(dem.to_enu(lat0, lon0, dem.datum_height_m(lat0, lon0, alt_amsl_m=[h]))[0, 2])
-                  for h in (box.alt_min_amsl_m, box.alt_max_amsl_m))
+    west_x = dem.plane_xy(lat_edge, np.full_like(t, box.west_deg))[:, 0]
+    east_x = dem.plane_xy(lat_edge, np.full_like(t, box.east_deg))[:, 0]
+    south_y = dem.plane_xy(np.full_like(t, box.south_deg), lon_edge)[:, 1]
+    north_y = dem.plane_xy(np.full_like(t, box.north_deg), lon_edge)[:, 1]
     return {"x_min_m": float(west_x.max()), "x_max_m": float(east_x.min()), "y_min_m": float(south_y.max()),
-            "y_max_m": float(north_y.min()), "z_min_m": z_lo, "z_max_m": z_hi}
+            "y_max_m": float(north_y.min()), "z_min_m": _height_at_origin(dem, box.alt_min_amsl_m),
+            "z_max_m": _height_at_origin(dem, box.alt_max_amsl_m)}
 
 
 def _height_at_origin(dem: DemPoints, alt_amsl_m: float) -> float:
@@ -215,7 +209,7 @@ def resolve_geographic(data: dict, path=None, dem_directory=None) -> dict:
             slots.append((container, enu_key, points.add(field, raw)))
         container.pop(geo_key, None)
 
-    for name, geo_key, enu_key in POINT_FIELDS + (("tasks", "waypoints", "waypoints_m"),):
+    for name, geo_key, enu_key in ITEM_FIELDS:
         items = out.get(name)
         if not isinstance(items, list):
             continue
@@ -249,11 +243,9 @@ def resolve_geographic(data: dict, path=None, dem_directory=None) -> dict:
                     raise ScenarioError("must be a list of {lat_deg, lon_deg} vertices", path=path,
                                         field=f"{field}.polygon", value=raw)
                 vertices = [validated(GeoVertex, r, f"{field}.polygon[{j}]", path) for j, r in enumerate(raw)]
-                lat = np.array([v.lat_deg for v in vertices])
-                lon = np.array([v.lon_deg for v in vertices])
-                x, y, _ = dem.frame.geodetic_to_enu(lat, lon, np.zeros_like(lat))
-                zone["polygon_m"] = [[float(a), float(b)] for a, b in zip(np.atleast_1d(x), np.atleast_1d(y))]
-            for geo_key, enu_key in (("alt_min_amsl_m", "z_min_m"), ("alt_max_amsl_m", "z_max_m")):
+                xy = dem.plane_xy([v.lat_deg for v in vertices], [v.lon_deg for v in vertices])
+                zone["polygon_m"] = [[float(a), float(b)] for a, b in xy]
+            for geo_key, enu_key in zip(NOFLY_KEYS[1:], ("z_min_m", "z_max_m")):
                 if _either(zone, geo_key, enu_key, field, path):
                     record[f"{field}.{geo_key}"] = zone[geo_key]
                     zone[enu_key] = _height_at_origin(dem, float(zone.pop(geo_key)))

@@ -136,8 +136,7 @@ def read_tasks_from(source: TasksFrom, dem: DemPoints, scenario_path=None, field
     groups: dict[str, int] = {}
     for kind, lon, lat, name, key in _read(source, file, field, scenario_path):
         if kind == "LineString":
-            x, y, _ = frame.geodetic_to_enu(lat, lon, np.zeros_like(lat))
-            xy = line_waypoints(np.column_stack([x, y]), source.spacing_m)
+            xy = line_waypoints(dem.plane_xy(lat, lon), source.spacing_m)
             lat_w, lon_w, _ = frame.enu_to_geodetic(xy[:, 0], xy[:, 1], np.zeros(len(xy)))
             tasks.append((name, np.atleast_1d(lat_w), np.atleast_1d(lon_w)))
         elif key is not None and key in groups:

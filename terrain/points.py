@@ -75,6 +75,12 @@ class DemPoints:
             out[j] = self.ground_m(lat[j], lon[j]) + agl[j]
         return out
 
+    def plane_xy(self, lat_deg, lon_deg) -> np.ndarray:
+        """ENU (x, y) (n, 2) [m] of points at height 0 in the DEM's datum: a horizontal position, for
+        polygons, box edges and lines whose heights come later (or not at all)."""
+        lat = np.atleast_1d(np.asarray(lat_deg, dtype=float))
+        return self.to_enu(lat, lon_deg, np.zeros_like(lat))[:, :2]
+
     def to_enu(self, lat_deg, lon_deg, height_m) -> np.ndarray:
         """ENU positions (n, 3) [m] of points at ``height_m`` in the DEM's datum."""
         x, y, z = self.frame.geodetic_to_enu(lat_deg, lon_deg, height_m)

@@ -16,3 +16,16 @@ def add_run_options(p) -> None:
     p.add_argument("--local-metric", action="store_true", help="the DEM has no CRS: its coordinates are ENU metres")
     p.add_argument("--max-iterations", type=int, default=6)
     p.add_argument("--time-limit", type=float, help="seconds per MILP solve (default: the scenario's)")
+
+
+def checked_scenario(args):
+    """The scenario of ``args`` after every check short of a solve (planner.checks), before Prefect is
+    imported: one with no radio loop to run, or that cannot run over its terrain, is refused in seconds."""
+    from planner import load_scenario
+    from planner.checks import check_scenario, require_communication
+    from tasks.settings import artifacts_root
+
+    scenario = load_scenario(args.scenario)
+    require_communication(scenario, args.scenario)
+    check_scenario(scenario, artifacts_root() / "builtin", args.terrain, args.origin, local_metric=args.local_metric)
+    return scenario

@@ -6,7 +6,7 @@ import argparse
 
 import pandas as pd
 
-from .common import add_run_options, add_scenario_and_terrain
+from .common import add_run_options, add_scenario_and_terrain, checked_scenario
 
 
 def add_parser(sub) -> None:
@@ -20,16 +20,7 @@ def add_parser(sub) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from planner import load_scenario
-
-    scenario = load_scenario(args.scenario)  # bad input fails here, before Prefect starts
-    from planner.checks import check_scenario, require_communication
-
-    require_communication(scenario, args.scenario)
-    from tasks.settings import artifacts_root
-
-    # every check short of a solve, before Prefect is even imported: a bad scenario is refused in seconds
-    check_scenario(scenario, artifacts_root() / "builtin", args.terrain, args.origin, local_metric=args.local_metric)
+    checked_scenario(args)  # bad input fails here, before Prefect starts
     from flows.plan_flow import plan_flow
     from planner.reports import read_table
 

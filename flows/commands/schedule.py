@@ -15,7 +15,7 @@ import argparse
 from pathlib import Path
 
 from ..errors import CommandError
-from .common import add_run_options, add_scenario_and_terrain
+from .common import add_run_options, add_scenario_and_terrain, checked_scenario
 
 
 def add_parser(sub) -> None:
@@ -57,13 +57,7 @@ def run(args: argparse.Namespace) -> int:
     if not os.environ.get("PREFECT_API_URL"):
         raise CommandError("scheduled runs need a running Prefect server: start one with `prefect server start` "
                            "and set PREFECT_API_URL (e.g. http://127.0.0.1:4200/api)")
-    from planner import load_scenario
-    from planner.checks import check_scenario
-    from tasks.settings import artifacts_root
-
-    # a scenario that cannot run is refused now, not at its first scheduled time
-    check_scenario(load_scenario(args.scenario), artifacts_root() / "builtin", args.terrain, args.origin,
-                   local_metric=args.local_metric)
+    checked_scenario(args)  # a scenario that cannot run is refused now, not at its first scheduled time
     from prefect import serve
 
     deployment = build_deployment(args.scenario, args.cron, args.name, terrain=args.terrain, origin=args.origin,

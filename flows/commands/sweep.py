@@ -6,7 +6,7 @@ import argparse
 
 import pandas as pd
 
-from .common import add_run_options, add_scenario_and_terrain
+from .common import add_run_options, add_scenario_and_terrain, checked_scenario
 
 
 def add_parser(sub) -> None:
@@ -26,15 +26,10 @@ def add_parser(sub) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from planner import load_scenario
-    from planner.checks import check_scenario, require_communication
     from planner.sweep import members, parse_setting
-    from tasks.settings import artifacts_root
 
-    scenario = load_scenario(args.scenario)
-    require_communication(scenario, args.scenario)
+    scenario = checked_scenario(args)
     variants = members(scenario, [parse_setting(s) for s in args.settings])  # every member valid, before Dask starts
-    check_scenario(scenario, artifacts_root() / "builtin", args.terrain, args.origin, local_metric=args.local_metric)
     print(f"{scenario.name}: {len(variants)} members; planning them on "
           f"{args.dask_address or f'a local cluster of {args.workers} workers'} ...", flush=True)
     from flows.sweep_flow import run_sweep

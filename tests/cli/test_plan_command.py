@@ -21,8 +21,11 @@ def test_plan_unknown_scenario_is_a_clear_error(capsys):
     assert "no scenario named 'nosuch'" in capsys.readouterr().err
 
 
-def test_run_refuses_bad_input_before_starting_prefect(tmp_path, capsys):
+def test_run_refuses_bad_input_before_starting_prefect(tmp_path, monkeypatch, capsys):
     assert main(["run", "paper-s0"]) == 2
+    assert "no communication section" in capsys.readouterr().err
+    monkeypatch.setenv("PREFECT_API_URL", "http://127.0.0.1:9/api")  # never reached: refused first
+    assert main(["schedule", "paper-s0", "--cron", "0 5 * * *"]) == 2
     assert "no communication section" in capsys.readouterr().err
     assert main(["run", str(tmp_path / "missing.toml")]) == 2
     assert "missing.toml: scenario file not found" in capsys.readouterr().err

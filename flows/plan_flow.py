@@ -81,8 +81,10 @@ def say(line: str) -> None:
 @flow(name="dtnplan-plan", log_prints=True)
 def plan_flow(scenario: str = "paper-s2", terrain: str | None = None, origin: list[float] | None = None,
               local_metric: bool = False, max_iterations: int = 6, time_limit_s: float | None = None,
-              run_id: str | None = None) -> dict:
-    """Plan a scenario (name or file) over a DEM (default: the built-in terrain); returns the summary."""
+              deterministic: bool = False, run_id: str | None = None) -> dict:
+    """Plan a scenario (name or file) over a DEM (default: the built-in terrain); returns the summary.
+    ``deterministic`` (or the scenario's ``solver.deterministic``) counts every time limit in work
+    (planner.clock): the same inputs give the same plans, and ``dtnplan audit --resolve`` checks it."""
     sc = load_scenario(scenario)
     require_communication(sc, scenario)
     run_id = run_id or f"{dt.datetime.now(dt.timezone.utc):%Y%m%dT%H%M%SZ}-{uuid.uuid4().hex[:6]}"
@@ -94,7 +96,8 @@ def plan_flow(scenario: str = "paper-s2", terrain: str | None = None, origin: li
     frame = enu.as_dict()
     dem = store_file(dem_path, "dem")
     solver = {"time_limit_s": time_limit_s or sc.solver.time_limit_s, "mip_gap": sc.solver.mip_gap,
-              "threads": sc.solver.threads, "seed": sc.solver.seed, "progress": True}
+              "threads": sc.solver.threads, "seed": sc.solver.seed, "progress": True,
+              "deterministic": bool(deterministic or sc.solver.deterministic)}
     manifest = {"run_id": run_id, "created": dt.datetime.now(dt.timezone.utc).isoformat(), "scenario": sc.name,
                 "scenario_sha256": hashlib.sha256(scenario_json.encode()).hexdigest(),
                 "inputs": {"dem": {"path": str(dem_path), "sha256": dem.sha256, "frame": frame,
@@ -147,7 +150,8 @@ def plan_flow(scenario: str = "paper-s2", terrain: str | None = None, origin: li
         record["cache_hit"]["solve-milp"] = hit
         summary = solved["summary"]
         record.update({"objective": summary["objective"], "bound": summary["bound"], "gap": summary["gap"],
-                       "solve_s": summary["solve_s"], "status": summary["status"],
+                       "solve_s": summary["solve_s"], "wall_s": summary.get("wall_s"),
+                       "deterministic": summary.get("deterministic"), "status": summary["status"],
                        "started_from": summary.get("start"),
                        "outputs": {"mps": model["mps"].model_dump()}})
         gap = "-" if summary["gap"] is None else f"{100 * summary['gap']:.1f} %"

@@ -33,18 +33,19 @@ from terrain.atomic import atomic_path
 
 @task(name="plan-member", cache_policy=NO_CACHE)  # its stages cache themselves, by content
 def plan_member(scenario_path: str, terrain: str | None, origin: list[float] | None, local_metric: bool,
-                max_iterations: int, time_limit_s: float | None, run_id: str) -> dict:
+                max_iterations: int, time_limit_s: float | None, deterministic: bool, run_id: str) -> dict:
     """One member: the whole plan flow on the member's scenario file; its summary."""
     from flows.plan_flow import plan_flow
 
     return plan_flow(scenario=scenario_path, terrain=terrain, origin=origin, local_metric=local_metric,
-                     max_iterations=max_iterations, time_limit_s=time_limit_s, run_id=run_id)
+                     max_iterations=max_iterations, time_limit_s=time_limit_s, deterministic=deterministic,
+                     run_id=run_id)
 
 
 @flow(name="dtnplan-sweep", log_prints=True)
 def sweep_flow(scenario: str, settings: list[str], terrain: str | None = None, origin: list[float] | None = None,
                local_metric: bool = False, max_iterations: int = 6, time_limit_s: float | None = None,
-               sweep_id: str | None = None) -> dict:
+               deterministic: bool = False, sweep_id: str | None = None) -> dict:
     """Plan every member of the sweep of ``scenario`` over ``settings`` (``dotted.path=v1,v2``); returns
     the sweep's folder and its table's path."""
     base = load_scenario(scenario)
@@ -59,7 +60,7 @@ def sweep_flow(scenario: str, settings: list[str], terrain: str | None = None, o
     for k, (params, member) in enumerate(variants):
         path = write_scenario(member, folder / "members" / f"m{k}.yaml")
         futures.append(plan_member.with_options(task_run_name=f"plan-member [m{k}]").submit(
-            str(path), terrain, origin, local_metric, max_iterations, time_limit_s, f"{sweep_id}-m{k}"))
+            str(path), terrain, origin, local_metric, max_iterations, time_limit_s, deterministic, f"{sweep_id}-m{k}"))
     rows = []
     for k, ((params, member), future) in enumerate(zip(variants, futures)):
         future.wait()

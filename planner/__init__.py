@@ -9,11 +9,12 @@ A plain library: it knows nothing of Prefect.
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import pandas as pd
 import pyomo.environ as pyo
 
+from .clock import deterministic_clock, now
 from .build import BuiltModel, build_model, model_size
 from .clearance import check_ground
 from .data import FormulationOptions, PlannerData
@@ -61,14 +62,31 @@ def plan_once(scenario: Scenario, tin, *, r_con_m=None, grid=None, solve_options
     ``previous`` (the previous iteration's variable values, :meth:`PlanResult.values`) is resumed by
     planner.strategy.retime.solve_from_previous (keep, repair, window, retime) within the time limit,
     and the solve starts afresh only where none of those works; ``started_from`` says which.
+
+    With ``solve_options.deterministic`` (or the scenario's ``solver.deterministic``) every phase
+    counts work, not wall seconds (planner.clock), on one thread: the same inputs give the same plan.
     """
-    started = time.perf_counter()  # the time limit covers the build too
+    options = solve_options or SolveOptions(time_limit_s=scenario.solver.time_limit_s, mip_gap=scenario.solver.mip_gap,
+                                            threads=scenario.solver.threads, seed=scenario.solver.seed,
+                                            deterministic=scenario.solver.deterministic)
+    if options.deterministic:
+        options = replace(options, threads=1)  # one thread: the same search on every run
+    wall_started = time.perf_counter()
+    with deterministic_clock(options.deterministic) as clock:
+        result = _plan_once(scenario, tin, r_con_m, grid, options, formulation, start, strategy, previous)
+    result.solve.wall_s = time.perf_counter() - wall_started
+    result.solve.deterministic = options.deterministic and clock.broken is None
+    if clock.broken is not None:
+        result.solve.message += f"; not deterministic: {clock.broken}"
+    return result
+
+
+def _plan_once(scenario, tin, r_con_m, grid, options, formulation, start, strategy, previous) -> PlanResult:
+    started = now()  # the time limit covers the build too
     if grid is not None:
         check_ground(scenario, grid)
     data = PlannerData(scenario, tin, r_con_m=r_con_m, options=formulation or FormulationOptions())
     built = build_model(data)
-    options = solve_options or SolveOptions(time_limit_s=scenario.solver.time_limit_s, mip_gap=scenario.solver.mip_gap,
-                                            threads=scenario.solver.threads, seed=scenario.solver.seed)
     strategy = strategy or StrategyOptions()
     resumed = None
     if previous is not None:

@@ -206,7 +206,7 @@ class TinOptions(_Strict):
 
 
 class SolverOptions(_Strict):
-    """The solve: time limit [s], relative gap, threads, seed, and ``max_binaries``, the largest model
+    """The solve: time limit [s], relative gap, threads, seed, ``deterministic``, and ``max_binaries``, the largest model
     (estimated binaries, planner.build.estimated_binaries) that is built at all: a larger one is
     refused at once, naming its size (raise the limit to build it anyway)."""
 
@@ -215,6 +215,9 @@ class SolverOptions(_Strict):
     threads: int = Field(1, ge=1)
     seed: int = 0
     max_binaries: int = Field(200_000, gt=0)
+    #: count every time limit in work, not wall seconds (planner.clock), on one thread: a re-solve of
+    #: the same inputs gives the same plan (``dtnplan audit --resolve`` checks it)
+    deterministic: bool = False
 
 
 class Scenario(_Strict):

@@ -17,6 +17,8 @@ from pathlib import Path
 
 import highspy
 import pyomo.environ as pyo
+
+from . import clock as clocks
 from pyomo.contrib.appsi.base import TerminationCondition
 from pyomo.common.timing import HierarchicalTimer
 from pyomo.contrib.appsi.solvers.highs import Highs
@@ -46,6 +48,8 @@ class SolveOptions:
     progress_label: str = "solve"     # the first word of each progress line
     clock_offset_s: float = 0.0       # added to the seconds shown (the time since a strategy began)
     highs_options: dict = field(default_factory=dict)
+    #: every time limit counted in work, not wall seconds (planner.clock): the same plan on every run
+    deterministic: bool = False
 
 
 @dataclass
@@ -58,6 +62,8 @@ class SolveResult:
     first_plan_s: float | None
     trace: list[tuple[float, float | None, float | None]]
     message: str = ""
+    wall_s: float | None = None   # wall seconds of the whole solve (solve_s is work in deterministic mode)
+    deterministic: bool = False   # counted in work (planner.clock) from start to end: reproducible
 
     @property
     def has_plan(self) -> bool:
@@ -69,7 +75,8 @@ class SolveResult:
 
     def summary(self) -> dict:
         return {"status": self.status, "objective": self.objective, "bound": self.bound, "gap": self.gap,
-                "solve_s": self.solve_s, "first_plan_s": self.first_plan_s, "message": self.message}
+                "solve_s": self.solve_s, "first_plan_s": self.first_plan_s, "message": self.message,
+                "wall_s": self.wall_s, "deterministic": self.deterministic}
 
 
 def relative_gap(objective: float | None, bound: float | None) -> float | None:
@@ -90,14 +97,19 @@ class _Progress:
         self.bound: float | None = None
         self._last_print = -1e9
         self.t0 = time.perf_counter()
+        self.work = clocks.clock().deterministic  # times from the run's work, not the wall clock
+        self.options_nonzeros = 1  # the model's nonzeros, set by the run (work per node)
 
-    def _elapsed(self) -> float:
+    def _elapsed(self, event=None) -> float:
+        if self.work:  # the node count: the only measure of work HiGHS's MIP callbacks give
+            nodes = 0 if event is None else max(int(event.data_out.mip_node_count), 0)
+            return nodes * self.options_nonzeros / clocks.NONZERO_NODES_PER_S
         return time.perf_counter() - self.t0
 
     def on_solution(self, event) -> None:
         value = float(event.data_out.objective_function_value)
         if self.first_plan_s is None:
-            self.first_plan_s = self._elapsed()
+            self.first_plan_s = self._elapsed(event)
         if self.incumbent is None or value < self.incumbent:
             self.incumbent = value
         self._record(event, force=True)
@@ -109,7 +121,7 @@ class _Progress:
         bound = float(event.data_out.mip_dual_bound)
         if math.isfinite(bound):
             self.bound = bound
-        now = self._elapsed()
+        now = self._elapsed(event)
         if force or not self.trace or now - self.trace[-1][0] > 0.5:
             self.trace.append((now, self.incumbent, self.bound))
         if self.options.progress and (force or now - self._last_print >= self.options.progress_every_s):
@@ -151,12 +163,13 @@ def solve_model(model, options: SolveOptions = SolveOptions(), start: dict | str
     ``start`` is a MIP start: a mapping of variable names to values, or ``"model"`` for the values
     the model's variables hold now.
     """
-    t0 = time.perf_counter()
-    warm = _use_start(model, start)
-    opt, error = _translate(model, t0)
-    if error is not None:
-        return error
-    return _run(opt, options, t0, warm)
+    with clocks.deterministic_clock(options.deterministic and not clocks.clock().deterministic):
+        t0 = clocks.now()
+        warm = _use_start(model, start)
+        opt, error = _translate(model, t0)
+        if error is not None:
+            return error
+        return _run(opt, options, t0, warm)
 
 
 class HighsSession:
@@ -171,7 +184,11 @@ class HighsSession:
         self._opt = None
 
     def solve(self, options: SolveOptions, hold=(), sync=(), start: dict | str | None = None) -> SolveResult:
-        t0 = time.perf_counter()
+        with clocks.deterministic_clock(options.deterministic and not clocks.clock().deterministic):
+            return self._solve(options, hold, sync, start)
+
+    def _solve(self, options: SolveOptions, hold, sync, start) -> SolveResult:
+        t0 = clocks.now()
         warm = _use_start(self.model, start)
         if self._opt is None:
             self._opt, error = _translate(self.model, t0)
@@ -209,7 +226,7 @@ def _translate(model, t0: float):
     try:
         opt.set_instance(model)
     except Exception as exc:  # a model HiGHS cannot take is reported, not raised
-        return None, SolveResult(ERROR, None, None, None, time.perf_counter() - t0, None, [], f"model rejected: {exc}")
+        return None, SolveResult(ERROR, None, None, None, clocks.now() - t0, None, [], f"model rejected: {exc}")
     return opt, None
 
 
@@ -226,8 +243,20 @@ def _run(opt, options: SolveOptions, t0: float, warm: bool) -> SolveResult:
     # the time limit covers the translation of the model too (seconds for a large one); HiGHS is
     # given a little less, because inside presolve it notices its limit late (seen: 2-7 s on a model
     # with a 127-triangle TIN), and the callbacks below stop it at the limit itself anywhere else
-    lag = min(PRESOLVE_LAG_S, 0.1 * float(options.time_limit_s))
-    highs.setOptionValue("time_limit", max(float(options.time_limit_s) - (time.perf_counter() - t0) - lag, 0.1))
+    clock = clocks.clock()
+    left_s = max(float(options.time_limit_s) - (clocks.now() - t0), 0.0)
+    nonzeros = highs.getNumNz()
+    progress.options_nonzeros = nonzeros
+    meter = None
+    if clock.deterministic:
+        # work, not time: the meter stops the run at a limit check; the wall clock only as a safety net
+        wall_limit_s = clocks.safety_limit_s(left_s)
+        meter = clocks.WorkMeter(nonzeros, left_s)
+        highs.setOptionValue("time_limit", wall_limit_s)
+    else:
+        lag = min(PRESOLVE_LAG_S, 0.1 * float(options.time_limit_s))
+        wall_limit_s = left_s
+        highs.setOptionValue("time_limit", max(left_s - lag, 0.1))
     highs.setOptionValue("mip_rel_gap", float(options.mip_gap))
     defaults = {"threads": 1, "random_seed": 0, "mip_max_improving_sols": highspy.kHighsIInf,
                 "presolve_rule_off": 0}  # a session's earlier run may have set them
@@ -239,13 +268,28 @@ def _run(opt, options: SolveOptions, t0: float, warm: bool) -> SolveResult:
         opt._warm_start()
     # HiGHS checks its time limit only now and then (seen: 10 s late inside a large root LP); the
     # LP and MIP callbacks stop it at the wall-clock deadline
-    deadline = t0 + float(options.time_limit_s)
+    deadline = time.perf_counter() + wall_limit_s
 
     def stop_at_deadline(event) -> None:
         if time.perf_counter() > deadline:
+            if clock.deterministic:
+                clock.break_determinism(f"a HiGHS run hit the wall-clock safety limit of {wall_limit_s:.0f} s")
             event.interrupt()
-    subscriptions = [(highs.cbMipImprovingSolution, progress.on_solution), (highs.cbMipInterrupt, progress.on_interrupt),
+
+    def stop_on_work(event) -> None:
+        out = event.data_out
+        if meter.over(out.mip_node_count, math.isfinite(out.mip_primal_bound)):
+            event.interrupt()
+    def clear_interrupt(event) -> None:
+        # HiGHS keeps the interrupt flag of its callback input from one run to the next: a session's
+        # run after an interrupted one stopped at its first check (seen: a final solve after a
+        # completion stopped at its limit); each check starts uninterrupted
+        event.interrupt(False)
+    subscriptions = [(highs.cbMipInterrupt, clear_interrupt), (highs.cbSimplexInterrupt, clear_interrupt),
+                     (highs.cbMipImprovingSolution, progress.on_solution), (highs.cbMipInterrupt, progress.on_interrupt),
                      (highs.cbSimplexInterrupt, stop_at_deadline), (highs.cbMipInterrupt, stop_at_deadline)]
+    if meter is not None:
+        subscriptions.append((highs.cbMipInterrupt, stop_on_work))
     for callback, fn in subscriptions:
         callback.subscribe(fn)
     progress.t0 = time.perf_counter()
@@ -257,11 +301,18 @@ def _run(opt, options: SolveOptions, t0: float, warm: bool) -> SolveResult:
         highs.run()
         res = opt._postsolve(HierarchicalTimer())
     except Exception as exc:
-        return SolveResult(ERROR, None, None, None, time.perf_counter() - t0, None, progress.trace, str(exc))
+        return SolveResult(ERROR, None, None, None, clocks.now() - t0, None, progress.trace, str(exc))
     finally:
         for callback, fn in subscriptions:
             callback.unsubscribe(fn)
-    elapsed = time.perf_counter() - progress.t0
+    if clock.deterministic:
+        info = highs.getInfo()
+        # the run's work, its seconds in deterministic mode: the meter's estimate, or its presolve
+        # and iterations where more (a run that ended before the meter stopped it)
+        elapsed = max(meter.work_s(), clocks.highs_work_s(nonzeros, info.simplex_iteration_count))
+        clock.charge(elapsed)
+    else:
+        elapsed = time.perf_counter() - progress.t0
     tc = res.termination_condition
     if highs.getModelStatus() == highspy.HighsModelStatus.kInterrupt:  # stopped at the deadline (callback)
         tc = TerminationCondition.maxTimeLimit

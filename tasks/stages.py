@@ -32,12 +32,18 @@ PLAN_TABLES = ("trajectory", "visits", "flows", "buffers", "links")
 
 
 # ---- (de)serialisation of the stored artefacts ------------------------------------------------
+#: the date of every member of a stored plan's zip: the same plan gives the same bytes (and hash)
+ZIP_DATE = (1980, 1, 1, 0, 0, 0)
+
+
 def save_plan(plan: Plan) -> ArtifactRef:
     buf = io.BytesIO()
     with zipfile.ZipFile(buf, "w", zipfile.ZIP_DEFLATED) as zf:
+        def member(name: str, data) -> None:
+            zf.writestr(zipfile.ZipInfo(name, date_time=ZIP_DATE), data, compress_type=zipfile.ZIP_DEFLATED)
         for name in PLAN_TABLES:
-            zf.writestr(f"{name}.parquet", getattr(plan, name).to_parquet(index=False))
-        zf.writestr("meta.json", json.dumps({"mission_steps": plan.mission_steps, "objective": plan.objective}))
+            member(f"{name}.parquet", getattr(plan, name).to_parquet(index=False))
+        member("meta.json", json.dumps({"mission_steps": plan.mission_steps, "objective": plan.objective}))
     return store_bytes(buf.getvalue(), ".zip", "plan")
 
 

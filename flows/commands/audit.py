@@ -14,7 +14,8 @@ def add_parser(sub) -> None:
     p.add_argument("run", help="run id (under artifacts/runs) or run folder")
     p.add_argument("--iteration", type=int, help="re-run this iteration from its recorded inputs (default: the last)")
     p.add_argument("--resolve", action="store_true",
-                   help="also re-solve the MILP (a time-limited search need not give the same plan)")
+                   help="also re-solve the MILP: a run in deterministic mode (run --deterministic) must give the "
+                        "recorded plan byte for byte; a wall-clock-limited search need not")
     p.set_defaults(handler=run)
 
 
@@ -42,7 +43,7 @@ def rerun_iteration(m: dict, k: int, resolve: bool) -> list[dict]:
         plan = ref(it["outputs"]["plan"])
         links = stages.analyse_plan_links.fn(scenario_json=scenario_json, plan=plan, grid=grid, r_con=r_con)
         compare("analyse-links", it["outputs"]["links"], links)
-        tight = stages.tighten_rcon.fn(scenario_json=scenario_json, links=links, r_con=r_con)
+        tight = stages.tighten_rcon.fn(scenario_json=scenario_json, links=links, r_con=r_con, plan=plan, grid=grid)
         compare("tighten-rcon", it["outputs"]["r_con"], tight["r_con"])
         if resolve:
             solved = stages.solve_milp.fn(scenario_json=scenario_json, tin=tin, grid=grid, r_con=r_con,
@@ -53,6 +54,26 @@ def rerun_iteration(m: dict, k: int, resolve: bool) -> list[dict]:
             else:
                 compare("solve-milp (plan)", it["outputs"]["plan"], solved["plan"])
     return rows
+
+
+def _resolve_verdict(m: dict, k: int, rows: pd.DataFrame) -> bool:
+    """Whether the re-solve counts: in deterministic mode it must reproduce the plan; otherwise it is
+    shown and not held against the run."""
+    solve = rows[rows.stage.str.startswith("solve")]
+    it = next(i for i in m["iterations"] if i["iteration"] == k)
+    if not m["solver"].get("deterministic"):
+        print("the run was solved under a wall-clock time limit: a re-solve need not give the same plan "
+              "(run with --deterministic for a reproducible solve)")
+        return True
+    if it.get("deterministic") is False:
+        print(f"iteration {k} left deterministic mode (its solve hit the wall-clock safety limit): "
+              "its plan cannot be reproduced")
+        return True
+    if solve.empty:
+        return True
+    print("deterministic run: the re-solve " + ("reproduces the recorded plan byte for byte"
+                                                 if bool(solve.match.all()) else "does NOT reproduce the recorded plan"))
+    return bool(solve.match.all())
 
 
 def run(args: argparse.Namespace) -> int:
@@ -73,7 +94,9 @@ def run(args: argparse.Namespace) -> int:
         rows = pd.DataFrame(rerun_iteration(m, k, args.resolve))
         print(f"\niteration {k} re-run from its recorded inputs:")
         print(rows.to_string(index=False))
-        deterministic = rows[~rows.stage.str.startswith("solve")]
-        ok = ok and bool(deterministic.match.all())
+        ok = ok and bool(rows[~rows.stage.str.startswith("solve")].match.all())
+        if args.resolve:
+            resolved = _resolve_verdict(m, k, rows)
+            ok = ok and resolved
     print("\naudit: " + ("every recorded output reproduces" if ok else "MISMATCH (see above)"))
     return 0 if ok else 1

@@ -16,6 +16,14 @@ def add_run_options(p) -> None:
     p.add_argument("--local-metric", action="store_true", help="the DEM has no CRS: its coordinates are ENU metres")
     p.add_argument("--max-iterations", type=int, default=6)
     p.add_argument("--time-limit", type=float, help="seconds per MILP solve (default: the scenario's)")
+    add_deterministic(p)
+
+
+def add_deterministic(p) -> None:
+    p.add_argument("--deterministic", action="store_true",
+                   help="count the time limit in work, not wall seconds (planner.clock), on one thread: the same "
+                        "inputs give the same plan, and `dtnplan audit --resolve` reproduces it (default: the "
+                        "scenario's solver.deterministic)")
 
 
 def checked_scenario(args):

@@ -17,7 +17,7 @@ from terrain.atomic import atomic_path
 
 from tasks.settings import artifacts_root
 
-from .common import add_scenario_and_terrain
+from .common import add_deterministic, add_scenario_and_terrain
 
 
 def add_parser(sub) -> None:
@@ -27,6 +27,7 @@ def add_parser(sub) -> None:
     add_scenario_and_terrain(p)
     p.add_argument("--time-limit", type=float, help="seconds (default: the scenario's solver.time_limit_s)")
     p.add_argument("--threads", type=int)
+    add_deterministic(p)
     p.add_argument("--plain", action="store_true", help="cold solve, without the constructed start")
     p.add_argument("--out", type=Path, help="write the plan's tables as Parquet files into this folder")
     p.add_argument("--mps", type=Path, help="also write the model as an MPS file")
@@ -42,7 +43,8 @@ def run(args: argparse.Namespace) -> int:
     grid, tin = scenario_terrain(scenario, dem, frame)
     options = SolveOptions(time_limit_s=args.time_limit or scenario.solver.time_limit_s,
                            mip_gap=scenario.solver.mip_gap, threads=args.threads or scenario.solver.threads,
-                           seed=scenario.solver.seed, progress=not args.json)
+                           seed=scenario.solver.seed, progress=not args.json,
+                           deterministic=args.deterministic or scenario.solver.deterministic)
     if not args.json:
         print(f"{scenario.name}: {len(scenario.vehicles)} UAVs, {len(scenario.tasks)} tasks, N = {scenario.n_steps}, "
               f"TIN {tin.n_triangles} triangles; solving (time limit {options.time_limit_s:g} s) ...", flush=True)
@@ -60,6 +62,7 @@ def run(args: argparse.Namespace) -> int:
     s = result.solve
     summary = {"scenario": scenario.name, **result.built.size(), "status": s.status, "objective": s.objective,
                "bound": s.bound, "gap": s.gap, "first_plan_s": s.first_plan_s, "solve_s": s.solve_s,
+               "wall_s": s.wall_s, "deterministic": s.deterministic,
                "mission_s": result.plan.mission_s if result.plan else None, "checker_ok": result.checker_ok}
     if causes is not None:
         summary["likely_causes"] = causes

@@ -26,7 +26,7 @@ def run(args: argparse.Namespace) -> int:
 
     result = plan_flow(scenario=args.scenario, terrain=args.terrain, origin=args.origin,
                        local_metric=args.local_metric, max_iterations=args.max_iterations,
-                       time_limit_s=args.time_limit, run_id=args.run_id)
+                       time_limit_s=args.time_limit, deterministic=args.deterministic, run_id=args.run_id)
     iterations = read_table(result["run_dir"], "iterations")
     print()
     print(f"run {result['run_id']}: {result['status']} after {result['iterations']} iteration(s)")

@@ -28,7 +28,8 @@ def add_parser(sub) -> None:
 
 
 def deployment_parameters(scenario: str, terrain: str | None = None, origin=None, local_metric: bool = False,
-                          max_iterations: int = 6, time_limit_s: float | None = None) -> dict:
+                          max_iterations: int = 6, time_limit_s: float | None = None,
+                          deterministic: bool = False) -> dict:
     """The plan flow's parameters for a scheduled run: what ``dtnplan run`` would pass, with the
     scenario (a name, or a file made absolute) and the DEM file as absolute paths."""
     from planner.scenario_files import find_scenario
@@ -40,7 +41,8 @@ def deployment_parameters(scenario: str, terrain: str | None = None, origin=None
         raise CommandError(f"--terrain {terrain}: DEM file not found")
     return {"scenario": name, "terrain": None if terrain is None else str(Path(terrain).resolve()),
             "origin": None if origin is None else [float(v) for v in origin], "local_metric": bool(local_metric),
-            "max_iterations": int(max_iterations), "time_limit_s": None if time_limit_s is None else float(time_limit_s)}
+            "max_iterations": int(max_iterations), "time_limit_s": None if time_limit_s is None else float(time_limit_s),
+            "deterministic": bool(deterministic)}
 
 
 def build_deployment(scenario: str, cron: str, name: str | None = None, **inputs):
@@ -62,7 +64,7 @@ def run(args: argparse.Namespace) -> int:
 
     deployment = build_deployment(args.scenario, args.cron, args.name, terrain=args.terrain, origin=args.origin,
                                   local_metric=args.local_metric, max_iterations=args.max_iterations,
-                                  time_limit_s=args.time_limit)
+                                  time_limit_s=args.time_limit, deterministic=args.deterministic)
     print(f"serving {deployment.name} on cron {args.cron!r} with {deployment.parameters}; Ctrl-C stops", flush=True)
     serve(deployment)
     return 0

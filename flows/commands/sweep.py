@@ -36,7 +36,8 @@ def run(args: argparse.Namespace) -> int:
 
     result = run_sweep(args.scenario, args.settings, dask_address=args.dask_address, workers=args.workers,
                        terrain=args.terrain, origin=args.origin, local_metric=args.local_metric,
-                       max_iterations=args.max_iterations, time_limit_s=args.time_limit, sweep_id=args.sweep_id)
+                       max_iterations=args.max_iterations, time_limit_s=args.time_limit,
+                       deterministic=args.deterministic, sweep_id=args.sweep_id)
     table = pd.read_parquet(result["table"])
     print()
     print(f"sweep {result['sweep_id']}: {result['members']} members; folder {result['folder']}")

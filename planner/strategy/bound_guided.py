@@ -15,10 +15,10 @@ Each plan is returned as a :class:`Candidate` whose binaries and flows HiGHS the
 
 from __future__ import annotations
 
-import time
 
 import numpy as np
 
+from ..clock import now
 from ..data import PlannerData
 from ..mission_bound import landing_steps
 from .budget import Budget
@@ -96,9 +96,9 @@ def bound_guided_plans(data: PlannerData, extra_steps: int = 3, budget: Budget |
                 linked = with_links(data, bound.assignment, timed, plan, lands, budget)
                 if linked is None and len(data.vehicles) == 2:  # more: with_links delays servers instead
                     allowed = min(pair_relays_s, pair_relays_share * (budget.deadline - budget.created) - paired_s)
-                    t_pair = time.perf_counter()
+                    t_pair = now()
                     paired = pair_relays(data, bound.assignment, lands, budget.sub(allowed)) if allowed > 0 else None
-                    paired_s += time.perf_counter() - t_pair
+                    paired_s += now() - t_pair
                     linked = None if paired is None else (paired, lands)
                 if linked is None:
                     continue

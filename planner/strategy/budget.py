@@ -9,17 +9,19 @@ solve began; a long phase prints a line at least every ``every_s`` seconds (:met
 from __future__ import annotations
 
 import sys
-import time
 from contextlib import contextmanager
+
+from ..clock import now
 
 
 class Budget:
-    """Seconds left of a time limit that started at ``started_at`` (time.perf_counter())."""
+    """Seconds left of a time limit that started at ``started_at`` (planner.clock.now(): wall
+    seconds, or work seconds in deterministic mode)."""
 
     def __init__(self, time_limit_s: float, started_at: float | None = None, progress: bool = False,
                  every_s: float = 10.0, out=None):
         self.time_limit_s = float(time_limit_s)
-        self.t0 = time.perf_counter() if started_at is None else float(started_at)
+        self.t0 = now() if started_at is None else float(started_at)
         self.deadline = self.t0 + self.time_limit_s
         self.created = self.t0
         self.progress = progress
@@ -31,15 +33,15 @@ class Budget:
         self._lines = [-1e9]  # when the last line was printed (shared with sub-budgets)
 
     def elapsed(self) -> float:
-        return time.perf_counter() - self.t0
+        return now() - self.t0
 
     def left(self) -> float:
-        return self.deadline - time.perf_counter()
+        return self.deadline - now()
 
     def elapsed_share(self) -> float:
         """The share of this budget (from its start or, for a sub-budget, its creation) spent."""
         span = self.deadline - self.created
-        return 1.0 if span <= 0 else (time.perf_counter() - self.created) / span
+        return 1.0 if span <= 0 else (now() - self.created) / span
 
     def expired(self, reserve_s: float = 0.0) -> bool:
         return self.left() <= reserve_s
@@ -52,14 +54,14 @@ class Budget:
         """A budget ending ``wanted_s`` from now, or with this one if that is sooner: one part of a
         phase. It prints this budget's lines (same clock, same phase)."""
         child = Budget(self.time_limit_s, self.t0, self.progress, self.every_s, self.out)
-        child.created = time.perf_counter()
+        child.created = now()
         child.deadline = min(self.deadline, child.created + max(0.0, wanted_s))
         child.best, child._phase, child._lines = self.best, self._phase, self._lines
         return child
 
     def extend(self, seconds: float) -> None:
         """Let this (sub-)budget end ``seconds`` from now instead."""
-        self.created = time.perf_counter()
+        self.created = now()
         self.deadline = self.created + max(0.0, seconds)
 
     def say(self, message: str) -> None:
@@ -77,11 +79,11 @@ class Budget:
     def phase(self, name: str):
         """Time a phase; its seconds are added to ``phases[name]``."""
         outer, self._phase = self._phase, name
-        start = time.perf_counter()
+        start = now()
         try:
             yield self
         finally:
-            self.phases[name] = self.phases.get(name, 0.0) + time.perf_counter() - start
+            self.phases[name] = self.phases.get(name, 0.0) + now() - start
             self._phase = outer
 
     def shares(self) -> dict[str, float]:

@@ -11,9 +11,9 @@ constraints stay in, so the probes see what the relaxation cannot: a relay neede
 
 from __future__ import annotations
 
-import time
 from dataclasses import dataclass
 
+from ..clock import now
 from ..mission_bound import assignment_bounds, visit_windows
 from ..solve import SolveOptions, solve_model
 
@@ -74,7 +74,7 @@ def probe_missions(built, below: int, time_limit_s: float, probe_time_limit_s: f
     """Raise the model's lower bound on eta from the mission bound towards ``below`` (an incumbent's
     eta) by assignment probes, within ``time_limit_s``. Returns the outcomes, one per E tried;
     ``say`` (a callable taking a line) reports each."""
-    t0 = time.perf_counter()
+    t0 = now()
     m, data = built.model, built.data
     bounds = assignment_bounds(data)
     outcomes = []
@@ -83,11 +83,11 @@ def probe_missions(built, below: int, time_limit_s: float, probe_time_limit_s: f
     E = max(int(m.tasks__eta.lb), bounds.least_eta_steps)
     while E < below:
         tried, result = 0, "infeasible"
-        tE = time.perf_counter()
+        tE = now()
         for bound in bounds:
             if bound.eta_steps > E:
                 break
-            left = time_limit_s - (time.perf_counter() - t0)
+            left = time_limit_s - (now() - t0)
             if left < 1.0:
                 result = "unknown"
                 break
@@ -95,9 +95,9 @@ def probe_missions(built, below: int, time_limit_s: float, probe_time_limit_s: f
             result = probe_assignment(built, bound.assignment, E, min(probe_time_limit_s, left))
             if result != "infeasible":
                 break
-        outcomes.append(ProbeOutcome(E, result, tried, time.perf_counter() - tE))
+        outcomes.append(ProbeOutcome(E, result, tried, now() - tE))
         if say is not None:
-            say(f"probes: land by step {E}: {result} ({tried} assignments, {time.perf_counter() - tE:.1f} s)")
+            say(f"probes: land by step {E}: {result} ({tried} assignments, {now() - tE:.1f} s)")
         if result != "infeasible":
             break
         m.tasks__eta.setlb(E + 1)  # valid: no plan lands by E

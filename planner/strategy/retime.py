@@ -125,5 +125,7 @@ def solve_from_previous(data: PlannerData, built, values: dict, options: SolveOp
                                   strategy.assignment_probe_time_s)
         if outcomes and outcomes[-1].outcome == "plan":  # a shorter mission, loaded in the model
             found_objective = float(m.objective.expr())
-    result = settle(final_solve(built, options, budget, "model"), data, built, budget, found_s, found_objective)
+    floor_s = strategy.final_share * options.time_limit_s  # deterministic mode: see final_solve
+    result = settle(final_solve(built, options, budget, "model", floor_s=floor_s), data, built, budget, found_s,
+                    found_objective)
     return result, how

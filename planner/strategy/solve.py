@@ -8,11 +8,11 @@ Each lever is a named option of :class:`StrategyOptions` and can be switched off
 from __future__ import annotations
 
 import itertools
-import time
 from dataclasses import dataclass, field, replace
 
 import pyomo.environ as pyo
 
+from ..clock import clock, deterministic_clock, now
 from ..build import build_model
 from ..data import PlannerData
 from ..mission_bound import assignment_bounds
@@ -227,11 +227,11 @@ def _constructed(search, limit: int, goal: _Goal, resume=None):
     others come shortest mission first."""
     taken = 0
     if goal.until_s is None:
-        t0 = time.perf_counter()
+        t0 = now()
         first = next(search, None)
         if first is None:
             return
-        used_s = time.perf_counter() - t0
+        used_s = now() - t0
         taken = 1
         yield first
         if resume is not None:
@@ -255,11 +255,15 @@ def _snapshot(model) -> list:
     return [(v, v.value) for v in model.component_data_objects(pyo.Var)]
 
 
-def final_solve(built, options: SolveOptions, budget: Budget, start: str | None) -> SolveResult:
+def final_solve(built, options: SolveOptions, budget: Budget, start: str | None, floor_s: float = 0.0) -> SolveResult:
     """The final phase: the full model on the HiGHS session the completions translated (eta's bound
     synced: probes raise it), warm-started from the plan loaded in the model where ``start`` is
-    "model", for what is left of ``budget``."""
+    "model", for what is left of ``budget``. In deterministic mode it gets ``floor_s`` work seconds
+    at least: there HiGHS cannot stop an earlier run inside its root node (planner.clock), and a run
+    that overran must not take the final solve's share."""
     left = budget.left()
+    if clock().deterministic:
+        left = max(left, floor_s)
     budget.say(f"final solve of the full model ({left:.0f} s left)")
     if left < 0.5:
         return SolveResult(NO_PLAN, None, None, None, 0.0, None, [], "no time left for the final solve")
@@ -294,9 +298,15 @@ def settle(result: SolveResult, data: PlannerData, built, budget: Budget, start_
 def solve_with_strategy(data: PlannerData, options: SolveOptions, strategy: StrategyOptions = StrategyOptions(),
                         built=None, started_at: float | None = None) -> StrategyResult:
     """Solve ``data``'s model within ``options.time_limit_s`` in all, counted from ``started_at``
-    (time.perf_counter(); now by default): the build where it is done here, the mission bound, the
+    (now(); now by default): the build where it is done here, the mission bound, the
     starts and their completions, the probes and the final solve. At the limit the best plan found so
-    far comes back (status feasible, with its bound), or status no_plan."""
+    far comes back (status feasible, with its bound), or status no_plan. With
+    ``options.deterministic`` the seconds are work seconds (planner.clock)."""
+    with deterministic_clock(options.deterministic and not clock().deterministic):
+        return _solve_with_strategy(data, options, strategy, built, started_at)
+
+
+def _solve_with_strategy(data, options, strategy, built, started_at) -> StrategyResult:
     budget = Budget(options.time_limit_s, started_at, progress=options.progress)
     s = data.scenario
     budget.say(f"{s.name}: {len(s.vehicles)} UAVs, {len(s.tasks)} tasks, N = {data.n}; "
@@ -373,10 +383,10 @@ def solve_with_strategy(data: PlannerData, options: SolveOptions, strategy: Stra
                 allowed = min(strategy.probe_time_limit_s, 0.5 * budget.allow(budget.left(), reserve_s=reserve))
                 if allowed < 2.0:
                     break
-                tp = time.perf_counter()
+                tp = now()
                 outcome, pos = probe_mission(data, eta - 1, allowed)
-                probes.append((eta - 1, outcome, time.perf_counter() - tp))
-                budget.say(f"probe: horizon {eta - 1} steps -> {outcome} ({time.perf_counter() - tp:.1f} s)")
+                probes.append((eta - 1, outcome, now() - tp))
+                budget.say(f"probe: horizon {eta - 1} steps -> {outcome} ({now() - tp:.1f} s)")
                 if outcome == "infeasible":
                     proven = True
                     break
@@ -394,7 +404,7 @@ def solve_with_strategy(data: PlannerData, options: SolveOptions, strategy: Stra
         final = options
         if data.tin.n_triangles > strategy.no_probing_above_triangles:  # HiGHS's probing: long, late to stop
             final = replace(final, highs_options={"presolve_rule_off": PROBING_RULE_BIT, **final.highs_options})
-        result = final_solve(built, final, budget, start)
+        result = final_solve(built, final, budget, start, floor_s=reserve)
     if proven:
         m.tasks__eta.unfix()
         # plans with a longer mission cost at least gamma (eta + 1): a valid bound for the full problem

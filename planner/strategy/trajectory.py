@@ -31,6 +31,7 @@ import highspy
 import numpy as np
 from scipy.sparse import coo_matrix
 
+from ..clock import clock, highs_work_s
 from ..constraints.nofly import zone_faces
 from ..data import PlannerData
 from .geometry import box_bounds, pair_r_con_m, triangles_meeting_square
@@ -124,6 +125,7 @@ class _Lp:
         h.silent()
         h.passModel(lp)
         h.run()
+        clock().charge(highs_work_s(a.nnz, h.getInfo().simplex_iteration_count))  # deterministic mode's work
         if h.getModelStatus() != highspy.HighsModelStatus.kOptimal:
             return None
         return np.array(h.getSolution().col_value)

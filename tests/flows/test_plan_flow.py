@@ -2,6 +2,10 @@
 the R_con loop to iterate: reports, caching across runs, recomputation, overlapping runs, schedules."""
 
 import json
+import os
+import shutil
+import subprocess
+import sys
 import threading
 from pathlib import Path
 
@@ -12,6 +16,8 @@ from planner.reports import SCHEMAS, read_table
 from tasks.store import sha256_file
 
 from .pipeline_inputs import ORIGIN, write_inputs
+
+ROOT = Path(__file__).resolve().parents[2]
 
 
 @pytest.fixture(scope="module")
@@ -184,13 +190,54 @@ def test_an_infeasible_run_records_its_diagnosis(artifacts, tmp_path):
     assert rows["communication"]["feasible_without"] is True and rows["terrain"]["feasible_without"] is False
 
 
+def audit(artifacts, *args):
+    """``dtnplan audit`` as a user runs it: its exit status and output."""
+    exe = shutil.which("dtnplan", path=f"{sys.prefix}/bin") or shutil.which("dtnplan")
+    out = subprocess.run([exe, "audit", *args], cwd=ROOT, capture_output=True, text=True,
+                         env={**os.environ, "DTNPLAN_ARTIFACTS": str(artifacts)}, timeout=600)
+    return out.returncode, out.stdout + out.stderr
+
+
+@pytest.fixture(scope="module")
+def deterministic(artifacts, tmp_path_factory):
+    inputs = write_inputs(tmp_path_factory.mktemp("inputs-deterministic"), l_max_db=94.5)
+    return run(inputs, "deterministic", deterministic=True)
+
+
+def test_audit_resolve_reproduces_a_deterministic_run_byte_for_byte(artifacts, deterministic):
+    m = manifest(deterministic)
+    assert m["solver"]["deterministic"] is True and len(m["iterations"]) >= 2
+    assert all(it["deterministic"] for it in m["iterations"])
+    assert m["iterations"][-1]["started_from"] != "afresh"  # the resume of the previous plan is reproduced too
+    for k in (1, len(m["iterations"])):
+        code, text = audit(artifacts, "deterministic", "--resolve", "--iteration", str(k))
+        assert code == 0, text
+        assert "reproduces the recorded plan byte for byte" in text and "every recorded output reproduces" in text
+
+
+def test_audit_resolve_finds_a_plan_that_is_not_the_recorded_one(artifacts, deterministic):
+    folder = Path(deterministic["run_dir"]).parent / "deterministic-edited"
+    shutil.copytree(deterministic["run_dir"], folder)
+    m = json.loads((folder / "manifest.json").read_text())
+    m["iterations"][-1]["outputs"]["plan"]["sha256"] = "0" * 64  # as if another plan had been recorded
+    (folder / "manifest.json").write_text(json.dumps(m))
+    code, text = audit(artifacts, str(folder), "--resolve")
+    assert code == 1 and "does NOT reproduce the recorded plan" in text and "MISMATCH" in text
+
+
+def test_audit_resolve_of_a_wall_clock_run_says_why_it_may_differ(artifacts, first):
+    code, text = audit(artifacts, "first", "--resolve", "--iteration", "1")
+    assert code == 0, text
+    assert "solved under a wall-clock time limit" in text
+
+
 def test_schedule_builds_a_cron_deployment():
     from flows.commands.schedule import build_deployment
 
     deployment = build_deployment("paper-s2", "0 5 * * *", time_limit_s=30, max_iterations=3)
     assert deployment.name == "replan-paper-s2"
     assert deployment.parameters == {"scenario": "paper-s2", "terrain": None, "origin": None, "local_metric": False,
-                                     "max_iterations": 3, "time_limit_s": 30.0}
+                                     "max_iterations": 3, "time_limit_s": 30.0, "deterministic": False}
     assert deployment.schedules[0].schedule.cron == "0 5 * * *"
 
 

@@ -1,0 +1,149 @@
+"""The clock every time limit of a solve is counted on: wall seconds, or work in deterministic mode.
+
+A solve under a wall-clock time limit need not give the same plan twice: how far each phase of the
+strategy gets (the searches, the completions, the probes, the final HiGHS run) depends on the
+machine's speed and load. In deterministic mode the same phases run on a :class:`WorkClock`, which
+counts *work* in seconds' worth of this machine's speed (``work s``) and never reads the wall clock:
+
+- a HiGHS MIP run is stopped by a :class:`WorkMeter` at one of the points where HiGHS checks its
+  limits (each root separation round and heuristic, each node: fixed points of its search with one
+  thread): HiGHS's callbacks give no iteration count inside a MIP, so the meter estimates the work
+  from the checks in the root node and the nodes, scaled by the model's nonzeros, and charges the
+  run that estimate (or its presolve and simplex iterations, where more);
+- an LP of the strategy (planner.strategy.trajectory) is charged its simplex iterations;
+- every reading of the clock costs ``QUERY_WORK_S``, so a Python search that checks its budget now
+  and then runs out of it after a fixed number of checks.
+
+The same inputs then take the same path and give the same plan, byte for byte, on any machine, at
+any load. A wall-clock safety limit (:func:`safety_limit_s`) stops a run that takes far longer than
+its work suggests; a run it stops is marked as no longer deterministic (``WorkClock.broken``).
+
+The rates were measured on the development machine (2 cores, one thread); they set how long a work
+second takes in real time, not what the plan is: changing one changes the plans deterministic mode
+gives (the code version, recorded in every manifest, covers it). Building the model is not counted.
+"""
+
+from __future__ import annotations
+
+import contextvars
+import time
+from contextlib import contextmanager
+
+#: nonzeros x simplex iterations per work second: an LP iteration's cost grows with the model's
+#: nonzeros (measured: 0.72 ms per iteration at 156 161 nonzeros, three-uav's MIP)
+NONZERO_ITERATIONS_PER_S = 2.2e8
+#: nonzeros presolved per work second (measured: 2.3 s for paper-s2's 76 430, 5.0 s for 156 161)
+NONZEROS_PRESOLVED_PER_S = 3.3e4
+#: nonzeros x branch-and-bound nodes per work second, a node's LP iterations included (measured:
+#: 131 nodes with 115 396 iterations in 43.9 s, paper-s2's final solve, 76 430 nonzeros)
+NONZERO_NODES_PER_S = 2.5e5
+#: nonzeros x root-node limit checks per work second (measured: 4e4 in three-uav's root, 156 161
+#: nonzeros, 125 checks in 490 s; 1.3e5 in paper-s1's final solve; a completion with the positions
+#: held checks far faster, hence the floor below)
+NONZERO_ROOT_CHECKS_PER_S = 8e4
+#: a run with no plan yet is not stopped before this many root checks (completions and probes
+#: found their plans within 13 on the example scenarios)
+MIN_ROOT_CHECKS_WITHOUT_PLAN = 16
+#: work seconds charged for each reading of the clock (a Python search checking its budget;
+#: measured: 1 057 readings in 19 s of three-uav's searches, build and bound)
+QUERY_WORK_S = 5e-3
+#: wall seconds after which a deterministic run is stopped anyway: this many times its work limit ...
+SAFETY_FACTOR = 4.0
+#: ... plus this many seconds
+SAFETY_MARGIN_S = 60.0
+
+
+class WallClock:
+    """Seconds of time.perf_counter(): the default."""
+
+    deterministic = False
+    broken: str | None = None
+
+    def now(self) -> float:
+        return time.perf_counter()
+
+    def charge(self, work_s: float) -> None:
+        """Work done outside the clock's sight: nothing to add, the wall clock has seen it."""
+
+
+class WorkClock:
+    """Work seconds: charged work plus ``QUERY_WORK_S`` per reading; the wall clock is never read
+    except for the safety limit (``wall_started``)."""
+
+    deterministic = True
+
+    def __init__(self):
+        self.work_s = 0.0
+        self.queries = 0
+        self.broken: str | None = None  # why the run is no longer deterministic (the safety limit hit)
+        self.wall_started = time.perf_counter()
+
+    def now(self) -> float:
+        self.queries += 1
+        return self.work_s + self.queries * QUERY_WORK_S
+
+    def charge(self, work_s: float) -> None:
+        self.work_s += max(0.0, float(work_s))
+
+    def break_determinism(self, why: str) -> None:
+        self.broken = self.broken or why
+
+
+_CLOCK: contextvars.ContextVar = contextvars.ContextVar("dtnplan_clock", default=WallClock())
+
+
+def clock():
+    """The clock of the solve running in this context."""
+    return _CLOCK.get()
+
+
+def now() -> float:
+    """The current clock's reading: perf_counter seconds, or work seconds in deterministic mode."""
+    return _CLOCK.get().now()
+
+
+@contextmanager
+def deterministic_clock(enabled: bool = True):
+    """Run the block on a fresh :class:`WorkClock` (or, with ``enabled`` false, on the clock in use)."""
+    if not enabled:
+        yield clock()
+        return
+    token = _CLOCK.set(WorkClock())
+    try:
+        yield _CLOCK.get()
+    finally:
+        _CLOCK.reset(token)
+
+
+class WorkMeter:
+    """The estimated work of one HiGHS MIP run from its limit checks (cbMipInterrupt): whether to stop."""
+
+    def __init__(self, nonzeros: int, limit_s: float):
+        self.nonzeros = max(int(nonzeros), 1)
+        self.limit_s = float(limit_s)
+        self.root_checks = 0
+        self.nodes = 0
+
+    def work_s(self) -> float:
+        return self.nonzeros * (self.root_checks / NONZERO_ROOT_CHECKS_PER_S + self.nodes / NONZERO_NODES_PER_S)
+
+    def over(self, nodes: int, has_plan: bool) -> bool:
+        """Called at each limit check with HiGHS's node count: True where the run must stop."""
+        self.nodes = max(int(nodes), 0)
+        if self.nodes == 0:
+            self.root_checks += 1
+            if not has_plan and self.root_checks < MIN_ROOT_CHECKS_WITHOUT_PLAN:
+                return False
+        return self.work_s() >= self.limit_s
+
+
+def highs_work_s(nonzeros: int, iterations: int, presolved: bool = True) -> float:
+    """Work seconds of a HiGHS run on a model of ``nonzeros`` nonzeros: its simplex ``iterations``
+    and, where it presolved, the presolve."""
+    n = max(int(nonzeros), 1)
+    return n * max(int(iterations), 0) / NONZERO_ITERATIONS_PER_S + (n / NONZEROS_PRESOLVED_PER_S if presolved else 0.0)
+
+
+def safety_limit_s(work_s: float) -> float:
+    """The wall-clock limit of a deterministic HiGHS run given ``work_s`` work seconds."""
+    return SAFETY_FACTOR * float(work_s) + SAFETY_MARGIN_S

@@ -1,0 +1,122 @@
+"""Deterministic mode (planner.clock): work, not wall seconds, and the same plan on every run."""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pyomo.environ as pyo
+import pytest
+
+from planner import SolveOptions, plan_once, solve_model
+from planner import clock as clocks
+from planner.strategy.budget import Budget
+
+from .tiny import flat_grid, flat_tin, relay_scenario
+
+ROOT = Path(__file__).resolve().parents[2]
+
+
+def test_the_work_clock_never_reads_the_wall_clock_and_counts_what_it_is_charged():
+    with clocks.deterministic_clock() as work:
+        assert clocks.clock() is work and work.deterministic
+        first = clocks.now()
+        time.sleep(0.05)  # wall time passes; work does not
+        second = clocks.now()
+        assert second - first == pytest.approx(clocks.QUERY_WORK_S, abs=1e-12)
+        work.charge(2.5)
+        assert clocks.now() - second == pytest.approx(2.5 + clocks.QUERY_WORK_S, abs=1e-12)
+        with clocks.deterministic_clock(False) as inner:  # nested: the same clock
+            assert inner is work
+    assert not clocks.clock().deterministic
+
+
+def test_a_budget_on_the_work_clock_runs_out_after_a_fixed_number_of_checks():
+    def checks_until_expired():
+        with clocks.deterministic_clock():
+            budget = Budget(1.0)
+            n = 0
+            while not budget.expired():
+                n += 1
+            return n
+    assert checks_until_expired() == checks_until_expired() == int(round(1.0 / clocks.QUERY_WORK_S)) - 1
+
+
+def knapsack(n=60):
+    """A MIP that takes HiGHS many nodes: 0/1 knapsack with correlated weights and values."""
+    m = pyo.ConcreteModel()
+    m.x = pyo.Var(range(n), domain=pyo.Binary)
+    w = [37 + (17 * i) % 23 for i in range(n)]
+    m.objective = pyo.Objective(expr=-sum((w[i] + 5) * m.x[i] for i in range(n)))
+    m.cap = pyo.Constraint(expr=sum(w[i] * m.x[i] for i in range(n)) <= sum(w) // 2 + 0.5)
+    m.odd = pyo.Constraint(expr=sum(m.x[i] for i in range(0, n, 2)) <= n // 3)
+    return m
+
+
+def test_a_deterministic_highs_run_is_charged_its_work_and_stops_on_it():
+    m = knapsack()
+    with clocks.deterministic_clock() as work:
+        result = solve_model(m, SolveOptions(time_limit_s=1e-3, mip_gap=0.0, progress=False))
+        assert result.solve_s > 0 and work.work_s == result.solve_s
+    assert result.status in ("feasible", "no_plan", "optimal")
+    again = solve_model(knapsack(), SolveOptions(time_limit_s=1e-3, mip_gap=0.0, progress=False, deterministic=True))
+    assert (again.status, again.objective, again.solve_s) == (result.status, result.objective, result.solve_s)
+    full = solve_model(knapsack(), SolveOptions(time_limit_s=60, mip_gap=0.0, progress=False, deterministic=True))
+    assert full.status == "optimal" and full.solve_s > result.solve_s
+
+
+def test_the_meter_stops_a_run_with_a_plan_at_its_work_and_one_without_after_the_floor():
+    nonzeros = int(clocks.NONZERO_ROOT_CHECKS_PER_S)  # one root check is 1 work second
+    meter = clocks.WorkMeter(nonzeros=nonzeros, limit_s=1.0)
+    assert meter.over(0, has_plan=True)
+    starved = clocks.WorkMeter(nonzeros=nonzeros, limit_s=1.0)
+    stops = [starved.over(0, has_plan=False) for _ in range(clocks.MIN_ROOT_CHECKS_WITHOUT_PLAN)]
+    assert stops[-1] and not any(stops[:-1])
+
+
+PLAN_SCRIPT = """
+import hashlib, json, sys
+sys.path.insert(0, {root!r})
+from planner import SolveOptions, plan_once
+from tests.planner.tiny import flat_grid, flat_tin, relay_scenario
+grid = flat_grid()
+result = plan_once(relay_scenario(0.0), flat_tin(grid), grid=grid,
+                   solve_options=SolveOptions(time_limit_s=8.0, progress=False, deterministic=True))
+digest = hashlib.sha256(result.plan.trajectory.to_parquet(index=False) + result.plan.flows.to_parquet(index=False))
+print(json.dumps({{"plan": digest.hexdigest(), "objective": result.solve.objective, "solve_s": result.solve.solve_s,
+                  "deterministic": result.solve.deterministic, "ok": bool(result.checker_ok)}}))
+"""
+
+
+def test_deterministic_plans_are_identical_across_processes_and_hash_seeds():
+    """Two processes (other PYTHONHASHSEEDs, one loaded by a busy loop) give the same plan, bit for bit."""
+    def plan(seed: str, busy: bool):
+        env = {**os.environ, "PYTHONHASHSEED": seed}
+        load = subprocess.Popen([sys.executable, "-c", "while True: pass"]) if busy else None
+        try:
+            out = subprocess.run([sys.executable, "-c", PLAN_SCRIPT.format(root=str(ROOT))], env=env, cwd=ROOT,
+                                 capture_output=True, text=True, timeout=300, check=True)
+        finally:
+            if load is not None:
+                load.kill()
+        return json.loads(out.stdout.strip().splitlines()[-1])
+    a, b = plan("1", False), plan("2", True)
+    assert a == b
+    assert a["deterministic"] and a["ok"]
+
+
+def test_plan_once_in_deterministic_mode_reports_work_and_wall_seconds():
+    grid = flat_grid()
+    result = plan_once(relay_scenario(0.0), flat_tin(grid), grid=grid,
+                       solve_options=SolveOptions(time_limit_s=8.0, progress=False, deterministic=True))
+    s = result.solve
+    assert s.deterministic and s.wall_s > 0 and s.solve_s > 0
+    assert result.checker_ok
+    assert s.summary()["deterministic"] is True
+    wall = plan_once(relay_scenario(0.0), flat_tin(grid), grid=grid,
+                     solve_options=SolveOptions(time_limit_s=8.0, progress=False))
+    assert not wall.solve.deterministic and wall.solve.summary()["deterministic"] is False

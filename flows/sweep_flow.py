@@ -18,7 +18,6 @@ import uuid
 from contextlib import contextmanager
 from pathlib import Path
 
-import tasks  # noqa: F401  (Prefect settings first)
 from prefect import flow, task
 from prefect.cache_policies import NO_CACHE
 

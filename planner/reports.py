@@ -1,15 +1,18 @@
-"""The run's report tables: one Parquet file per table, all iterations in one file with an
-``iteration`` column, written atomically. Column names carry their units."""
+"""The run's reports: one Parquet file per table, all iterations in one file with an ``iteration``
+column, written atomically (column names carry their units), and the figures (planner.figures)."""
 
 from __future__ import annotations
 
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import pandas as pd
 import pyarrow as pa
 import pyarrow.parquet as pq
 
-from terrain.atomic import atomic_path
+from terrain.atomic import atomic_path, sha256_file
+
+from .solution import Plan
 
 SCHEMAS = {
     "trajectory": ["iteration", "vehicle", "step", "t_s", "x_m", "y_m", "z_m", "vx_mps", "vy_mps", "vz_mps",
@@ -47,3 +50,51 @@ def write_table(frames: list[pd.DataFrame], name: str, run_dir: str | Path) -> P
 
 def read_table(run_dir: str | Path, name: str) -> pd.DataFrame:
     return pq.read_table(Path(run_dir) / f"{name}.parquet").to_pandas()
+
+
+@dataclass
+class IterationOutputs:
+    """What one iteration of the loop gave, for the reports: the solver's summary and trace, the plan
+    (None without one), the link analysis and the R_con changes."""
+
+    iteration: int
+    summary: dict
+    trace: list
+    plan: Plan | None = None
+    links: pd.DataFrame | None = None
+    changes: list[dict] = field(default_factory=list)
+    mission_s: float | None = None
+    n_violations: int | None = None
+
+
+def write_reports(run_dir: str | Path, scenario, grid, iterations: list[IterationOutputs]) -> dict[str, str]:
+    """The run's tables (one Parquet file each, all iterations) and figures (planner.figures) into
+    ``run_dir``; returns each written file (and the run's scenario.json and terrain.tif) with its sha256."""
+    from .figures import write_figures
+
+    run_dir = Path(run_dir)
+    frames = {name: [] for name in SCHEMAS}
+    plans = {}
+    for it in iterations:
+        s = it.summary
+        frames["iterations"].append(pd.DataFrame([{
+            "iteration": it.iteration, "status": s["status"], "objective": s["objective"], "bound": s["bound"],
+            "gap": s["gap"], "mission_s": it.mission_s, "solve_s": s["solve_s"], "n_violations": it.n_violations,
+            "n_rcon_changes": len([c for c in it.changes if not c["exhausted"]])}]))
+        if it.plan is None:
+            continue
+        plans[it.iteration] = it.plan
+        frames["trajectory"].append(trajectory_with_ground(it.plan.trajectory, grid).assign(iteration=it.iteration))
+        for name in ("visits", "flows", "buffers"):
+            frames[name].append(getattr(it.plan, name).assign(iteration=it.iteration))
+        if it.links is not None:
+            frames["links"].append(it.links.assign(iteration=it.iteration))
+    out = {}
+    for name, parts in frames.items():
+        out[f"{name}.parquet"] = sha256_file(write_table(parts, name, run_dir))
+    traces = {it.iteration: it.trace for it in iterations}
+    for path in write_figures(run_dir / "figures", scenario, grid, plans, frames, traces):
+        out[f"figures/{path.name}"] = sha256_file(path)
+    for name in ("scenario.json", "terrain.tif"):
+        out[name] = sha256_file(run_dir / name)
+    return out

@@ -1,6 +1,9 @@
 """The pipeline's stages as cached Prefect tasks (thin wrappers over terrain/, propagation/, planner/).
 
-Importing this package applies the project's Prefect settings (:mod:`tasks.settings`) first.
+Importing this package puts dtnplan's Prefect settings (:mod:`tasks.settings`) into the environment
+first: Prefect reads its settings when it is imported.
 """
 
-from . import settings  # noqa: F401  (sets PREFECT_HOME etc. before Prefect is imported)
+from .settings import apply_prefect_settings
+
+apply_prefect_settings()

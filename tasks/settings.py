@@ -1,8 +1,12 @@
-"""Where the pipeline keeps its files, and Prefect's settings for running with no server.
+"""dtnplan's settings (a pydantic settings object) and the Prefect settings they give.
 
-Imported before Prefect: PREFECT_HOME inside the project (git-ignored ``.prefect``), analytics off,
-and a start-up timeout for the temporary local server that survives a slow machine. Each is a
-default: a value already in the environment (e.g. PREFECT_API_URL for a real server) wins.
+:class:`DtnplanSettings` reads ``DTNPLAN_*`` environment variables: where the run outputs and the
+content-addressed store live (``DTNPLAN_ARTIFACTS``, default ``./artifacts``), and Prefect's home
+(``DTNPLAN_PREFECT_HOME``, default the project's git-ignored ``.prefect``), its temporary server's
+start-up timeout and its log batching. Prefect reads its own settings from the environment once,
+when it is imported, so :func:`apply_prefect_settings` puts them there as defaults (a ``PREFECT_*``
+value already set, e.g. ``PREFECT_API_URL`` for a real server, wins); the ``tasks`` and ``flows``
+packages call it when they are imported, before any of their modules imports Prefect.
 """
 
 from __future__ import annotations
@@ -10,25 +14,39 @@ from __future__ import annotations
 import os
 from pathlib import Path
 
+from pydantic import Field
+from pydantic_settings import BaseSettings, SettingsConfigDict
+
 PROJECT_ROOT = Path(__file__).resolve().parents[1]
 
-PREFECT_DEFAULTS = {
-    "PREFECT_HOME": str(PROJECT_ROOT / ".prefect"),
-    "PREFECT_SERVER_ANALYTICS_ENABLED": "false",
-    "DO_NOT_TRACK": "1",
-    "PREFECT_SERVER_EPHEMERAL_STARTUP_TIMEOUT_SECONDS": "120",
-    "PREFECT_LOGGING_TO_API_BATCH_INTERVAL": "0.5",
-}
+
+class DtnplanSettings(BaseSettings):
+    model_config = SettingsConfigDict(env_prefix="DTNPLAN_", extra="ignore")
+
+    artifacts: Path = Field(Path("artifacts"), description="run outputs and the artefact store")
+    prefect_home: Path = Field(PROJECT_ROOT / ".prefect", description="PREFECT_HOME unless already set")
+    prefect_startup_timeout_s: int = Field(120, gt=0, description="the temporary Prefect server's start-up timeout")
+    prefect_log_batch_interval_s: float = Field(0.5, gt=0, description="how often logs go to the Prefect API")
+
+    def prefect_environment(self) -> dict[str, str]:
+        """The Prefect settings, as environment variables: home, analytics off, start-up timeout, log batching."""
+        return {"PREFECT_HOME": str(self.prefect_home), "PREFECT_SERVER_ANALYTICS_ENABLED": "false",
+                "DO_NOT_TRACK": "1",
+                "PREFECT_SERVER_EPHEMERAL_STARTUP_TIMEOUT_SECONDS": str(self.prefect_startup_timeout_s),
+                "PREFECT_LOGGING_TO_API_BATCH_INTERVAL": str(self.prefect_log_batch_interval_s)}
 
 
-def configure_prefect() -> None:
-    for key, value in PREFECT_DEFAULTS.items():
+def settings() -> DtnplanSettings:
+    """The settings as the environment gives them now (read afresh: a test may change DTNPLAN_ARTIFACTS)."""
+    return DtnplanSettings()
+
+
+def apply_prefect_settings() -> None:
+    """Put :meth:`DtnplanSettings.prefect_environment` into the environment where not already set."""
+    for key, value in settings().prefect_environment().items():
         os.environ.setdefault(key, value)
 
 
 def artifacts_root() -> Path:
     """Run outputs and the content-addressed store: ``$DTNPLAN_ARTIFACTS`` or ``./artifacts``."""
-    return Path(os.environ.get("DTNPLAN_ARTIFACTS", "artifacts")).resolve()
-
-
-configure_prefect()
+    return settings().artifacts.resolve()

@@ -14,10 +14,12 @@ import zipfile
 import numpy as np
 import pandas as pd
 from prefect import task
+from prefect.cache_policies import NO_CACHE
 
 from planner import PlannerData, SolveOptions, build_model, plan_once, write_mps
 from planner.diagnose import diagnose_infeasibility, explain
 from planner.rcon import link_report, tighten_r_con
+from planner.reports import IterationOutputs, write_reports
 from planner.scenario import Scenario
 from planner.solution import Plan, vehicle_positions
 from propagation import RadioConfig, analyse_links
@@ -184,3 +186,19 @@ def tighten_rcon(scenario_json: str, links: ArtifactRef, r_con: ArtifactRef, pla
     meet = link_meeting_limit(scenario, plan, grid) if scenario.communication.tightening == "itm" else None
     new, changes = tighten_r_con(scenario, pd.read_parquet(links.path), load_array(r_con), meet)
     return {"r_con": save_array(new, "r-con"), "changes": changes.to_dict("records")}
+
+
+@task(name="write-reports", cache_policy=NO_CACHE)  # cheap, and its outputs are the run folder's own
+def write_run_reports(run_dir: str, scenario_json: str, results: list[dict], grid: ArtifactRef) -> dict:
+    """The run's tables and figures (planner.reports.write_reports) from every iteration's stored
+    outputs: ``results`` holds per iteration its number, the solve stage's output, the link table and
+    the R_con changes. Returns each report file's sha256."""
+    iterations = []
+    for r in results:
+        solved = r["solved"]
+        iterations.append(IterationOutputs(
+            iteration=r["iteration"], summary=solved["summary"], trace=solved["trace"],
+            plan=None if solved["plan"] is None else load_plan(solved["plan"]),
+            links=None if r["links"] is None else pd.read_parquet(r["links"].path), changes=r["changes"],
+            mission_s=solved.get("mission_s"), n_violations=solved.get("n_violations")))
+    return write_reports(run_dir, scenario_of(scenario_json), read_grid_geotiff(grid.path), iterations)

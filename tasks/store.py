@@ -7,14 +7,17 @@ sees half a file, and two runs writing the same content write the same name.
 
 from __future__ import annotations
 
-import hashlib
 import os
 import tempfile
 from pathlib import Path
 
 from pydantic import BaseModel
 
+from terrain.atomic import sha256_file
+
 from .settings import artifacts_root
+
+__all__ = ["ArtifactRef", "commit", "scratch_path", "sha256_file", "store_bytes", "store_dir", "store_file"]
 
 
 class ArtifactRef(BaseModel):
@@ -29,14 +32,6 @@ class ArtifactRef(BaseModel):
 
     def verify(self) -> bool:
         return self.exists() and sha256_file(self.path) == self.sha256
-
-
-def sha256_file(path: str | Path) -> str:
-    h = hashlib.sha256()
-    with open(path, "rb") as fh:
-        for block in iter(lambda: fh.read(1 << 20), b""):
-            h.update(block)
-    return h.hexdigest()
 
 
 def store_dir() -> Path:

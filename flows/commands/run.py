@@ -22,6 +22,7 @@ def add_parser(sub) -> None:
 def run(args: argparse.Namespace) -> int:
     checked_scenario(args)  # bad input fails here, before Prefect starts
     from flows.plan_flow import plan_flow
+    from planner.loop_rules import WITH_PLAN
     from planner.reports import read_table
 
     result = plan_flow(scenario=args.scenario, terrain=args.terrain, origin=args.origin,
@@ -34,4 +35,4 @@ def run(args: argparse.Namespace) -> int:
     with pd.option_context("display.width", 120, "display.max_columns", 20):
         print(iterations.to_string(index=False, float_format=lambda v: f"{v:.4g}"))
     print("reports: trajectory, visits, links, flows, buffers, iterations (.parquet); figures/*.png; manifest.json")
-    return 0 if result["status"] in ("converged", "iteration_limit", "r_con_exhausted", "oscillating") else 1
+    return 0 if result["status"] in WITH_PLAN else 1

@@ -2,6 +2,7 @@
 library call and stores its outputs, which read back as the library's own results."""
 
 import json
+import shutil
 
 import numpy as np
 import pandas as pd
@@ -9,8 +10,9 @@ import pytest
 
 from planner import PlannerData, build_model
 from tasks.stages import (analyse_plan_links, build_milp, build_tin_stage, diagnose_milp, ingest_dem, load_array,
-                          load_plan, save_array, solve_milp, tighten_rcon)
-from tasks.store import store_file
+                          load_plan, save_array, solve_milp, tighten_rcon, write_run_reports)
+from planner.reports import read_table
+from tasks.store import sha256_file, store_file
 from terrain import EnuFrame, load_terrain, read_grid_geotiff
 from terrain.frame import Box
 from terrain.tin_io import load_tin
@@ -41,7 +43,7 @@ def test_ingest_and_tin_bodies_store_what_the_library_computes(stored):
     assert 2 <= tin.n_triangles <= scenario.tin.max_triangles
 
 
-def test_milp_solve_links_and_tightening_bodies_read_back(stored):
+def test_milp_solve_links_tightening_and_report_bodies_read_back(stored, tmp_path):
     scenario, _, _, _, grid_ref = stored
     tin_ref = build_tin_stage.fn(grid_ref, scenario.tin.max_error_m, scenario.tin.max_triangles)
     n = len(scenario.node_names)
@@ -65,6 +67,18 @@ def test_milp_solve_links_and_tightening_bodies_read_back(stored):
     new = load_array(tight["r_con"])
     assert (new <= load_array(r_con)).all() and np.array_equal(new, new.transpose(1, 0, 2))  # shrink, per pair
     assert 2 * len(tight["changes"]) == int((new < load_array(r_con)).sum())  # each change: both directions
+    run_dir = tmp_path / "run"
+    run_dir.mkdir()
+    (run_dir / "scenario.json").write_text(sj)
+    shutil.copyfile(grid_ref.path, run_dir / "terrain.tif")
+    links_ref = analyse_plan_links.fn(sj, solved["plan"], grid_ref, r_con)
+    reports = write_run_reports.fn(str(run_dir), sj, [{"iteration": 1, "solved": solved, "links": links_ref,
+                                                        "changes": tight["changes"]}], grid_ref)
+    for name in ("trajectory", "links", "iterations"):
+        assert reports[f"{name}.parquet"] == sha256_file(run_dir / f"{name}.parquet")
+    assert len(read_table(run_dir, "trajectory")) == len(plan.trajectory)
+    assert read_table(run_dir, "iterations").mission_s.tolist() == [solved["mission_s"]]
+    assert any(k.startswith("figures/top_view_iteration_1") for k in reports)
 
 
 def test_diagnosis_body_names_the_cause(stored, tmp_path):

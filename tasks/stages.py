@@ -18,12 +18,10 @@ from prefect.cache_policies import NO_CACHE
 
 from planner import PlannerData, SolveOptions, build_model, plan_once, write_mps
 from planner.diagnose import diagnose_infeasibility, explain
-from planner.rcon import link_report, tighten_r_con
+from planner.plan_links import analyse_plan, tighten_plan_links
 from planner.reports import IterationOutputs, write_reports
 from planner.scenario import Scenario
-from planner.solution import Plan, vehicle_positions
-from propagation import RadioConfig, analyse_links
-from propagation.links import distance_meeting_limit_m
+from planner.solution import Plan
 from terrain import EnuFrame, build_tin, load_terrain, read_grid_geotiff, write_grid_geotiff
 from terrain.frame import Box
 from terrain.tin_io import load_tin, save_tin
@@ -135,56 +133,20 @@ def diagnose_milp(scenario_json: str, tin: ArtifactRef, r_con: ArtifactRef | Non
 
 @task(name="analyse-links", persist_result=True)
 def analyse_plan_links(scenario_json: str, plan: ArtifactRef, grid: ArtifactRef, r_con: ArtifactRef) -> ArtifactRef:
-    """ITM over the terrain for every ordered pair and step, merged with the plan's flows and R_con."""
-    scenario = scenario_of(scenario_json)
-    p = load_plan(plan)
-    positions = plan_positions(scenario, p)
-    config = radio_config(scenario)
-    steps = np.arange(scenario.n_steps + 1)
-    analysis = analyse_links(positions, read_grid_geotiff(grid.path), config, t_s=steps * scenario.dt_s, steps=steps)
-    analysis = analysis[analysis.step >= 1]
-    return save_table(link_report(scenario, p, analysis, load_array(r_con)), "links")
-
-
-def link_meeting_limit(scenario: Scenario, plan: ArtifactRef, grid: ArtifactRef):
-    """A link row (step, tx, rx, l_max_db) -> the distance [m] along it at which its loss meets L_max,
-    from the plan's positions over the terrain grid (propagation.distance_meeting_limit_m)."""
-    positions = plan_positions(scenario, load_plan(plan))
-    terrain_grid, config = read_grid_geotiff(grid.path), radio_config(scenario)
-
-    def at(name, step):
-        where = positions[name]
-        return where if where.ndim == 1 else where[step]
-
-    def meet(row) -> float:
-        step = int(row.step)
-        return distance_meeting_limit_m(at(row.tx, step), at(row.rx, step), terrain_grid, config, float(row.l_max_db))
-    return meet
-
-
-def plan_positions(scenario: Scenario, plan: Plan) -> dict:
-    """Node name -> ENU positions [m]: each vehicle's (steps, 3) track, each base station's (3,)."""
-    positions = vehicle_positions(plan.trajectory, [v.name for v in scenario.vehicles])
-    for b in scenario.base_stations:
-        positions[b.name] = np.asarray(b.position_m, dtype=float)
-    return positions
-
-
-def radio_config(scenario: Scenario) -> RadioConfig:
-    radio = scenario.radio
-    return RadioConfig(**{k: getattr(radio, k) for k in RadioConfig.__dataclass_fields__ if hasattr(radio, k)},
-                       l_max_db=scenario.communication.l_max_db)
+    """ITM over the terrain for every ordered pair and step, merged with the plan's flows and R_con
+    (planner.plan_links.analyse_plan)."""
+    table = analyse_plan(scenario_of(scenario_json), load_plan(plan), read_grid_geotiff(grid.path), load_array(r_con))
+    return save_table(table, "links")
 
 
 @task(name="tighten-rcon", persist_result=True)
 def tighten_rcon(scenario_json: str, links: ArtifactRef, r_con: ArtifactRef, plan: ArtifactRef | None = None,
                  grid: ArtifactRef | None = None) -> dict:
-    """Shrink R_con where a data-carrying link exceeds L_max (Section 4.1): by the paper's step, or
-    (communication.tightening = "itm") to where the link's ITM loss meets L_max, from the plan's
-    positions over the terrain grid."""
-    scenario = scenario_of(scenario_json)
-    meet = link_meeting_limit(scenario, plan, grid) if scenario.communication.tightening == "itm" else None
-    new, changes = tighten_r_con(scenario, pd.read_parquet(links.path), load_array(r_con), meet)
+    """Shrink R_con where a data-carrying link exceeds L_max (Section 4.1), by the scenario's rule
+    (planner.plan_links.tighten_plan_links: the paper's step, or where the link's ITM loss meets L_max)."""
+    new, changes = tighten_plan_links(scenario_of(scenario_json), pd.read_parquet(links.path), load_array(r_con),
+                                      plan=None if plan is None else load_plan(plan),
+                                      grid=None if grid is None else read_grid_geotiff(grid.path))
     return {"r_con": save_array(new, "r-con"), "changes": changes.to_dict("records")}
 
 

@@ -3,7 +3,8 @@ same run. By default the paper's Scenarios 0, 1 and 2 and dtnplan's own example 
 (scenarios/*.toml: three and four UAVs, two base stations, a no-fly zone, a mixed fleet, a 60-step
 horizon, a real DEM), each over its own terrain (its ``[terrain]`` table; the built-in one by default).
 
-    python benchmarks/milp.py [--scenario NAME-OR-FILE ...] [--method plain] [--time-limit 120] [--threads 1] [--out DIR]
+    python benchmarks/milp.py [--scenario NAME-OR-FILE ...] [--method plain] [--time-limit 120] [--threads 1]
+                              [--deterministic] [--out DIR]
 
 Methods: plain and strategy (the default pair); no-bound-cut, constructed-start and no-probes are the
 strategy with one lever off (FormulationOptions.mission_bound_cut, StrategyOptions.bound_guided_start,
@@ -16,13 +17,16 @@ limit's promise covers it) and its share of the time limit, and the share each p
 used (build, bound, starts, probes, final); then the ratios strategy / plain. One JSON line per
 scenario and method follows, with the keys scenario, method, binaries, continuous, constraints,
 build_s, first_feasible_s, gap_1pct_s, incumbent, bound, gap, mission_s, checker_ok, total_s,
-limit_share, phases (null where there is no plan). The incumbent and bound
+limit_share, phases (null where there is no plan), and deterministic, work_s and plan_sha256 (the first 16
+hex digits of the trajectory's Parquet bytes) for ``--deterministic``, in which the time limit counts
+work seconds (planner.clock) and total_s stays wall seconds. The incumbent and bound
 over time are written to DIR/milp_trace.parquet and DIR/milp_trace.png.
 """
 
 from __future__ import annotations
 
 import argparse
+import hashlib
 import json
 import sys
 import tempfile
@@ -40,6 +44,7 @@ import pyarrow as pa  # noqa: E402
 import pyarrow.parquet as pq  # noqa: E402
 
 from planner import FormulationOptions, PlannerData, SolveOptions, StrategyOptions, build_model, extract_plan, load_scenario, verify_plan  # noqa: E402
+from planner.clock import deterministic_clock, now  # noqa: E402
 from planner.strategy.solve import solve_with_strategy  # noqa: E402
 from planner.terrain_setup import scenario_dem, scenario_terrain  # noqa: E402
 from terrain.atomic import atomic_path  # noqa: E402
@@ -54,7 +59,8 @@ METHODS = {"plain": StrategyOptions.plain(), "strategy": StrategyOptions(),
 FORMULATIONS = {"plain": FormulationOptions(mission_bound_cut=False), "no-bound-cut": FormulationOptions(mission_bound_cut=False)}
 DEFAULT_METHODS = ("plain", "strategy")
 KEYS = ("scenario", "method", "binaries", "continuous", "constraints", "build_s", "first_feasible_s", "gap_1pct_s",
-        "incumbent", "bound", "gap", "mission_s", "checker_ok", "total_s", "limit_share", "phases")
+        "incumbent", "bound", "gap", "mission_s", "checker_ok", "total_s", "limit_share", "phases", "deterministic",
+        "work_s", "plan_sha256")
 
 
 def gap_time(trace, target=0.01):
@@ -64,29 +70,36 @@ def gap_time(trace, target=0.01):
     return None
 
 
-def run(name, method, time_limit_s, threads, progress, directory):
+def run(name, method, time_limit_s, threads, progress, directory, deterministic=False):
     scenario = load_scenario(name)
     grid, tin = scenario_terrain(scenario, *scenario_dem(scenario, directory))
     data = PlannerData(scenario, tin, options=FORMULATIONS.get(method, FormulationOptions()))
-    started = time.perf_counter()  # the time limit covers the build too
-    built = build_model(data)
-    size = built.size()
-    options = SolveOptions(time_limit_s=time_limit_s, mip_gap=scenario.solver.mip_gap, threads=threads,
-                           seed=scenario.solver.seed, progress=progress)
-    strategy = solve_with_strategy(data, options, METHODS[method], built=built, started_at=started)
-    total_s = time.perf_counter() - started
+    wall_started = time.perf_counter()
+    with deterministic_clock(deterministic) as clock:
+        started = now()  # the time limit covers the build too (in deterministic mode: work seconds)
+        built = build_model(data)
+        size = built.size()
+        options = SolveOptions(time_limit_s=time_limit_s, mip_gap=scenario.solver.mip_gap,
+                               threads=1 if deterministic else threads, seed=scenario.solver.seed, progress=progress,
+                               deterministic=deterministic)
+        strategy = solve_with_strategy(data, options, METHODS[method], built=built, started_at=started)
+        work_s = now() - started if deterministic else None
+    total_s = time.perf_counter() - wall_started
     result = strategy.solve
-    checker_ok = mission_s = None
+    checker_ok = mission_s = plan_sha256 = None
     if result.has_plan:
         plan = extract_plan(built)
         checker_ok = bool(verify_plan(scenario, plan, tin=tin, grid=grid, r_con_m=data.r_con_m).empty)
         mission_s = plan.mission_s
+        plan_sha256 = hashlib.sha256(plan.trajectory.to_parquet(index=False)).hexdigest()[:16]
     phases = {"build": built.build_s, **strategy.phases}
     row = {"scenario": scenario.name, "method": method, **size, "build_s": round(built.build_s, 3),
            "first_feasible_s": result.first_plan_s, "gap_1pct_s": gap_time(result.trace) if result.has_plan else None,
            "incumbent": result.objective, "bound": result.bound, "gap": result.gap, "mission_s": mission_s,
            "checker_ok": checker_ok, "total_s": round(total_s, 2), "limit_share": round(total_s / time_limit_s, 3),
-           "phases": {k: round(v / time_limit_s, 3) for k, v in phases.items()}}
+           "phases": {k: round(v / time_limit_s, 3) for k, v in phases.items()},
+           "deterministic": deterministic and clock.broken is None, "work_s": None if work_s is None else round(work_s, 2),
+           "plan_sha256": plan_sha256}
     if result.status == "optimal" and row["gap_1pct_s"] is None:
         row["gap_1pct_s"] = result.solve_s
     trace = pd.DataFrame(result.trace, columns=["t_s", "incumbent", "bound"]).assign(scenario=scenario.name, method=method)
@@ -122,6 +135,9 @@ def main() -> None:
     parser.add_argument("--time-limit", type=float, default=120.0, help="seconds per solve (default 120)")
     parser.add_argument("--threads", type=int, default=1)
     parser.add_argument("--quiet", action="store_true", help="no progress lines while solving")
+    parser.add_argument("--deterministic", action="store_true",
+                        help="work limits, not wall seconds (planner.clock): the times shown are work seconds, "
+                             "total_s stays wall seconds; work_s and the plan's sha256 are reported")
     parser.add_argument("--out", type=Path, default=Path("artifacts/benchmarks"))
     args = parser.parse_args()
     rows, traces = [], []
@@ -129,7 +145,7 @@ def main() -> None:
         for name in args.scenario or SCENARIOS:
             for method in args.method or DEFAULT_METHODS:
                 print(f"{name} / {method}: solving (time limit {args.time_limit:g} s) ...", flush=True)
-                row, trace = run(name, method, args.time_limit, args.threads, not args.quiet, tmp)
+                row, trace = run(name, method, args.time_limit, args.threads, not args.quiet, tmp, args.deterministic)
                 rows.append(row)
                 traces.append(trace)
     write_trace(pd.concat(traces, ignore_index=True), args.out)
@@ -143,6 +159,11 @@ def main() -> None:
               f"{f(r['incumbent'], '9.1f')} {f(r['bound'], '8.1f')} {f(None if r['gap'] is None else 100 * r['gap'], '6.1f')} "
               f"{f(r['mission_s'], '7.0f')} {'-' if r['checker_ok'] is None else ('ok' if r['checker_ok'] else 'FAIL'):>7} "
               f"{r['total_s']:6.1f} {100 * r['limit_share']:5.0f}%  {phases}")
+    for r in rows:
+        if r["work_s"] is not None:
+            print(f"deterministic {r['scenario']} / {r['method']}: work {r['work_s']:.1f} s, wall {r['total_s']:.1f} s "
+                  f"({r['total_s'] / max(r['work_s'], 1e-9):.2f} wall s per work s), plan {r['plan_sha256']}"
+                  f"{'' if r['deterministic'] else ' (left deterministic mode: safety limit)'}")
     by = {(r["scenario"], r["method"]): r for r in rows}
     for name in dict.fromkeys(r["scenario"] for r in rows):
         a, b = by.get((name, "plain")), by.get((name, "strategy"))

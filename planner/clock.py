@@ -19,8 +19,13 @@ any load. A wall-clock safety limit (:func:`safety_limit_s`) stops a run that ta
 its work suggests; a run it stops is marked as no longer deterministic (``WorkClock.broken``).
 
 The rates were measured on the development machine (2 cores, one thread); they set how long a work
-second takes in real time, not what the plan is: changing one changes the plans deterministic mode
-gives (the code version, recorded in every manifest, covers it). Building the model is not counted.
+second takes in real time, not what the plan is: changing one may change the plans deterministic
+mode gives (the code version, recorded in every manifest, covers it). Building the model is not
+counted. Measured with benchmarks/milp.py --deterministic at 120 s: wall 0.36-0.78 s per work second
+on six scenarios. The rates scaled by 1.25 gave the same six plans, but three-uav and long-horizon
+then took 1.19 and 2.11 times their limit in wall seconds: HiGHS stops only at its limit checks,
+and a root separation round between two of them can take tens of seconds on a large model, so the
+rates err on the side of using less wall time than the limit.
 """
 
 from __future__ import annotations

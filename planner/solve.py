@@ -17,13 +17,13 @@ from pathlib import Path
 
 import highspy
 import pyomo.environ as pyo
-
-from . import clock as clocks
 from pyomo.contrib.appsi.base import TerminationCondition
 from pyomo.common.timing import HierarchicalTimer
 from pyomo.contrib.appsi.solvers.highs import Highs
 
 from terrain.atomic import atomic_path
+
+from . import clock as clocks
 
 #: statuses of a solve
 OPTIMAL = "optimal"              # proven within the requested gap
@@ -98,12 +98,12 @@ class _Progress:
         self._last_print = -1e9
         self.t0 = time.perf_counter()
         self.work = clocks.clock().deterministic  # times from the run's work, not the wall clock
-        self.options_nonzeros = 1  # the model's nonzeros, set by the run (work per node)
+        self.nonzeros = 1  # the model's nonzeros, set by the run (the work of a node)
 
     def _elapsed(self, event=None) -> float:
         if self.work:  # the node count: the only measure of work HiGHS's MIP callbacks give
             nodes = 0 if event is None else max(int(event.data_out.mip_node_count), 0)
-            return nodes * self.options_nonzeros / clocks.NONZERO_NODES_PER_S
+            return nodes * self.nonzeros / clocks.NONZERO_NODES_PER_S
         return time.perf_counter() - self.t0
 
     def on_solution(self, event) -> None:
@@ -246,7 +246,7 @@ def _run(opt, options: SolveOptions, t0: float, warm: bool) -> SolveResult:
     clock = clocks.clock()
     left_s = max(float(options.time_limit_s) - (clocks.now() - t0), 0.0)
     nonzeros = highs.getNumNz()
-    progress.options_nonzeros = nonzeros
+    progress.nonzeros = nonzeros
     meter = None
     if clock.deterministic:
         # work, not time: the meter stops the run at a limit check; the wall clock only as a safety net

@@ -16,7 +16,6 @@ import shutil
 import uuid
 
 import numpy as np
-import pandas as pd
 
 from prefect import flow
 from prefect.artifacts import create_markdown_artifact, create_table_artifact
@@ -26,7 +25,6 @@ from planner import load_scenario
 from planner.checks import require_communication
 from planner.exports.contacts import node_numbers
 from planner.loop_rules import loop_status, no_plan_status
-from planner.report_html import write_report_html
 from planner.run_manifest import RunManifest, iteration_markdown, iteration_row, versions, write_json
 from planner.terrain_setup import scenario_dem
 from planner.tin_budget import scenario_tin
@@ -34,7 +32,7 @@ from tasks.caching import code_version
 from tasks.settings import artifacts_root
 from tasks.stages import (analyse_plan_links, build_milp, build_tin_stage, diagnose_milp, ingest_dem, save_array,
                           solve_milp, tighten_rcon, write_run_reports)
-from tasks.store import ArtifactRef, sha256_file, store_file
+from tasks.store import ArtifactRef, store_file
 from terrain.tin_io import load_tin
 
 from .pipeline import run_stage
@@ -168,10 +166,7 @@ def plan_flow(scenario: str = "paper-s2", terrain: str | None = None, origin: li
             break
         r_con, start = tight["r_con"], solved["solution"]
     manifest.status = status
-    manifest.reports = write_run_reports(str(run_dir), scenario_json, results, grid)
-    links = {r["iteration"]: None if r["links"] is None else pd.read_parquet(r["links"].path) for r in results}
-    report = write_report_html(run_dir, manifest.as_dict(), links)
-    manifest.reports["report.html"] = sha256_file(report)
+    manifest.reports = write_run_reports(str(run_dir), scenario_json, results, grid, manifest.as_dict())
     manifest.write(run_dir)
     create_markdown_artifact(key="run-summary", markdown=manifest.summary_markdown(), description=run_id)
     return {"run_id": run_id, "run_dir": str(run_dir), "status": status, "iterations": len(manifest.iterations)}

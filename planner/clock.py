@@ -72,8 +72,7 @@ class WallClock:
 
 
 class WorkClock:
-    """Work seconds: charged work plus ``QUERY_WORK_S`` per reading; the wall clock is never read
-    except for the safety limit (``wall_started``)."""
+    """Work seconds: charged work plus ``QUERY_WORK_S`` per reading; the wall clock is never read."""
 
     deterministic = True
 
@@ -81,7 +80,6 @@ class WorkClock:
         self.work_s = 0.0
         self.queries = 0
         self.broken: str | None = None  # why the run is no longer deterministic (the safety limit hit)
-        self.wall_started = time.perf_counter()
 
     def now(self) -> float:
         self.queries += 1
@@ -109,8 +107,9 @@ def now() -> float:
 
 @contextmanager
 def deterministic_clock(enabled: bool = True):
-    """Run the block on a fresh :class:`WorkClock` (or, with ``enabled`` false, on the clock in use)."""
-    if not enabled:
+    """Run the block on a fresh :class:`WorkClock`; on the clock in use where ``enabled`` is false or a
+    WorkClock already runs (a deterministic solve's phases count on its clock)."""
+    if not enabled or clock().deterministic:
         yield clock()
         return
     token = _CLOCK.set(WorkClock())
@@ -142,11 +141,11 @@ class WorkMeter:
         return self.work_s() >= self.limit_s
 
 
-def highs_work_s(nonzeros: int, iterations: int, presolved: bool = True) -> float:
-    """Work seconds of a HiGHS run on a model of ``nonzeros`` nonzeros: its simplex ``iterations``
-    and, where it presolved, the presolve."""
+def highs_work_s(nonzeros: int, iterations: int) -> float:
+    """Work seconds of a HiGHS run on a model of ``nonzeros`` nonzeros: its presolve and its simplex
+    ``iterations``."""
     n = max(int(nonzeros), 1)
-    return n * max(int(iterations), 0) / NONZERO_ITERATIONS_PER_S + (n / NONZEROS_PRESOLVED_PER_S if presolved else 0.0)
+    return n * max(int(iterations), 0) / NONZERO_ITERATIONS_PER_S + n / NONZEROS_PRESOLVED_PER_S
 
 
 def safety_limit_s(work_s: float) -> float:

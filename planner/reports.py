@@ -67,10 +67,14 @@ class IterationOutputs:
     n_violations: int | None = None
 
 
-def write_reports(run_dir: str | Path, scenario, grid, iterations: list[IterationOutputs]) -> dict[str, str]:
+def write_reports(run_dir: str | Path, scenario, grid, iterations: list[IterationOutputs],
+                  manifest: dict | None = None) -> dict[str, str]:
     """The run's tables (one Parquet file each, all iterations) and figures (planner.figures) into
-    ``run_dir``; returns each written file (and the run's scenario.json and terrain.tif) with its sha256."""
+    ``run_dir``, and with the run's ``manifest`` (as written so far) its ``report.html``
+    (planner.report_html); returns each written file (and the run's scenario.json and terrain.tif)
+    with its sha256."""
     from .figures import write_figures
+    from .report_html import write_report_html
 
     run_dir = Path(run_dir)
     frames = {name: [] for name in SCHEMAS}
@@ -97,4 +101,7 @@ def write_reports(run_dir: str | Path, scenario, grid, iterations: list[Iteratio
         out[f"figures/{path.name}"] = sha256_file(path)
     for name in ("scenario.json", "terrain.tif"):
         out[name] = sha256_file(run_dir / name)
+    if manifest is not None:
+        page = write_report_html(run_dir, manifest, {it.iteration: it.links for it in iterations})
+        out["report.html"] = sha256_file(page)
     return out

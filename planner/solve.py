@@ -163,7 +163,7 @@ def solve_model(model, options: SolveOptions = SolveOptions(), start: dict | str
     ``start`` is a MIP start: a mapping of variable names to values, or ``"model"`` for the values
     the model's variables hold now.
     """
-    with clocks.deterministic_clock(options.deterministic and not clocks.clock().deterministic):
+    with clocks.deterministic_clock(options.deterministic):
         t0 = clocks.now()
         warm = _use_start(model, start)
         opt, error = _translate(model, t0)
@@ -184,7 +184,7 @@ class HighsSession:
         self._opt = None
 
     def solve(self, options: SolveOptions, hold=(), sync=(), start: dict | str | None = None) -> SolveResult:
-        with clocks.deterministic_clock(options.deterministic and not clocks.clock().deterministic):
+        with clocks.deterministic_clock(options.deterministic):
             return self._solve(options, hold, sync, start)
 
     def _solve(self, options: SolveOptions, hold, sync, start) -> SolveResult:

@@ -15,7 +15,6 @@ Each plan is returned as a :class:`Candidate` whose binaries and flows HiGHS the
 
 from __future__ import annotations
 
-
 import numpy as np
 
 from ..clock import now

@@ -32,6 +32,8 @@ def test_the_work_clock_never_reads_the_wall_clock_and_counts_what_it_is_charged
         assert clocks.now() - second == pytest.approx(2.5 + clocks.QUERY_WORK_S, abs=1e-12)
         with clocks.deterministic_clock(False) as inner:  # nested: the same clock
             assert inner is work
+        with clocks.deterministic_clock() as inner:  # a deterministic phase inside: counts on the same clock
+            assert inner is work
     assert not clocks.clock().deterministic
 
 

@@ -8,6 +8,7 @@ from contextlib import nullcontext
 
 from terrain.errors import DtnplanError
 
+from . import SETTINGS_ERROR
 from .commands import audit, export, inspect, plan, run, scenario, schedule, sweep, tin
 
 COMMANDS = {"run": run, "plan": plan, "scenario": scenario, "tin": tin, "inspect": inspect, "audit": audit,
@@ -37,6 +38,8 @@ def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     try:
+        if SETTINGS_ERROR is not None:
+            raise SETTINGS_ERROR
         with _naming_the_scenario_file(args):
             return int(args.handler(args) or 0)
     except DtnplanError as exc:  # bad input, named; any other exception is a bug and keeps its traceback

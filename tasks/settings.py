@@ -14,8 +14,10 @@ from __future__ import annotations
 import os
 from pathlib import Path
 
-from pydantic import Field
+from pydantic import Field, ValidationError
 from pydantic_settings import BaseSettings, SettingsConfigDict
+
+from terrain.errors import DtnplanError
 
 PROJECT_ROOT = Path(__file__).resolve().parents[1]
 
@@ -36,9 +38,21 @@ class DtnplanSettings(BaseSettings):
                 "PREFECT_LOGGING_TO_API_BATCH_INTERVAL": str(self.prefect_log_batch_interval_s)}
 
 
+class SettingsError(DtnplanError, ValueError):
+    """A ``DTNPLAN_*`` environment variable with a value the settings cannot take."""
+
+
 def settings() -> DtnplanSettings:
-    """The settings as the environment gives them now (read afresh: a test may change DTNPLAN_ARTIFACTS)."""
-    return DtnplanSettings()
+    """The settings as the environment gives them now (read afresh: a test may change DTNPLAN_ARTIFACTS).
+    A bad value raises :class:`SettingsError` naming the variable and its value."""
+    try:
+        return DtnplanSettings()
+    except ValidationError as exc:
+        problems = []
+        for error in exc.errors():
+            name = f"DTNPLAN_{'_'.join(str(p) for p in error['loc']).upper()}"
+            problems.append(f"{name}={os.environ.get(name)!r}: {error['msg']}")
+        raise SettingsError("environment: " + "; ".join(problems)) from None
 
 
 def apply_prefect_settings() -> None:

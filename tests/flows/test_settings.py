@@ -34,3 +34,21 @@ def test_prefect_gets_them_on_import_and_a_prefect_variable_already_set_wins(tmp
     assert prefect_sees(DTNPLAN_PREFECT_HOME=str(tmp_path / "home"), PREFECT_HOME=str(tmp_path / "mine"))[0] == \
         str(tmp_path / "mine")
     assert prefect_sees()[0] == str(ROOT / ".prefect")
+
+
+def test_a_bad_value_is_named_by_the_library_and_by_the_command_in_one_line(tmp_path, monkeypatch):
+    import pytest
+
+    from tasks.settings import SettingsError, settings
+
+    monkeypatch.setenv("DTNPLAN_PREFECT_STARTUP_TIMEOUT_S", "soon")
+    with pytest.raises(SettingsError, match="DTNPLAN_PREFECT_STARTUP_TIMEOUT_S='soon': Input should be a valid integer"):
+        settings()
+    clean = {k: v for k, v in os.environ.items() if not k.startswith(("PREFECT_", "DTNPLAN_"))}
+    exe = Path(sys.executable).parent / "dtnplan"
+    out = subprocess.run([str(exe), "run", "paper-s2"], cwd=tmp_path, capture_output=True, text=True, timeout=120,
+                         env={**clean, "DTNPLAN_ARTIFACTS": str(tmp_path / "out"), "DTNPLAN_PREFECT_STARTUP_TIMEOUT_S": "-3"})
+    assert out.returncode == 2
+    assert out.stderr.strip() == ("dtnplan run: error: environment: DTNPLAN_PREFECT_STARTUP_TIMEOUT_S='-3': "
+                                  "Input should be greater than 0")
+    assert not (tmp_path / "out").exists()  # refused before anything was written

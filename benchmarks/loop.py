@@ -4,6 +4,7 @@ from-scratch solve of the same model (the default strategy, its own time limit).
 
     python benchmarks/loop.py [--scenario paper-s1 ...] [--rule paper --rule itm] [--time-limit 60]
                               [--scratch-limit 600] [--scratch-gap 0] [--max-iterations 6]
+                              [--terrain builtin:headland]
 
 Per scenario and rule, as soon as it is done, it prints one line per iteration (how the solve
 started, mission, gap, checker violations, R_con changes and the links they shrank), the loop's
@@ -30,21 +31,28 @@ import yaml
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 
-def loop_run(name: str, rule: str, time_limit_s: float, max_iterations: int, directory: Path) -> dict:
-    """The flow on ``name`` with ``communication.tightening = rule``; its manifest."""
-    from flows.plan_flow import plan_flow
+def scenario_file(name: str, rule: str, terrain: str | None, directory: Path) -> Path:
+    """``name`` with ``communication.tightening = rule`` (and the built-in terrain ``terrain``) as a file."""
     from planner import load_scenario
 
     data = load_scenario(name).model_dump(mode="json")
     data["communication"]["tightening"] = rule
+    if terrain:
+        data["terrain"] = {"dem": terrain}
     path = directory / f"{name}-{rule}.yaml"
     path.write_text(yaml.safe_dump(data))
-    result = plan_flow(scenario=str(path), max_iterations=max_iterations, time_limit_s=time_limit_s,
-                       run_id=f"{name}-{rule}")
+    return path
+
+
+def loop_run(path: Path, run_id: str, time_limit_s: float, max_iterations: int) -> dict:
+    """The flow on the scenario file ``path``; its manifest."""
+    from flows.plan_flow import plan_flow
+
+    result = plan_flow(scenario=str(path), max_iterations=max_iterations, time_limit_s=time_limit_s, run_id=run_id)
     return json.loads((Path(result["run_dir"]) / "manifest.json").read_text())
 
 
-def scratch_solve(name: str, r_con_m: np.ndarray, time_limit_s: float, directory: Path, mip_gap: float = 0.0) -> dict:
+def scratch_solve(name: str | Path, r_con_m: np.ndarray, time_limit_s: float, directory: Path, mip_gap: float = 0.0) -> dict:
     """The default strategy on the final R_con, from scratch, over the same terrain and TIN, to
     ``mip_gap`` (default 0: the whole time limit unless HiGHS proves the plan optimal sooner)."""
     from planner import PlannerData, SolveOptions, build_model, extract_plan, load_scenario, verify_plan
@@ -103,19 +111,21 @@ def main() -> None:
     parser.add_argument("--scratch-gap", type=float, default=0.0,
                         help="relative gap at which the from-scratch solve stops (default 0: its whole time)")
     parser.add_argument("--max-iterations", type=int, default=6)
+    parser.add_argument("--terrain", help="a built-in terrain instead of the scenario's (e.g. builtin:headland)")
     args = parser.parse_args()
     with tempfile.TemporaryDirectory() as tmp:
         os.environ["DTNPLAN_ARTIFACTS"] = str(Path(tmp) / "artifacts")
         for name in args.scenario or ("paper-s1", "paper-s2"):
             for rule in args.rule or ("paper", "itm"):
                 print(f"{name} / {rule}: loop (solves of {args.time_limit:g} s) ...", flush=True)
-                manifest = loop_run(name, rule, args.time_limit, args.max_iterations, Path(tmp))
+                path = scenario_file(name, rule, args.terrain, Path(tmp))
+                manifest = loop_run(path, f"{name}-{rule}", args.time_limit, args.max_iterations)
                 rows = iteration_rows(manifest)
                 last = manifest["iterations"][-1]
                 r_con = np.load(last["inputs"]["r_con"]["path"])
                 print(f"{name} / {rule}: from scratch at the final R_con ({args.scratch_limit:g} s) ...", flush=True)
-                scratch = scratch_solve(name, r_con, args.scratch_limit, Path(tmp), args.scratch_gap)
-                report({"scenario": name, "rule": rule, "status": manifest["status"], "iterations": len(rows),
+                scratch = scratch_solve(path, r_con, args.scratch_limit, Path(tmp), args.scratch_gap)
+                report({"scenario": name, "terrain": args.terrain or "scenario's", "rule": rule, "status": manifest["status"], "iterations": len(rows),
                         "loop_mission_s": rows[-1]["mission_s"], "loop_solve_s": round(sum(r["solve_s"] for r in rows), 1),
                         **scratch, "iterations_table": rows})
 

@@ -15,6 +15,7 @@ from typing import Literal
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 
 from propagation.itm.attenuation import free_space_loss_db
+from terrain.builtin import RELIEFS
 from terrain.errors import DtnplanError
 
 Vec3 = tuple[float, float, float]
@@ -165,10 +166,11 @@ class Radio(_Strict):
 class TerrainSource(_Strict):
     """The DEM a scenario is planned over and the geodetic origin of its ENU frame.
 
-    ``dem`` is "builtin" (the seeded synthetic terrain), "sample:jacksboro" (the real DEM matplotlib
+    ``dem`` is "builtin" (the seeded synthetic terrain), "builtin:headland" (its variant with the base
+    station's headland a plateau, terrain.builtin.RELIEFS), "sample:jacksboro" (the real DEM matplotlib
     ships, terrain.samples) or a DEM file (a path relative to the scenario file, or absolute). The
-    origin defaults to the built-in one for "builtin" and to the sample's for "sample:jacksboro"; a
-    file needs it. ``dtnplan --terrain/--origin`` override both.
+    origin defaults to the built-in one for the built-in terrains and to the sample's for
+    "sample:jacksboro"; a file needs it. ``dtnplan --terrain/--origin`` override both.
     """
 
     dem: str = "builtin"
@@ -180,11 +182,13 @@ class TerrainSource(_Strict):
     def _origin(self):
         if (self.origin_lat_deg is None) != (self.origin_lon_deg is None):
             raise ValueError("give both origin_lat_deg and origin_lon_deg, or neither")
-        special = self.dem == "builtin" or self.dem.startswith("sample:")
+        special = self.dem in RELIEFS or self.dem.startswith(("sample:", "builtin:"))
         if not special and self.origin_lat_deg is None:
             raise ValueError(f"the DEM file {self.dem!r} needs origin_lat_deg and origin_lon_deg")
         if self.dem.startswith("sample:") and self.dem != "sample:jacksboro":
             raise ValueError(f"unknown sample DEM {self.dem!r}; known: sample:jacksboro")
+        if self.dem.startswith("builtin:") and self.dem not in RELIEFS:
+            raise ValueError(f"unknown built-in terrain {self.dem!r}; known: {', '.join(RELIEFS)}")
         return self
 
 

@@ -13,12 +13,20 @@ round the ridge, and the ridge and knoll shadow radio links between the start ar
 so that the R_con loop (Section 4.1) has links to tighten, as over the real terrain of the paper.
 Tables 1-2 stay feasible over the 32-triangle conservative TIN (every waypoint at least d_TIN = 100 m
 above it; tested), and so do the example scenarios in ``scenarios/``.
+
+Over this relief the base station (175 m, Table 3's position) stands on a mast about 77 m above its
+headland, so it sees over the knoll and the rough ground: the paper's scenarios rarely route data
+through a shadowed link and their loop converges in one iteration. The variant ``builtin:headland``
+(:data:`RELIEFS`) raises the headland into a flat-topped plateau about 165 m high, leaving a mast of
+about 11 m, as a station on a hilltop: links that graze the plateau or pass behind the knoll and the
+ridge's foot lose tens of dB, and the loop has work to do. The plateau stands in the way of the flights
+between W3, W4 and W1, so the missions over it are longer and their gaps wider (README).
 """
 
 from __future__ import annotations
 
 import hashlib
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
@@ -57,6 +65,11 @@ class Massif:
         return self.height_m * np.exp(-0.5 * (u * u + v * v) ** self.shape)
 
 
+#: the headland under the base station: a low rise, the station on a tall mast
+HEADLAND = Massif(3750.0, 1450.0, 70.0, 200.0, 200.0)
+#: the variant's headland: a flat-topped plateau (super-Gaussian of order 2) about 165 m high
+HILLTOP_HEADLAND = replace(HEADLAND, height_m=140.0, sigma_along_m=160.0, sigma_across_m=160.0, shape=2.0)
+
 #: the broad relief of the fjord landscape (ENU [m]): the fjord floor runs west-east through the
 #: start area and south of the base, an arm runs north past the tasks W1; mountains stand between
 MASSIFS = (
@@ -65,7 +78,7 @@ MASSIFS = (
     Massif(3700.0, 1820.0, 120.0, 200.0, 110.0, angle_deg=40.0),   # a spur north of the base
     Massif(2600.0, 650.0, 220.0, 450.0, 300.0, angle_deg=30.0),    # the south-west mountain
     Massif(4950.0, 1400.0, 260.0, 320.0, 600.0),                   # the fjord's eastern wall
-    Massif(3750.0, 1450.0, 70.0, 200.0, 200.0),                    # the headland under the base
+    HEADLAND,                                                      # the headland under the base
     Massif(2250.0, 2200.0, 240.0, 420.0, 600.0),                   # the western wall
 )
 
@@ -83,6 +96,13 @@ class Relief:
     beta: float = 3.2
 
 
+#: the built-in terrains by the name a scenario's ``terrain.dem`` (or ``--terrain``) gives
+RELIEFS = {
+    "builtin": Relief(),
+    "builtin:headland": Relief(massifs=tuple(HILLTOP_HEADLAND if m is HEADLAND else m for m in MASSIFS)),
+}
+
+
 def synthetic_height_m(x_m, y_m, seed: int = BUILTIN_SEED, relief: Relief = Relief()) -> np.ndarray:
     """Height above mean sea level [m] of the synthetic terrain at ENU (x, y) [m]."""
     x, y = np.broadcast_arrays(np.asarray(x_m, dtype=float), np.asarray(y_m, dtype=float))
@@ -96,8 +116,10 @@ def synthetic_height_m(x_m, y_m, seed: int = BUILTIN_SEED, relief: Relief = Reli
 
 def write_builtin_dem(path: str | Path, *, seed: int = BUILTIN_SEED, cell_m: float = 10.0,
                       margin_m: float = 600.0, frame: EnuFrame = BUILTIN_FRAME,
-                      box: Box = BUILTIN_BOX) -> Path:
-    """Write the synthetic DEM as a UTM GeoTIFF covering ``box`` plus ``margin_m`` [m]."""
+                      box: Box = BUILTIN_BOX, name: str = "builtin") -> Path:
+    """Write the synthetic DEM ``name`` (a key of RELIEFS) as a UTM GeoTIFF covering ``box`` plus
+    ``margin_m`` [m]."""
+    relief = relief_named(name)
     to_utm = Transformer.from_crs(CRS.from_epsg(4326), BUILTIN_CRS, always_xy=True)
     corners = [(box.x_min_m - margin_m, box.y_min_m - margin_m), (box.x_max_m + margin_m, box.y_min_m - margin_m),
                (box.x_min_m - margin_m, box.y_max_m + margin_m), (box.x_max_m + margin_m, box.y_max_m + margin_m)]
@@ -109,16 +131,24 @@ def write_builtin_dem(path: str | Path, *, seed: int = BUILTIN_SEED, cell_m: flo
     ce, cn = np.meshgrid(west + (np.arange(cols) + 0.5) * cell_m, north - (np.arange(rows) + 0.5) * cell_m)
     lon_c, lat_c = to_utm.transform(ce, cn, direction="INVERSE")
     x, y, _ = frame.geodetic_to_enu(lat_c, lon_c, np.zeros_like(lat_c))
-    heights = synthetic_height_m(x, y, seed).astype(np.float32)
-    tags = {"DTNPLAN_SYNTHETIC": f"seed={seed} version={_VERSION}", "VERTICAL_DATUM": "mean sea level"}
+    heights = synthetic_height_m(x, y, seed, relief).astype(np.float32)
+    tags = {"DTNPLAN_SYNTHETIC": f"{name} seed={seed} version={_VERSION}", "VERTICAL_DATUM": "mean sea level"}
     return write_geotiff(path, heights, Affine(cell_m, 0.0, west, 0.0, -cell_m, north), BUILTIN_CRS,
                          nodata=-9999.0, tags=tags)
 
 
-def builtin_dem_path(directory: str | Path, seed: int = BUILTIN_SEED) -> Path:
-    """The built-in DEM's file in ``directory``, written there first if missing."""
-    key = hashlib.sha256(f"{seed}:{_VERSION}:{Relief()}".encode()).hexdigest()[:12]
-    path = Path(directory) / f"builtin-dem-{seed}-{key}.tif"
+def relief_named(name: str) -> Relief:
+    """The relief of the built-in terrain ``name``; ValueError naming the known ones otherwise."""
+    if name not in RELIEFS:
+        raise ValueError(f"unknown built-in terrain {name!r}; known: {', '.join(RELIEFS)}")
+    return RELIEFS[name]
+
+
+def builtin_dem_path(directory: str | Path, seed: int = BUILTIN_SEED, name: str = "builtin") -> Path:
+    """The built-in DEM ``name``'s file in ``directory``, written there first if missing."""
+    key = hashlib.sha256(f"{seed}:{_VERSION}:{relief_named(name)}".encode()).hexdigest()[:12]
+    stem = name.replace(":", "-")
+    path = Path(directory) / f"{stem}-dem-{seed}-{key}.tif"
     if not path.exists():
-        write_builtin_dem(path, seed=seed)
+        write_builtin_dem(path, seed=seed, name=name)
     return path

@@ -33,13 +33,15 @@ def deployment_parameters(scenario: str, terrain: str | None = None, origin=None
     """The plan flow's parameters for a scheduled run: what ``dtnplan run`` would pass, with the
     scenario (a name, or a file made absolute) and the DEM file as absolute paths."""
     from planner.scenario_files import find_scenario
+    from terrain.builtin import RELIEFS
 
     path = Path(scenario)
     name = str(find_scenario(scenario).resolve()) if (path.suffix or path.exists()) else scenario
     find_scenario(name)  # an unknown name fails here, not at the first scheduled run
-    if terrain is not None and not Path(terrain).exists():
+    builtin = terrain in RELIEFS
+    if terrain is not None and not builtin and not Path(terrain).exists():
         raise CommandError(f"--terrain {terrain}: DEM file not found")
-    return {"scenario": name, "terrain": None if terrain is None else str(Path(terrain).resolve()),
+    return {"scenario": name, "terrain": terrain if terrain is None or builtin else str(Path(terrain).resolve()),
             "origin": None if origin is None else [float(v) for v in origin], "local_metric": bool(local_metric),
             "max_iterations": int(max_iterations), "time_limit_s": None if time_limit_s is None else float(time_limit_s),
             "deterministic": bool(deterministic)}

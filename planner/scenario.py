@@ -163,6 +163,12 @@ class Radio(_Strict):
         return v
 
 
+def names_a_made_dem(dem: str) -> bool:
+    """Whether a ``terrain.dem`` value names a DEM dtnplan makes itself (a built-in terrain of
+    terrain.builtin.RELIEFS, or a sample), not a file."""
+    return dem in RELIEFS or dem.startswith(("sample:", "builtin:"))
+
+
 class TerrainSource(_Strict):
     """The DEM a scenario is planned over and the geodetic origin of its ENU frame.
 
@@ -182,8 +188,7 @@ class TerrainSource(_Strict):
     def _origin(self):
         if (self.origin_lat_deg is None) != (self.origin_lon_deg is None):
             raise ValueError("give both origin_lat_deg and origin_lon_deg, or neither")
-        special = self.dem in RELIEFS or self.dem.startswith(("sample:", "builtin:"))
-        if not special and self.origin_lat_deg is None:
+        if not names_a_made_dem(self.dem) and self.origin_lat_deg is None:
             raise ValueError(f"the DEM file {self.dem!r} needs origin_lat_deg and origin_lon_deg")
         if self.dem.startswith("sample:") and self.dem != "sample:jacksboro":
             raise ValueError(f"unknown sample DEM {self.dem!r}; known: sample:jacksboro")

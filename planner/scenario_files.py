@@ -16,7 +16,7 @@ import yaml
 from terrain.atomic import atomic_path
 
 from .geographic import resolve_geographic
-from .scenario import Scenario, ScenarioError, parse_scenario
+from .scenario import Scenario, ScenarioError, names_a_made_dem, parse_scenario
 
 SCENARIO_SUFFIXES = (".toml", ".yaml", ".yml")
 
@@ -72,7 +72,7 @@ def load_scenario(name_or_path: str | Path, dem_directory: str | Path | None = N
     if not isinstance(data, dict):
         raise ScenarioError("must hold a mapping of fields", path=path)
     dem = data.get("terrain", {}).get("dem") if isinstance(data.get("terrain"), dict) else None
-    if isinstance(dem, str) and dem != "builtin" and not dem.startswith("sample:") and not Path(dem).is_absolute():
+    if isinstance(dem, str) and not names_a_made_dem(dem) and not Path(dem).is_absolute():
         data["terrain"]["dem"] = str((path.parent / dem).resolve())  # relative to the scenario file
     return parse_scenario(resolve_geographic(data, path, dem_directory), path)
 

@@ -114,6 +114,21 @@ def test_a_dem_file_without_an_origin_is_refused(tmp_path):
         scenario(terrain=dict(dem=str(tmp_path / "dem.tif")))
     with pytest.raises(ScenarioError, match=r"unknown sample DEM 'sample:alps'"):
         scenario(terrain=dict(dem="sample:alps"))
+    with pytest.raises(ScenarioError, match=r"unknown built-in terrain 'builtin:alps'; known: builtin, builtin:headland"):
+        scenario(terrain=dict(dem="builtin:alps"))
+
+
+def test_the_headland_terrain_by_name_in_the_scenario_or_on_the_command_line(tmp_path):
+    from planner.terrain_setup import scenario_dem
+
+    s = load_scenario("paper-s2")
+    named = scenario(terrain=dict(dem="builtin:headland"))
+    from_table, frame = scenario_dem(named, tmp_path)
+    from_option, _ = scenario_dem(s, tmp_path, "builtin:headland")
+    assert from_table == from_option and from_table.name.startswith("builtin-headland-dem-")
+    assert frame.lat_deg == 63.43 and scenario_dem(s, tmp_path)[0] != from_table
+    with pytest.raises(ScenarioError, match=r"--terrain: unknown built-in terrain 'builtin:alps'"):
+        scenario_dem(s, tmp_path, "builtin:alps")
 
 
 def test_a_dem_path_is_relative_to_the_scenario_file(tmp_path):

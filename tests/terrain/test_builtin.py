@@ -4,8 +4,10 @@ import numpy as np
 import pytest
 import rasterio
 
+from propagation import RadioConfig, analyse_links
 from terrain import (BUILTIN_BOX, BUILTIN_FRAME, build_tin, builtin_dem_path, load_terrain,
                      write_builtin_dem)
+from terrain.builtin import RELIEFS
 from terrain.spectral import SpectralNoise
 
 # Table 1 (tasks W1-W5) and Table 2 (initial positions) of the paper, ENU [m]
@@ -18,8 +20,16 @@ D_TIN_M = 100.0
 
 
 @pytest.fixture(scope="module")
-def grid(tmp_path_factory):
-    return load_terrain(builtin_dem_path(tmp_path_factory.mktemp("builtin")), BUILTIN_FRAME, BUILTIN_BOX, 10.0)
+def grids(tmp_path_factory):
+    """Every built-in terrain's grid by name."""
+    directory = tmp_path_factory.mktemp("builtin")
+    return {name: load_terrain(builtin_dem_path(directory, name=name), BUILTIN_FRAME, BUILTIN_BOX, 10.0)
+            for name in RELIEFS}
+
+
+@pytest.fixture(scope="module")
+def grid(grids):
+    return grids["builtin"]
 
 
 def test_deterministic_and_seeded(tmp_path):
@@ -38,8 +48,10 @@ def test_builtin_path_is_reused(tmp_path):
     assert builtin_dem_path(tmp_path) == first and first.stat().st_mtime_ns == mtime
 
 
+@pytest.mark.parametrize("name", sorted(RELIEFS))
 @pytest.mark.parametrize("budget", [32, 64])
-def test_tables_1_2_are_feasible_over_the_conservative_tin(grid, budget):
+def test_tables_1_2_are_feasible_over_the_conservative_tin(grids, name, budget):
+    grid = grids[name]
     tin = build_tin(grid, max_error_m=1.0, max_triangles=budget)
     points = np.array(WAYPOINTS + INITIAL, dtype=float)
     clearance = points[:, 2] - tin.height_at(points[:, 0], points[:, 1])
@@ -89,3 +101,56 @@ def test_the_valley_floor_is_smooth_and_the_walls_rough(grid):
     high = z[1:-1, 1:-1] > 150.0
     assert low.any() and high.any()
     assert np.median(curvature[high]) > 1.5 * np.median(curvature[low])
+
+
+def _ground_m(grid, x_m, y_m):
+    return grid.height_at(np.atleast_1d(np.asarray(x_m, dtype=float)), np.atleast_1d(np.asarray(y_m, dtype=float)))
+
+
+def test_the_headland_variant_raises_the_ground_under_the_base_and_nothing_far_from_it(grids, tmp_path):
+    plain, hilltop = grids["builtin"], grids["builtin:headland"]
+    mast_plain = BASE[2] - _ground_m(plain, *BASE[:2])[0]
+    mast_hilltop = BASE[2] - _ground_m(hilltop, *BASE[:2])[0]
+    assert mast_plain > 60.0 and 3.0 < mast_hilltop < 25.0  # a tall mast on a low rise / a short one on a plateau
+    x, y = np.meshgrid(plain.x_m, plain.y_m)
+    far = np.hypot(x - BASE[0], y - BASE[1]) > 700.0
+    assert np.allclose(plain.z_m[far], hilltop.z_m[far], atol=0.5)
+    near = np.hypot(x - BASE[0], y - BASE[1]) < 150.0
+    assert (hilltop.z_m[near] - plain.z_m[near]).mean() > 50.0  # a plateau, not a spike under the mast
+    path = builtin_dem_path(tmp_path, name="builtin:headland")
+    with rasterio.open(path) as src:
+        assert src.tags()["DTNPLAN_SYNTHETIC"].startswith("builtin:headland seed=")
+    assert path != builtin_dem_path(tmp_path)
+    with pytest.raises(ValueError, match=r"unknown built-in terrain 'builtin:alps'; known: builtin, builtin:headland"):
+        builtin_dem_path(tmp_path, name="builtin:alps")
+
+
+def _shadowed_shares(grids, altitude_m):
+    """Per terrain, the share of the positions at ``altitude_m`` 150-750 m from the base (50 m lattice,
+    at least d_TIN above the ground of every terrain) whose link to the base exceeds L_max = 98 dB (ITM)."""
+    x, y = np.meshgrid(np.arange(2800.0, 4201.0, 50.0), np.arange(700.0, 2501.0, 50.0))
+    x, y = x.ravel(), y.ravel()
+    ring = np.hypot(x - BASE[0], y - BASE[1])
+    keep = (ring > 150.0) & (ring < 750.0)
+    for grid in grids.values():
+        keep &= altitude_m - _ground_m(grid, x, y) >= D_TIN_M
+    points = np.column_stack([x[keep], y[keep], np.full(keep.sum(), altitude_m)])
+    shares = {}
+    for name, grid in grids.items():
+        links = analyse_links({"uav": points, "base": np.array(BASE, dtype=float)}, grid, RadioConfig(l_max_db=98.0))
+        shares[name] = float(links[links.tx == "uav"].exceeds_l_max.mean())
+    return shares
+
+
+def test_the_headland_variant_shadows_more_of_the_links_to_the_base(grids):
+    # the mast of about 11 m sees less past the plateau's rough edge, the knoll and the ridge's foot:
+    # measured 4.1 % -> 8.1 % of the positions at 200 m, 8.3 % -> 11.3 % at 250 m
+    low, mid = _shadowed_shares(grids, 200.0), _shadowed_shares(grids, 250.0)
+    assert 0.02 < low["builtin"] and low["builtin:headland"] > 1.5 * low["builtin"]
+    assert mid["builtin:headland"] > mid["builtin"] + 0.02
+    # a UAV north of the base, near W1: a free-space link over the plain terrain, 2.5 dB over L_max here
+    uav = np.array([[3728.0, 2163.0, 275.0]])
+    loss = {name: analyse_links({"uav": uav, "base": np.array(BASE, dtype=float)}, grids[name],
+                                RadioConfig(l_max_db=98.0)).query("tx == 'uav'").loss_db.iloc[0]
+            for name in RELIEFS}
+    assert loss["builtin"] < 98.0 < loss["builtin:headland"] - 1.0

@@ -17,6 +17,10 @@ SIMULATION_RANGE_MARGIN_M = 40.0
 #: half-side of the squares around reference positions inside which the trajectory LP's terrain rows
 #: are exact restrictions (planner.strategy.trajectory) [m]
 TRUST_SQUARE_M = 60.0
+#: the narrower squares tried, in turn, where the LP over TRUST_SQUARE_M is infeasible [m]: fewer TIN
+#: planes meet a smaller square, and each is extrapolated less far, so next to steep triangles (a
+#: plateau's edge beside a waypoint) the restriction leaves room to climb that the wide one does not
+NARROW_TRUST_SQUARES_M = (20.0, 5.0)
 
 # the trajectory LP's own margins (planner.strategy.trajectory)
 LP_CUBE_MARGIN_M = 0.5        # inside the waypoint cubes

@@ -13,7 +13,8 @@ HiGHS then completes with the positions fixed):
   along one direction chosen from a reference velocity, xi_ref . v >= V_min / alpha (a restriction);
 - terrain (17)-(24): inside a trust square around a reference position the TIN lies below the highest
   plane of the triangles that meet the square, so z >= that plane + d_TIN for each of them, with the
-  position kept inside the square, implies clearance over the TIN (a restriction);
+  position kept inside the square, implies clearance over the TIN (a restriction; where it leaves no
+  room, narrower squares are tried);
 - collision (13)-(16): separation along one axis and side chosen from the reference;
 - no-fly zones (unions of convex sets, planner.constraints.nofly): outside the face of each zone that
   the reference position is farthest outside of (a restriction);
@@ -36,7 +37,7 @@ from ..constraints.nofly import zone_faces
 from ..data import PlannerData
 from .geometry import box_bounds, pair_r_con_m, triangles_meeting_square
 from .margins import (LP_CUBE_MARGIN_M, LP_NOFLY_MARGIN_M, LP_RANGE_MARGIN_M, LP_SEPARATION_MARGIN_M,
-                      LP_SPEED_MARGIN, LP_TERRAIN_MARGIN_M, TRUST_SQUARE_M)
+                      LP_SPEED_MARGIN, LP_TERRAIN_MARGIN_M, NARROW_TRUST_SQUARES_M, TRUST_SQUARE_M)
 
 
 @dataclass(frozen=True)
@@ -142,12 +143,18 @@ def _triangle_planes(tin) -> tuple[np.ndarray, np.ndarray]:
 def plan_trajectories(data: PlannerData, routes: list[TimedRoute], reference_m: np.ndarray, links: list[Link] = (),
                       trust_m: float = TRUST_SQUARE_M, passes: int = 4, tolerance: float = 0.05) -> Trajectories | None:
     """Positions for ``routes`` near ``reference_m`` (vehicles, N + 1, 3), or None when the LP is
-    infeasible. Re-linearised ``passes`` times at most, until J_acc falls by less than ``tolerance``."""
+    infeasible over the trust square ``trust_m`` and over each of NARROW_TRUST_SQUARES_M below it (the
+    first that is feasible serves every pass). Re-linearised ``passes`` times at most, until J_acc falls
+    by less than ``tolerance``."""
     reference = np.array(reference_m, dtype=float)
     best = None
     history = []
+    squares = [trust_m, *(t for t in NARROW_TRUST_SQUARES_M if t < trust_m)]
     for k in range(passes):
-        out = _solve_once(data, routes, reference, links, trust_m)
+        out = _solve_once(data, routes, reference, links, squares[0])
+        while out is None and k == 0 and len(squares) > 1:
+            squares.pop(0)
+            out = _solve_once(data, routes, reference, links, squares[0])
         if out is None:
             break
         positions, cost = out

@@ -1,10 +1,11 @@
 """MILP solves of any scenario: the plain formulation and the default strategy side by side, in the
 same run. By default the paper's Scenarios 0, 1 and 2 and dtnplan's own example scenarios
 (scenarios/*.toml: three and four UAVs, two base stations, a no-fly zone, a mixed fleet, a 60-step
-horizon, a real DEM), each over its own terrain (its ``[terrain]`` table; the built-in one by default).
+horizon, a real DEM), each over its own terrain (its ``[terrain]`` table; the built-in one by default),
+or all over ``--terrain`` (a DEM file or a built-in terrain).
 
     python benchmarks/milp.py [--scenario NAME-OR-FILE ...] [--method plain] [--time-limit 120] [--threads 1]
-                              [--deterministic] [--out DIR]
+                              [--deterministic] [--terrain builtin:headland] [--out DIR]
 
 Methods: plain and strategy (the default pair); no-bound-cut, constructed-start and no-probes are the
 strategy with one lever off (FormulationOptions.mission_bound_cut, StrategyOptions.bound_guided_start,
@@ -70,9 +71,9 @@ def gap_time(trace, target=0.01):
     return None
 
 
-def run(name, method, time_limit_s, threads, progress, directory, deterministic=False):
+def run(name, method, time_limit_s, threads, progress, directory, deterministic=False, terrain=None):
     scenario = load_scenario(name)
-    grid, tin = scenario_terrain(scenario, *scenario_dem(scenario, directory))
+    grid, tin = scenario_terrain(scenario, *scenario_dem(scenario, directory, terrain))
     data = PlannerData(scenario, tin, options=FORMULATIONS.get(method, FormulationOptions()))
     wall_started = time.perf_counter()
     with deterministic_clock(deterministic) as clock:
@@ -138,6 +139,7 @@ def main() -> None:
     parser.add_argument("--deterministic", action="store_true",
                         help="work limits, not wall seconds (planner.clock): the times shown are work seconds, "
                              "total_s stays wall seconds; work_s and the plan's sha256 are reported")
+    parser.add_argument("--terrain", help="a DEM file or built-in terrain (builtin:headland) instead of each scenario's")
     parser.add_argument("--out", type=Path, default=Path("artifacts/benchmarks"))
     args = parser.parse_args()
     rows, traces = [], []
@@ -145,7 +147,8 @@ def main() -> None:
         for name in args.scenario or SCENARIOS:
             for method in args.method or DEFAULT_METHODS:
                 print(f"{name} / {method}: solving (time limit {args.time_limit:g} s) ...", flush=True)
-                row, trace = run(name, method, args.time_limit, args.threads, not args.quiet, tmp, args.deterministic)
+                row, trace = run(name, method, args.time_limit, args.threads, not args.quiet, tmp, args.deterministic,
+                                 args.terrain)
                 rows.append(row)
                 traces.append(trace)
     write_trace(pd.concat(traces, ignore_index=True), args.out)

@@ -153,3 +153,30 @@ def test_a_horizon_shorter_than_the_mission_bound_is_bad_input(tin):
     assert err.value.field == "horizon_s" and err.value.value == 65.0
     # without the cut the model is built, and the solver has to find out
     assert build_model(PlannerData(sc, tin, options=FormulationOptions(mission_bound_cut=False))).model is not None
+
+
+def test_a_waypoint_on_a_plateau_edge_gets_a_narrower_trust_square():
+    # ground 20 m, a cliff at x = 1040-1060 m up to a plateau of 120 m; the task's waypoint stands on the
+    # plateau 40 m from the cliff's top. Over the 60 m square the cliff triangle's plane, extrapolated onto
+    # the plateau, asks for z >= 420 m where the waypoint's cube allows 240 m: infeasible; 20 m is not
+    from planner.strategy.margins import TRUST_SQUARE_M
+    from planner.strategy.trajectory import _solve_once
+    from terrain import EnuFrame, TerrainGrid, build_tin
+
+    xs, ys = np.arange(0.0, 2001.0, 20.0), np.arange(0.0, 1001.0, 20.0)
+    z = np.tile(np.interp(xs, [0.0, 1040.0, 1060.0, 2000.0], [20.0, 20.0, 120.0, 120.0]), (len(ys), 1))
+    grid = TerrainGrid(x_m=xs, y_m=ys, z_m=z, elevation_m=z, frame=EnuFrame(60.0, 10.0))
+    tin = build_tin(grid, max_error_m=1.0, max_triangles=16)
+    data = PlannerData(scenario(tasks=[dict(name="A", waypoints_m=[[1100.0, 500.0, 230.0]])],
+                                landing_m=[100.0, 500.0, 150.0],
+                                vehicles=[dict(name="uav1", initial_position_m=[100.0, 500.0, 150.0])]), tin)
+    timed = timed_route(data, 0, (0,), 18)
+    routes, reference = [timed_visits(data, timed)], along(data, timed)
+    assert _solve_once(data, routes, reference, [], TRUST_SQUARE_M) is None
+    lp = plan_trajectories(data, routes, reference)
+    assert lp is not None
+    positions = lp.positions_m[0]
+    clearance = positions[1:, 2] - tin.height_at(positions[1:, 0], positions[1:, 1])
+    assert clearance.min() >= 100.0 - 1e-6  # d_TIN over the TIN at every step
+    done, plan = completed(data, Candidate(lp.positions_m, [18], 18, ((0,),)), grid)
+    assert plan.mission_steps == 18

@@ -8,6 +8,7 @@ import time
 from pathlib import Path
 
 import terrain
+from terrain.builtin import RELIEFS
 from tasks.settings import artifacts_root
 
 from ..errors import CommandError
@@ -17,7 +18,8 @@ def add_parser(sub) -> None:
     p = sub.add_parser("tin", help="build the TIN of a DEM (default: the built-in terrain)",
                        description="Ingest a DEM into the local ENU frame and simplify it into a TIN "
                                    "by greedy-insertion Delaunay triangulation.")
-    p.add_argument("dem", nargs="?", help="GeoTIFF or SRTM .hgt file (default: built-in terrain)")
+    p.add_argument("dem", nargs="?", help="GeoTIFF or SRTM .hgt file, or a built-in terrain: builtin, builtin:headland "
+                   "(default: builtin)")
     p.add_argument("--box", nargs=4, type=float, metavar=("XMIN", "XMAX", "YMIN", "YMAX"),
                    help="ENU box [m] (default: the paper's mission area for the built-in terrain, "
                         "else the DEM's extent)")
@@ -52,8 +54,8 @@ def tin_targets(max_error_m: float | None, max_triangles: int | None) -> tuple[f
 
 def run(args: argparse.Namespace) -> int:
     t0 = time.perf_counter()
-    if args.dem is None:
-        dem = terrain.builtin_dem_path(artifacts_root() / "builtin")
+    if args.dem is None or args.dem in RELIEFS:
+        dem = terrain.builtin_dem_path(artifacts_root() / "builtin", name=args.dem or "builtin")
         frame = terrain.BUILTIN_FRAME if args.origin is None else terrain.EnuFrame(*args.origin)
         box = terrain.BUILTIN_BOX if args.box is None else terrain.Box(*args.box)
     else:
@@ -74,7 +76,7 @@ def run(args: argparse.Namespace) -> int:
     tin = terrain.build_tin(grid, max_error_m, max_triangles, conservative=not args.no_lift, lift=args.lift)
     t2 = time.perf_counter()
     result = {
-        "dem": str(dem), "builtin": args.dem is None, "frame": frame.as_dict(),
+        "dem": str(dem), "builtin": args.dem is None or args.dem in RELIEFS, "frame": frame.as_dict(),
         "box_m": list(grid.box.as_tuple()), "cell_m": cell_m, "grid_nodes": list(grid.shape[::-1]),
         "max_error_target_m": max_error_m, "max_triangles": max_triangles,
         "vertical_datum": grid.source.vertical_datum, "filled_void_cells": grid.source.filled_void_cells,

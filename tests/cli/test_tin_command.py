@@ -17,6 +17,16 @@ def test_tin_on_builtin_terrain_json(tmp_path, monkeypatch, capsys):
     assert out["max_error_m"] > 0 and out["tin_s"] >= 0
 
 
+def test_tin_on_a_built_in_terrain_by_name(tmp_path, monkeypatch, capsys):
+    monkeypatch.setenv("DTNPLAN_ARTIFACTS", str(tmp_path))
+    assert main(["tin", "builtin:headland", "--json", "--max-triangles", "20"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["builtin"] and "builtin-headland-dem-" in out["dem"]
+    assert out["box_m"] == [2700.0, 4200.0, 500.0, 2600.0]
+    assert main(["tin", "--json", "--max-triangles", "20"]) == 0
+    assert json.loads(capsys.readouterr().out)["dem"] != out["dem"]
+
+
 def test_tin_on_a_user_dem_with_defaults(jacksboro_tif, capsys):
     assert main(["tin", str(jacksboro_tif), "--cell", "300", "--max-error", "15",
                  "--max-triangles", "500"]) == 0

@@ -178,13 +178,23 @@ def _task_base(data, points) -> int:
     return min(data.bases, key=lambda b: float(np.max(polytope_range(points - data.base_position(b), data.con_directions))))
 
 
-def relay_point(data, t, mover: _Mover, then=None):
-    """A point within R_con of the base and of the whole service of task t (None if there is none),
-    the one nearest to the relaying vehicle's way (from where it is to ``then``, its next goal)."""
+def simulation_range_m(data, a: int, b: int) -> float:
+    """The range [m] the step simulation holds between nodes a and b: their least R_con (57) over the
+    horizon, either direction, less SIMULATION_RANGE_MARGIN_M. The simulation does not know at which
+    steps a link will be needed, so a radius the R_con loop tightened at some steps holds at all."""
+    r = data.r_con_m
+    return float(min(r[a, b].min(), r[b, a].min())) - SIMULATION_RANGE_MARGIN_M
+
+
+def relay_point(data, t, mover: _Mover, server: int, then=None):
+    """A point within range (:func:`simulation_range_m`) of the base and of the whole service of task t
+    by ``server`` (None if there is none), the one nearest to the relaying vehicle's way (from where it
+    is to ``then``, its next goal)."""
     pts = _service_points(data, t)
     path = np.concatenate([pts, (pts[:-1] + pts[1:]) / 2]) if len(pts) > 1 else pts
-    base = data.base_position(_task_base(data, pts))
-    r = data.scenario.communication.r_con_initial_m - SIMULATION_RANGE_MARGIN_M
+    base_node = _task_base(data, pts)
+    base = data.base_position(base_node)
+    to_base, to_server = simulation_range_m(data, mover.p, base_node), simulation_range_m(data, server, mover.p)
     lim = data.scenario.limits
     xs = np.arange(lim.x_min_m + 50, lim.x_max_m - 49, 50.0)
     ys = np.arange(lim.y_min_m + 50, lim.y_max_m - 49, 50.0)
@@ -192,10 +202,10 @@ def relay_point(data, t, mover: _Mover, then=None):
     xy = np.column_stack([gx.ravel(), gy.ravel()])
     z = np.maximum(mover.floor(xy) + 2 * LOITER_HALF_M, np.mean(path[:, 2]))
     cand = np.column_stack([xy, np.minimum(z, lim.z_max_m - 5)])
-    need = polytope_range(cand - base, data.con_directions)
+    need = polytope_range(cand - base, data.con_directions) - to_base
     for q in path:
-        need = np.maximum(need, polytope_range(cand - q, data.con_directions))
-    ok = (need <= r) & (cand[:, 2] >= mover.floor(xy) - 1e-6)
+        need = np.maximum(need, polytope_range(cand - q, data.con_directions) - to_server)
+    ok = (need <= 0.0) & (cand[:, 2] >= mover.floor(xy) - 1e-6)
     if not ok.any():
         return None
     detour = np.linalg.norm(cand - mover.here, axis=1)
@@ -204,11 +214,12 @@ def relay_point(data, t, mover: _Mover, then=None):
     return cand[np.argmin(np.where(ok, detour, np.inf))]
 
 
-def needs_relay(data, t) -> bool:
+def needs_relay(data, t, server: int) -> bool:
+    """Whether ``server``'s service of task t leaves the range of the task's base station."""
     pts = _service_points(data, t)
-    base = data.base_position(_task_base(data, pts))
-    r = data.scenario.communication.r_con_initial_m - SIMULATION_RANGE_MARGIN_M
-    return bool(np.max(polytope_range(pts - base, data.con_directions)) > r)
+    base_node = _task_base(data, pts)
+    reach = np.max(polytope_range(pts - data.base_position(base_node), data.con_directions))
+    return bool(reach > simulation_range_m(data, server, base_node))
 
 
 def _simulate(data: PlannerData, orders: tuple[tuple[int, ...], ...], relay_mode: bool = True):
@@ -227,13 +238,13 @@ def _simulate(data: PlannerData, orders: tuple[tuple[int, ...], ...], relay_mode
         pts = _service_targets(data, t)
         a = movers[p]
         relay = None
-        if comm and relay_mode and needs_relay(data, t):
+        if comm and relay_mode and needs_relay(data, t, p):
             others = [q for q in data.vehicles if q != p]
             if not others:
                 return None
             q = min(others, key=lambda q: movers[q].step)
             nxt = _service_points(data, orders[q][heads[q]])[0] if heads[q] < len(orders[q]) else s.landing_m
-            point = relay_point(data, t, movers[q], nxt)
+            point = relay_point(data, t, movers[q], p, nxt)
             if point is None:
                 return None
             relay = (q, point)

@@ -135,3 +135,60 @@ def test_without_a_plan_the_first_constructed_plan_comes_at_once():
     assert [c.mission_steps for c in offered] == [25, 27]       # then the next two, shortest first
     goal.until_s = 10.0                                          # with a plan: the best of the first three
     assert [c.mission_steps for c in _constructed(search(), 3, goal)] == [25, 27, 30]
+
+
+def _two_uavs_near_the_base(a_m, b_m):
+    """Two UAVs starting and landing beside a base station at (100, 500, 50), tasks A and B of one
+    waypoint each, t_delay 0, R_con 750 m."""
+    return scenario(landing_m=[150.0, 500.0, 200.0], horizon_s=120.0,
+                    vehicles=[dict(name="uav1", initial_position_m=[150.0, 500.0, 150.0]),
+                              dict(name="uav2", initial_position_m=[150.0, 500.0, 250.0])],
+                    base_stations=[dict(name="base", position_m=[100.0, 500.0, 50.0])],
+                    tasks=[dict(name="A", waypoints_m=[a_m]), dict(name="B", waypoints_m=[b_m])],
+                    communication=dict(t_delay_s=0.0, r_con_initial_m=750.0))
+
+
+def test_constructed_plans_hold_a_tightened_r_con(grid, tin):
+    # task A lies 650 m from the base: in direct range under the initial R_con (750 m). With every
+    # UAV-base radius tightened to 500 m (as the R_con loop may leave it), the step simulation must
+    # relay it; it used to plan the direct link with the initial radius, and every plan was rejected
+    # (task B, 450 m from the base the other way, keeps the other UAV out of a chance relay)
+    from planner import verify_plan
+
+    from .tiny import completed
+
+    sc = _two_uavs_near_the_base([750.0, 500.0, 200.0], [100.0, 950.0, 200.0])
+    assert constructed_plans(PlannerData(sc, tin)), "direct links under the initial R_con"
+    r_con = np.full((3, 3, sc.n_steps + 1), 750.0)
+    r_con[:2, 2] = r_con[2, :2] = 500.0
+    data = PlannerData(sc, tin, r_con_m=r_con)
+    candidates = constructed_plans(data)
+    assert candidates, "a relay within 500 m of the base serves the task"
+    done, plan = completed(data, candidates[0], grid)  # HiGHS completes it, the checker holds R_con = 500 m
+    assert verify_plan(sc, plan, tin=tin, grid=grid, r_con_m=r_con).empty
+
+
+def test_the_step_simulation_holds_the_least_r_con_of_each_pair(tin):
+    # the simulation's relay decisions use each pair's least radius over the horizon: a task 650 m
+    # from the base needs no relay under 750 m, one under 500 m, and the relay point it then picks
+    # lies within 500 m less the simulation's margin of the base
+    from planner.strategy.construct import _Mover, needs_relay, relay_point, simulation_range_m
+    from planner.strategy.geometry import polytope_range
+    from planner.strategy.margins import SIMULATION_RANGE_MARGIN_M
+
+    sc = _two_uavs_near_the_base([1000.0, 500.0, 200.0], [750.0, 500.0, 200.0])
+    initial = PlannerData(sc, tin)
+    assert not needs_relay(initial, 1, 0) and needs_relay(initial, 0, 0)
+    r_con = np.full((3, 3, sc.n_steps + 1), 750.0)
+    r_con[:2, 2, 7] = r_con[2, :2, 7] = 500.0  # tightened at one step: the simulation holds it at all
+    data = PlannerData(sc, tin, r_con_m=r_con)
+    assert simulation_range_m(data, 1, 2) == 500.0 - SIMULATION_RANGE_MARGIN_M
+    assert simulation_range_m(data, 0, 1) == 750.0 - SIMULATION_RANGE_MARGIN_M
+    assert needs_relay(data, 1, 0)
+    for task in (0, 1):
+        point = relay_point(data, task, _Mover(data, 1), server=0)
+        assert point is not None
+        base = np.array(sc.base_stations[0].position_m)
+        assert polytope_range((point - base)[None], data.con_directions)[0] <= 500.0 - SIMULATION_RANGE_MARGIN_M + 1e-9
+        for w in sc.tasks[task].waypoints_m:
+            assert polytope_range((point - np.array(w))[None], data.con_directions)[0] <= 710.0 + 1e-9

@@ -15,7 +15,7 @@ from typing import Literal
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 
 from propagation.itm.attenuation import free_space_loss_db
-from terrain.builtin import RELIEFS
+from terrain.builtin import RELIEFS, relief_named
 from terrain.errors import DtnplanError
 
 Vec3 = tuple[float, float, float]
@@ -192,8 +192,8 @@ class TerrainSource(_Strict):
             raise ValueError(f"the DEM file {self.dem!r} needs origin_lat_deg and origin_lon_deg")
         if self.dem.startswith("sample:") and self.dem != "sample:jacksboro":
             raise ValueError(f"unknown sample DEM {self.dem!r}; known: sample:jacksboro")
-        if self.dem.startswith("builtin:") and self.dem not in RELIEFS:
-            raise ValueError(f"unknown built-in terrain {self.dem!r}; known: {', '.join(RELIEFS)}")
+        if self.dem.startswith("builtin:"):
+            relief_named(self.dem)  # ValueError naming the known ones
         return self
 
 

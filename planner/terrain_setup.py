@@ -5,7 +5,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from terrain import BUILTIN_FRAME, Box, EnuFrame, TerrainGrid, Tin, build_tin, builtin_dem_path, load_terrain
-from terrain.builtin import RELIEFS
+from terrain.builtin import RELIEFS, relief_named
 from terrain.samples import JACKSBORO_FRAME, jacksboro_dem_path
 
 from .scenario import Scenario, ScenarioError, TerrainSource
@@ -40,10 +40,11 @@ def dem_and_frame(source: TerrainSource, directory: str | Path, dem: str | Path 
     """The DEM file and ENU frame of a ``terrain`` table, ``dem`` and ``origin`` overriding it (see
     :func:`scenario_dem`)."""
     frame = EnuFrame(*origin) if origin else None
-    if dem is not None and str(dem).startswith("builtin:") and str(dem) not in RELIEFS:
-        raise ScenarioError(f"unknown built-in terrain {str(dem)!r}; known: {', '.join(RELIEFS)}", field="--terrain",
-                            value=str(dem))
-    if dem is not None and str(dem) in RELIEFS:
+    if dem is not None and (str(dem) in RELIEFS or str(dem).startswith("builtin:")):
+        try:
+            relief_named(str(dem))
+        except ValueError as exc:
+            raise ScenarioError(str(exc), field="--terrain", value=str(dem)) from None
         return builtin_dem_path(directory, name=str(dem)), frame or BUILTIN_FRAME
     if dem is not None:
         return Path(dem), frame or _origin(source) or BUILTIN_FRAME

@@ -59,22 +59,32 @@ def _pair_in_order(data, legs, pair, orders, lands, fixed, budget):
         return None
     choices = [list(_compositions(slack[k], len(least[k]))) for k in range(2)]
     cache: dict = {}
+    # each vehicle's timing, reference track and direct links depend on its own spread of slack
+    # only: computed once per spread, not once per combination of the pair's spreads
+    alone = {p: _timed_alone(data, p, fixed[p]) for p in data.vehicles if p not in pair}
+    if any(outs for _, _, _, outs in alone.values()):
+        return None  # a vehicle outside the pair senses out of range: no spread of the pair's slack helps
+    spreads = [{} for _ in pair]
+
+    def spread(k, extra):
+        if extra not in spreads[k]:
+            at = np.cumsum([a + b for a, b in zip(least[k], extra)])
+            spreads[k][extra] = _timed_alone(data, pair[k], [(point, int(i)) for (point, _), i in zip(routes0[k], at)])
+        return spreads[k][extra]
+
     for extra_a in choices[0]:
         for extra_b in choices[1]:
             if budget.expired():
                 return None
             budget.tick("relay timings of a vehicle pair")
-            timed = dict(fixed)
-            for k, (p, extra) in enumerate(zip(pair, (extra_a, extra_b))):
-                at = np.cumsum([a + b for a, b in zip(least[k], extra)])
-                timed[p] = [(point, int(i)) for (point, _), i in zip(routes0[k], at)]
-            reference = np.stack([timed_reference(data, p, timed[p]) for p in data.vehicles])
-            links, relays, ok, outs = [], {p: [] for p in pair}, True, {}
+            own = dict(alone)
+            own[pair[0]], own[pair[1]] = spread(0, extra_a), spread(1, extra_b)
+            timed = {p: own[p][0] for p in data.vehicles}
+            reference = np.stack([own[p][1] for p in data.vehicles])
+            links, relays, ok = [], {p: [] for p in pair}, True
+            outs = {p: own[p][3] for p in data.vehicles}
             for p in data.vehicles:
-                direct, outs[p] = split_links(data, p, timed[p], reference[p])
-                links += direct
-                if outs[p] and p not in pair:
-                    ok = False
+                links += own[p][2]
             for k, p in enumerate(pair):
                 if not ok:
                     break
@@ -101,6 +111,13 @@ def _pair_in_order(data, legs, pair, orders, lands, fixed, budget):
             if plan is not None:
                 return plan
     return None
+
+
+def _timed_alone(data: PlannerData, p: int, timed):
+    """Vehicle p's timed itinerary, its reference track, its direct links and its steps out of range."""
+    reference = timed_reference(data, p, timed)
+    direct, out = split_links(data, p, timed, reference)
+    return timed, reference, direct, out
 
 
 def relay_points(data: PlannerData, legs: Legs, timed, block, server_m, base: int, cache: dict,

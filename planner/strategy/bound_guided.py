@@ -40,7 +40,7 @@ HOLD_SHARE = 0.4
 
 def bound_guided_plans(data: PlannerData, extra_steps: int = 3, budget: Budget | None = None, goal=None,
                        assignments=None, pair_relays_s: float = PAIR_RELAYS_S,
-                       pair_relays_share: float = PAIR_RELAYS_SHARE):
+                       pair_relays_share: float = PAIR_RELAYS_SHARE, planned_s: float = 0.0):
     """Candidates built on the mission bound's routes (module docstring), least mission first; a
     generator, so that the caller can stop at the first that completes: a plan longer than the mission
     being tried (relays may delay a server) is held back until that mission is tried, or until
@@ -48,7 +48,10 @@ def bound_guided_plans(data: PlannerData, extra_steps: int = 3, budget: Budget |
     plan) stops the search at missions that long. When ``budget`` is spent the generator yields None
     once: extended, it goes on from where it was. ``assignments`` (each vehicle's tasks, in any order)
     restricts the search to those; ``pair_relays_s`` is the time of each pair-relay timing search,
-    ``pair_relays_share`` the share of the budget for all of them.
+    ``pair_relays_share`` the share of the budget for all of them, or of ``planned_s`` where that is
+    more: the seconds the caller means to give the whole search when ``budget`` is only its first
+    part (else a first part spent on pair relays at missions that have none would leave the missions
+    that do without any).
     Stops when ``budget`` (10 s by default) is spent."""
     budget = budget or Budget(10.0)
     s = data.scenario
@@ -94,7 +97,7 @@ def bound_guided_plans(data: PlannerData, extra_steps: int = 3, budget: Budget |
             if comm:
                 linked = with_links(data, bound.assignment, timed, plan, lands, budget)
                 if linked is None and len(data.vehicles) == 2:  # more: with_links delays servers instead
-                    allowed = min(pair_relays_s, pair_relays_share * (budget.deadline - budget.created) - paired_s)
+                    allowed = pair_relays_allowance(budget, planned_s, pair_relays_share, pair_relays_s, paired_s)
                     t_pair = now()
                     paired = pair_relays(data, bound.assignment, lands, budget.sub(allowed)) if allowed > 0 else None
                     paired_s += now() - t_pair
@@ -108,6 +111,14 @@ def bound_guided_plans(data: PlannerData, extra_steps: int = 3, budget: Budget |
             else:
                 later.append(candidate)
     yield from _due(later, data.n)
+
+
+def pair_relays_allowance(budget: Budget, planned_s: float, share: float, cap_s: float, spent_s: float) -> float:
+    """Seconds for the next pair-relay timing search: at most ``cap_s``, and at most what is left of
+    ``share`` of the search's time (``budget``'s, or ``planned_s`` where that is more) after the
+    ``spent_s`` seconds the earlier ones took, within what ``budget`` has left."""
+    planned = max(budget.deadline - budget.created, planned_s)
+    return min(cap_s, share * planned - spent_s, budget.left())
 
 
 def _due(later: list[Candidate], eta: int):

@@ -192,7 +192,7 @@ def _starts(data: PlannerData, strategy: StrategyOptions, budget: Budget, reserv
     if strategy.bound_guided_start:
         first_s = min(strategy.bound_guided_time_s, strategy.bound_guided_first_s)
         sub = budget.sub(goal.allow(first_s, reserve_s))
-        guided = bound_guided_plans(data, budget=sub, goal=goal)
+        guided = bound_guided_plans(data, budget=sub, goal=goal, planned_s=strategy.bound_guided_time_s)
         yield from _offer(guided, strategy.candidates, goal)
         if goal.until_s is not None:  # it gave a plan: it goes on for shorter ones
             if not goal.over():

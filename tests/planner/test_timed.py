@@ -180,3 +180,19 @@ def test_a_waypoint_on_a_plateau_edge_gets_a_narrower_trust_square():
     assert clearance.min() >= 100.0 - 1e-6  # d_TIN over the TIN at every step
     done, plan = completed(data, Candidate(lp.positions_m, [18], 18, ((0,),)), grid)
     assert plan.mission_steps == 18
+
+
+def test_pair_relays_keep_their_share_of_the_whole_search_when_its_first_part_is_short():
+    from planner import clock as clocks
+    from planner.strategy.bound_guided import pair_relays_allowance
+    from planner.strategy.budget import Budget
+    with clocks.deterministic_clock():
+        first_part = Budget(6.0)  # the search's first 6 s of the 15 s its caller means to give it
+        # 0.3 of the first part alone is 1.8 s: spent by searches at missions with no pair relays,
+        # the mission that has them would get nothing; of the whole search's 15 s, 4.5 s
+        assert pair_relays_allowance(first_part, 0.0, 0.3, 3.0, 1.8) == pytest.approx(0.0, abs=1e-9)
+        assert pair_relays_allowance(first_part, 15.0, 0.3, 3.0, 1.8) == pytest.approx(2.7, abs=1e-6)
+        assert pair_relays_allowance(first_part, 15.0, 0.3, 3.0, 0.0) == pytest.approx(3.0)  # the cap per search
+        assert pair_relays_allowance(first_part, 15.0, 0.3, 3.0, 4.5) <= 0.0  # the whole share spent
+        clocks.clock().charge(5.0)
+        assert pair_relays_allowance(first_part, 15.0, 0.3, 3.0, 0.0) <= 1.0  # never past the budget's end

@@ -21,6 +21,13 @@ through a shadowed link and their loop converges in one iteration. The variant `
 about 11 m, as a station on a hilltop: links that graze the plateau or pass behind the knoll and the
 ridge's foot lose tens of dB, and the loop has work to do. The plateau stands in the way of the flights
 between W3, W4 and W1, so the missions over it are longer and their gaps wider (README).
+
+The variant ``builtin:knoll`` moves the knoll between the start area and the base 140 m east and
+60 m south, onto the headland's western shoulder 230 m from the base, and makes it narrower; its top
+stands as high as before (about 285 m) and the mast keeps its 65-80 m. From there it shadows the links from the
+start area's side of the fjord (west-south-west of the base) at the UAVs' cruise altitudes, where
+the paper's Scenario 1 places the relay for the data sensed at W2: over it the R_con loop of that
+scenario tightens and re-plans, as over the paper's terrain (README, measured).
 """
 
 from __future__ import annotations
@@ -70,11 +77,17 @@ HEADLAND = Massif(3750.0, 1450.0, 70.0, 200.0, 200.0)
 #: the variant's headland: a flat-topped plateau (super-Gaussian of order 2) about 165 m high
 HILLTOP_HEADLAND = replace(HEADLAND, height_m=140.0, sigma_along_m=160.0, sigma_across_m=160.0, shape=2.0)
 
+#: the knoll between the start area and the base station
+KNOLL = Massif(3380.0, 1480.0, 150.0, 170.0, 120.0, angle_deg=20.0)
+#: the variant's knoll: 140 m further east and 60 m further south, on the headland's western shoulder
+#: 230 m from the base, narrower; its top stands about 285 m above sea level, as the default's does
+SHOULDER_KNOLL = replace(KNOLL, x_m=3520.0, y_m=1420.0, height_m=170.0, sigma_along_m=117.0, sigma_across_m=90.0)
+
 #: the broad relief of the fjord landscape (ENU [m]): the fjord floor runs west-east through the
 #: start area and south of the base, an arm runs north past the tasks W1; mountains stand between
 MASSIFS = (
     Massif(3440.0, 2300.0, 270.0, 560.0, 190.0, angle_deg=85.0),   # the ridge between W2 and W1
-    Massif(3380.0, 1480.0, 150.0, 170.0, 120.0, angle_deg=20.0),   # a knoll between start and base
+    KNOLL,                                                         # a knoll between start and base
     Massif(3700.0, 1820.0, 120.0, 200.0, 110.0, angle_deg=40.0),   # a spur north of the base
     Massif(2600.0, 650.0, 220.0, 450.0, 300.0, angle_deg=30.0),    # the south-west mountain
     Massif(4950.0, 1400.0, 260.0, 320.0, 600.0),                   # the fjord's eastern wall
@@ -100,6 +113,7 @@ class Relief:
 RELIEFS = {
     "builtin": Relief(),
     "builtin:headland": Relief(massifs=tuple(HILLTOP_HEADLAND if m is HEADLAND else m for m in MASSIFS)),
+    "builtin:knoll": Relief(massifs=tuple(SHOULDER_KNOLL if m is KNOLL else m for m in MASSIFS)),
 }
 
 

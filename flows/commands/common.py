@@ -2,11 +2,13 @@
 
 from __future__ import annotations
 
+from terrain.builtin import RELIEFS
+
 
 def add_scenario_and_terrain(p) -> None:
     """The scenario (name or file, default paper-s2), the DEM file and its ENU origin."""
     p.add_argument("scenario", nargs="?", default="paper-s2", help="scenario name or file (default paper-s2)")
-    p.add_argument("--terrain", help="DEM file, or a built-in terrain: builtin, builtin:headland (default: the "
+    p.add_argument("--terrain", help=f"DEM file, or a built-in terrain: {', '.join(RELIEFS)} (default: the "
                    "scenario's terrain table, else builtin)")
     p.add_argument("--origin", nargs=3, type=float, metavar=("LAT", "LON", "H"),
                    help="ENU origin of the DEM (default: the scenario's, else the built-in origin)")

@@ -18,7 +18,7 @@ def add_parser(sub) -> None:
     p = sub.add_parser("tin", help="build the TIN of a DEM (default: the built-in terrain)",
                        description="Ingest a DEM into the local ENU frame and simplify it into a TIN "
                                    "by greedy-insertion Delaunay triangulation.")
-    p.add_argument("dem", nargs="?", help="GeoTIFF or SRTM .hgt file, or a built-in terrain: builtin, builtin:headland "
+    p.add_argument("dem", nargs="?", help=f"GeoTIFF or SRTM .hgt file, or a built-in terrain: {', '.join(RELIEFS)} "
                    "(default: builtin)")
     p.add_argument("--box", nargs=4, type=float, metavar=("XMIN", "XMAX", "YMIN", "YMAX"),
                    help="ENU box [m] (default: the paper's mission area for the built-in terrain, "

@@ -125,13 +125,14 @@ def test_the_headland_variant_raises_the_ground_under_the_base_and_nothing_far_f
         builtin_dem_path(tmp_path, name="builtin:alps")
 
 
-def _shadowed_shares(grids, altitude_m):
-    """Per terrain, the share of the positions at ``altitude_m`` 150-750 m from the base (50 m lattice,
+def _shadowed_shares(grids, altitude_m, names=("builtin", "builtin:headland")):
+    """Per terrain of ``names``, the share of the positions at ``altitude_m`` 150-750 m from the base (50 m lattice,
     at least d_TIN above the ground of every terrain) whose link to the base exceeds L_max = 98 dB (ITM)."""
     x, y = np.meshgrid(np.arange(2800.0, 4201.0, 50.0), np.arange(700.0, 2501.0, 50.0))
     x, y = x.ravel(), y.ravel()
     ring = np.hypot(x - BASE[0], y - BASE[1])
     keep = (ring > 150.0) & (ring < 750.0)
+    grids = {name: grids[name] for name in names}
     for grid in grids.values():
         keep &= altitude_m - _ground_m(grid, x, y) >= D_TIN_M
     points = np.column_stack([x[keep], y[keep], np.full(keep.sum(), altitude_m)])
@@ -154,3 +155,45 @@ def test_the_headland_variant_shadows_more_of_the_links_to_the_base(grids):
                                 RadioConfig(l_max_db=98.0)).query("tx == 'uav'").loss_db.iloc[0]
             for name in RELIEFS}
     assert loss["builtin"] < 98.0 < loss["builtin:headland"] - 1.0
+
+
+def test_the_knoll_variant_shadows_the_west_from_the_base_and_changes_nothing_far_from_the_knolls(grids):
+    plain, knoll = grids["builtin"], grids["builtin:knoll"]
+    x, y = np.meshgrid(plain.x_m, plain.y_m)
+    far = (np.hypot(x - 3380.0, y - 1480.0) > 700.0) & (np.hypot(x - 3520.0, y - 1420.0) > 700.0)
+    assert np.allclose(plain.z_m[far], knoll.z_m[far], atol=0.5)
+    top = _ground_m(knoll, 3520.0, 1420.0)[0]
+    assert 250.0 < top < 320.0 and top - _ground_m(plain, 3520.0, 1420.0)[0] > 40.0  # the knoll moved, not grown
+    assert abs(_ground_m(knoll, *BASE[:2])[0] - _ground_m(plain, *BASE[:2])[0]) < 20.0  # the mast stays tall
+    # a UAV relaying from the start area's side at cruise altitude, 510-620 m west-south-west of the
+    # base: a clear link over the default terrain, deep in the knoll's shadow on the variant
+    west = np.array([[3167.0, 1311.0, 333.0], [3209.0, 1301.0, 319.0], [3251.0, 1292.0, 304.0]])
+    # and one east of the base, over W4: the knoll is behind the mast and changes nothing
+    east = np.array([[4000.0, 1300.0, 250.0]])
+    for points, shadowed in ((west, True), (east, False)):
+        loss = {name: analyse_links({"uav": points, "base": np.array(BASE, dtype=float)}, grids[name],
+                                    RadioConfig(l_max_db=98.0)).query("tx == 'uav'").loss_db.to_numpy()
+                for name in ("builtin", "builtin:knoll")}
+        assert (loss["builtin"] < 98.0).all()
+        assert ((loss["builtin:knoll"] > 98.0 + 20.0) if shadowed else (loss["builtin:knoll"] < 98.0)).all(), loss
+        # an independent physical check of ITM's verdict: the single dominant knife edge of ITU-R P.526
+        knife = np.array([_knife_edge_loss_db(grids["builtin:knoll"], p, BASE) for p in points])
+        assert ((knife > 98.0 + 10.0) if shadowed else (knife < 98.0)).all(), knife
+    shares = _shadowed_shares(grids, 250.0, names=("builtin", "builtin:knoll"))
+    assert shares["builtin:knoll"] > shares["builtin"]
+
+
+def _knife_edge_loss_db(grid, tx_m, rx_m, f_mhz=2400.0, spacing_m=5.0):
+    """Free-space loss plus the diffraction loss J(v) of the profile's dominant edge (the largest
+    Fresnel-Kirchhoff parameter v, ITU-R P.526-15 eq. 31) [dB], the antennas at their ENU heights."""
+    tx, rx = np.asarray(tx_m, dtype=float), np.asarray(rx_m, dtype=float)
+    d_m = float(np.hypot(*(rx[:2] - tx[:2])))
+    s = np.linspace(0.0, 1.0, int(d_m / spacing_m) + 1)[1:-1]
+    ground = _ground_m(grid, tx[0] + s * (rx[0] - tx[0]), tx[1] + s * (rx[1] - tx[1]))
+    wavelength_m = 299.792458 / f_mhz
+    h = ground - (tx[2] + s * (rx[2] - tx[2]))  # height of the ground above the line of sight
+    d1, d2 = s * d_m, (1.0 - s) * d_m
+    v = float(np.max(h * np.sqrt(2.0 / wavelength_m * (1.0 / d1 + 1.0 / d2))))
+    j_db = 0.0 if v <= -0.78 else 6.9 + 20.0 * np.log10(np.sqrt((v - 0.1) ** 2 + 1.0) + v - 0.1)
+    fspl_db = 32.45 + 20.0 * np.log10(float(np.linalg.norm(rx - tx)) / 1000.0) + 20.0 * np.log10(f_mhz)
+    return fspl_db + j_db

@@ -15,6 +15,8 @@ Each plan is returned as a :class:`Candidate` whose binaries and flows HiGHS the
 
 from __future__ import annotations
 
+import itertools
+
 import numpy as np
 
 from ..clock import now
@@ -97,11 +99,16 @@ def bound_guided_plans(data: PlannerData, extra_steps: int = 3, budget: Budget |
             if comm:
                 linked = with_links(data, bound.assignment, timed, plan, lands, budget)
                 if linked is None and len(data.vehicles) == 2:  # more: with_links delays servers instead
-                    allowed = pair_relays_allowance(budget, planned_s, pair_relays_share, pair_relays_s, paired_s)
-                    t_pair = now()
-                    paired = pair_relays(data, bound.assignment, lands, budget.sub(allowed)) if allowed > 0 else None
-                    paired_s += now() - t_pair
-                    linked = None if paired is None else (paired, lands)
+                    for order in landing_orders(least, lands):
+                        allowed = pair_relays_allowance(budget, planned_s, pair_relays_share, pair_relays_s, paired_s)
+                        if allowed <= 0:
+                            break
+                        t_pair = now()
+                        paired = pair_relays(data, bound.assignment, order, budget.sub(allowed))
+                        paired_s += now() - t_pair
+                        if paired is not None:
+                            linked = (paired, order)
+                            break
                 if linked is None:
                     continue
                 plan, lands = linked
@@ -111,6 +118,17 @@ def bound_guided_plans(data: PlannerData, extra_steps: int = 3, budget: Budget |
             else:
                 later.append(candidate)
     yield from _due(later, data.n)
+
+
+def landing_orders(least: list[int], lands: list[int]) -> list[list[int]]:
+    """``lands`` (the landing steps the bound gives, the vehicle with the longest least route last),
+    then the same steps in every other order that each vehicle can reach by its least route
+    ``least``: a vehicle that relays for another needs the slack more than its own route says."""
+    out = [list(lands)]
+    for perm in itertools.permutations(lands):
+        if list(perm) not in out and all(step >= need for step, need in zip(perm, least)):
+            out.append(list(perm))
+    return out
 
 
 def pair_relays_allowance(budget: Budget, planned_s: float, share: float, cap_s: float, spent_s: float) -> float:

@@ -14,7 +14,8 @@ from .budget import Budget
 from .geometry import box_bounds, floor_near_m, nearest_base, pair_r_con_m
 from .margins import RELAY_POINT_MARGIN_M, TRUST_SQUARE_M
 from .relays import split_links
-from .timing import centre_m, reference_track, runs, task_route, timed_reference, timed_route, timed_visits
+from .timing import (centre_m, reference_track, runs, safe_legs, task_route, timed_reference, timed_route,
+                     timed_visits)
 from .trajectory import Link, plan_trajectories
 
 
@@ -35,7 +36,7 @@ def pair_relays(data: PlannerData, assignment, lands, budget: Budget):
     base station at that step between its own visits (:func:`relay_points`). The first timing whose
     LP, with every link (57) at those steps, has a solution is returned (Trajectories) or None."""
     P = list(data.vehicles)
-    legs = [Legs(data, p) for p in P]
+    legs = [safe_legs(data, p) for p in P]  # the trajectory LP's speed and cubes: timings it can fly
     fixed = {}
     for p in P:
         t = timed_route(data, p, assignment[p], lands[p])

@@ -196,3 +196,13 @@ def test_pair_relays_keep_their_share_of_the_whole_search_when_its_first_part_is
         assert pair_relays_allowance(first_part, 15.0, 0.3, 3.0, 4.5) <= 0.0  # the whole share spent
         clocks.clock().charge(5.0)
         assert pair_relays_allowance(first_part, 15.0, 0.3, 3.0, 0.0) <= 1.0  # never past the budget's end
+
+
+def test_landing_orders_give_the_bounds_order_first_then_every_other_the_routes_allow():
+    from planner.strategy.bound_guided import landing_orders
+    # the relay (vehicle 1, least route 20 steps) may take the later landing slot from the server (25)
+    assert landing_orders([25, 20], [26, 25]) == [[26, 25], [25, 26]]
+    # the server's least route is 26 steps: it cannot land at 25, so the bound's order is the only one
+    assert landing_orders([26, 20], [26, 25]) == [[26, 25]]
+    orders = landing_orders([10, 10, 10], [12, 11, 13])
+    assert orders[0] == [12, 11, 13] and len(orders) == 6 and all(sorted(o) == [11, 12, 13] for o in orders)

@@ -2,32 +2,27 @@
 
 It is written as a real GeoTIFF in UTM zone 32N (EPSG:32632, heights in metres above mean sea level)
 and read back through the same ingest path as user data. The relief is a fjord landscape at the
-paper's scale (version 2): a valley floor near sea level (about 12 m) through the start area and
-past the base station's headland; a north-south ridge (about 290 m) that runs from the knoll west of
-the base between the task W2 and the tasks W1/W4, with a spur north of the base; the valley walls
-to the west and east and a mountain to the south-west. On the broad relief lies fractal roughness by
-spectral synthesis (:mod:`terrain.spectral`, spectral exponent 3.2, i.e. Hurst exponent 0.6, fractal
-dimension 2.4, as eroded mountains), its amplitude growing with height above the floor: smooth
-sediment floors, rough walls. Why so: flights between W2 and the eastern tasks must climb over or go
-round the ridge, and the ridge and knoll shadow radio links between the start area, W2 and the base,
-so that the R_con loop (Section 4.1) has links to tighten, as over the real terrain of the paper.
-Tables 1-2 stay feasible over the 32-triangle conservative TIN (every waypoint at least d_TIN = 100 m
-above it; tested), and so do the example scenarios in ``scenarios/``.
+paper's scale (version 3): a valley floor near sea level (about 12 m) through the start area and
+past the base station's headland; a north-south ridge (about 290 m) between the task W2 and the
+tasks W1/W4, with a spur north of the base; a rocky knoll (top about 285 m) on the headland's
+western shoulder, 230 m west-south-west of the base; the valley walls to the west and east and a
+mountain to the south-west. On the broad relief lies fractal roughness by spectral synthesis
+(:mod:`terrain.spectral`, spectral exponent 3.2, i.e. Hurst exponent 0.6, fractal dimension 2.4, as
+eroded mountains), its amplitude growing with height above the floor: smooth sediment floors, rough
+walls. Why so: flights between W2 and the eastern tasks must climb over or go round the ridge; the
+base station (175 m, Table 3's position) stands on a mast of 65-80 m above its headland and sees
+over most of the rough ground, but the knoll shadows the links from the start area's side of the
+fjord at the UAVs' cruise altitudes, where the paper's Scenario 1 relays the data sensed at W2: the
+R_con loop (Section 4.1) has links to tighten, as over the real terrain of the paper (README,
+measured: 3 iterations). Tables 1-2 stay feasible over the 32-triangle conservative TIN (every
+waypoint at least d_TIN = 100 m above it; tested), and so do the example scenarios in ``scenarios/``.
 
-Over this relief the base station (175 m, Table 3's position) stands on a mast about 77 m above its
-headland, so it sees over the knoll and the rough ground: the paper's scenarios rarely route data
-through a shadowed link and their loop converges in one iteration. The variant ``builtin:headland``
-(:data:`RELIEFS`) raises the headland into a flat-topped plateau about 165 m high, leaving a mast of
-about 11 m, as a station on a hilltop: links that graze the plateau or pass behind the knoll and the
-ridge's foot lose tens of dB, and the loop has work to do. The plateau stands in the way of the flights
-between W3, W4 and W1, so the missions over it are longer and their gaps wider (README).
-
-The variant ``builtin:knoll`` moves the knoll between the start area and the base 140 m east and
-60 m south, onto the headland's western shoulder 230 m from the base, and makes it narrower; its top
-stands as high as before (about 285 m) and the mast keeps its 65-80 m. From there it shadows the links from the
-start area's side of the fjord (west-south-west of the base) at the UAVs' cruise altitudes, where
-the paper's Scenario 1 places the relay for the data sensed at W2: over it the R_con loop of that
-scenario tightens and re-plans, as over the paper's terrain (README, measured).
+Version 2 (``builtin:v2``, :data:`RELIEFS`) had the knoll 140 m further west and 60 m further north,
+between the start area and the base, where the 77 m mast saw over it: the paper's scenarios routed
+no data through a shadowed link and their loop converged in one iteration. The variant
+``builtin:headland`` raises version 2's headland into a flat-topped plateau about 165 m high,
+leaving a mast of about 11 m, as a station on a hilltop; the plateau stands in the way of the
+flights between W3, W4 and W1, so the missions over it are longer and their gaps wider (README).
 """
 
 from __future__ import annotations
@@ -48,7 +43,7 @@ BUILTIN_FRAME = EnuFrame(lat_deg=63.43, lon_deg=10.40, h_m=0.0)
 BUILTIN_BOX = Box(2700.0, 4200.0, 500.0, 2600.0)
 BUILTIN_SEED = 2016
 BUILTIN_CRS = CRS.from_epsg(32632)
-_VERSION = 2  # bump when the relief below changes
+_VERSION = 3  # bump when the relief below changes
 
 
 @dataclass(frozen=True)
@@ -77,23 +72,25 @@ HEADLAND = Massif(3750.0, 1450.0, 70.0, 200.0, 200.0)
 #: the variant's headland: a flat-topped plateau (super-Gaussian of order 2) about 165 m high
 HILLTOP_HEADLAND = replace(HEADLAND, height_m=140.0, sigma_along_m=160.0, sigma_across_m=160.0, shape=2.0)
 
-#: the knoll between the start area and the base station
-KNOLL = Massif(3380.0, 1480.0, 150.0, 170.0, 120.0, angle_deg=20.0)
-#: the variant's knoll: 140 m further east and 60 m further south, on the headland's western shoulder
-#: 230 m from the base, narrower; its top stands about 285 m above sea level, as the default's does
-SHOULDER_KNOLL = replace(KNOLL, x_m=3520.0, y_m=1420.0, height_m=170.0, sigma_along_m=117.0, sigma_across_m=90.0)
+#: version 2's knoll, between the start area and the base station
+KNOLL_V2 = Massif(3380.0, 1480.0, 150.0, 170.0, 120.0, angle_deg=20.0)
+#: the knoll of version 3: 140 m further east and 60 m further south, on the headland's western
+#: shoulder 230 m from the base, narrower; its top stands about 285 m above sea level, as version 2's
+SHOULDER_KNOLL = replace(KNOLL_V2, x_m=3520.0, y_m=1420.0, height_m=170.0, sigma_along_m=117.0, sigma_across_m=90.0)
 
 #: the broad relief of the fjord landscape (ENU [m]): the fjord floor runs west-east through the
 #: start area and south of the base, an arm runs north past the tasks W1; mountains stand between
 MASSIFS = (
     Massif(3440.0, 2300.0, 270.0, 560.0, 190.0, angle_deg=85.0),   # the ridge between W2 and W1
-    KNOLL,                                                         # a knoll between start and base
+    SHOULDER_KNOLL,                                                # a knoll west-south-west of the base
     Massif(3700.0, 1820.0, 120.0, 200.0, 110.0, angle_deg=40.0),   # a spur north of the base
     Massif(2600.0, 650.0, 220.0, 450.0, 300.0, angle_deg=30.0),    # the south-west mountain
     Massif(4950.0, 1400.0, 260.0, 320.0, 600.0),                   # the fjord's eastern wall
     HEADLAND,                                                      # the headland under the base
     Massif(2250.0, 2200.0, 240.0, 420.0, 600.0),                   # the western wall
 )
+#: version 2's broad relief: the same but for the knoll
+MASSIFS_V2 = tuple(KNOLL_V2 if m is SHOULDER_KNOLL else m for m in MASSIFS)
 
 
 @dataclass(frozen=True)
@@ -112,8 +109,8 @@ class Relief:
 #: the built-in terrains by the name a scenario's ``terrain.dem`` (or ``--terrain``) gives
 RELIEFS = {
     "builtin": Relief(),
-    "builtin:headland": Relief(massifs=tuple(HILLTOP_HEADLAND if m is HEADLAND else m for m in MASSIFS)),
-    "builtin:knoll": Relief(massifs=tuple(SHOULDER_KNOLL if m is KNOLL else m for m in MASSIFS)),
+    "builtin:v2": Relief(massifs=MASSIFS_V2),
+    "builtin:headland": Relief(massifs=tuple(HILLTOP_HEADLAND if m is HEADLAND else m for m in MASSIFS_V2)),
 }
 
 

@@ -29,6 +29,8 @@ def test_check_passes_and_reports_what_it_found(tmp_path, monkeypatch, capsys):
 def test_check_and_run_refuse_a_tin_too_coarse_in_seconds_naming_the_field(tmp_path, monkeypatch, capsys):
     monkeypatch.setenv("DTNPLAN_ARTIFACTS", str(tmp_path))
     path = four_uav_with(tmp_path, "max_triangles = 56", "max_triangles = 32")
+    # over version 2 of the built-in terrain, where the larger box needs 48 triangles or more
+    path.write_text(path.read_text() + '\n[terrain]\ndem = "builtin:v2"\n')
     for command in (["scenario", "check"], ["run"]):
         t0 = time.perf_counter()
         assert main([*command, str(path)]) == 2

@@ -82,17 +82,18 @@ EXAMPLES = ["three-uav", "four-uav", "two-bases", "no-fly", "mixed-fleet", "long
 
 @pytest.mark.parametrize("name", EXAMPLES)
 def test_example_scenarios_load_over_their_own_terrain(name, tmp_path):
-    # every example lies inside its DEM, and every start, waypoint and landing clears the TIN
+    # every example lies inside its DEM, every waypoint and landing clears the TIN, and every start
+    # reaches that clearance within one step's climb (the terrain rows (24) hold from step 1)
     import numpy as np
 
     from planner.terrain_setup import scenario_dem, scenario_terrain
 
     s = load_scenario(name)
     grid, tin = scenario_terrain(s, *scenario_dem(s, tmp_path))
-    points = ([v.initial_position_m for v in s.vehicles] + [w for t in s.tasks for w in t.waypoints_m]
-              + [s.landing_m])
-    for x, y, z in points:
-        assert z >= tin.height_at(np.array([x]), np.array([y]))[0] + s.terrain_clearance_m, (name, (x, y, z))
+    points = [(w, 0.0) for t in s.tasks for w in t.waypoints_m] + [(s.landing_m, 0.0)]
+    points += [(v.initial_position_m, v.v_max_mps * s.dt_s) for v in s.vehicles]
+    for (x, y, z), climb_m in points:
+        assert z + climb_m >= tin.height_at(np.array([x]), np.array([y]))[0] + s.terrain_clearance_m, (name, (x, y, z))
 
 
 def test_ridge_valley_is_planned_over_the_real_sample_dem(tmp_path):
@@ -114,7 +115,7 @@ def test_a_dem_file_without_an_origin_is_refused(tmp_path):
         scenario(terrain=dict(dem=str(tmp_path / "dem.tif")))
     with pytest.raises(ScenarioError, match=r"unknown sample DEM 'sample:alps'"):
         scenario(terrain=dict(dem="sample:alps"))
-    with pytest.raises(ScenarioError, match=r"unknown built-in terrain 'builtin:alps'; known: builtin, builtin:headland"):
+    with pytest.raises(ScenarioError, match=r"unknown built-in terrain 'builtin:alps'; known: builtin, builtin:v2, builtin:headland"):
         scenario(terrain=dict(dem="builtin:alps"))
 
 

@@ -18,9 +18,10 @@ def with_budget(sc, budget):
 
 @pytest.fixture(scope="module")
 def four_uav(tmp_path_factory):
-    """four-uav over the built-in terrain: its starts and waypoints do not clear the 32-triangle TIN."""
+    """four-uav over version 2 of the built-in terrain: its starts and waypoints do not clear the
+    32-triangle TIN there."""
     sc = load_scenario("four-uav")
-    return sc, scenario_dem(sc, tmp_path_factory.mktemp("builtin"))
+    return sc, scenario_dem(sc, tmp_path_factory.mktemp("builtin"), dem="builtin:v2")
 
 
 def test_a_budget_too_small_is_refused_naming_one_that_clears(four_uav):

@@ -108,7 +108,7 @@ def _ground_m(grid, x_m, y_m):
 
 
 def test_the_headland_variant_raises_the_ground_under_the_base_and_nothing_far_from_it(grids, tmp_path):
-    plain, hilltop = grids["builtin"], grids["builtin:headland"]
+    plain, hilltop = grids["builtin:v2"], grids["builtin:headland"]  # the variant of version 2
     mast_plain = BASE[2] - _ground_m(plain, *BASE[:2])[0]
     mast_hilltop = BASE[2] - _ground_m(hilltop, *BASE[:2])[0]
     assert mast_plain > 60.0 and 3.0 < mast_hilltop < 25.0  # a tall mast on a low rise / a short one on a plateau
@@ -121,11 +121,11 @@ def test_the_headland_variant_raises_the_ground_under_the_base_and_nothing_far_f
     with rasterio.open(path) as src:
         assert src.tags()["DTNPLAN_SYNTHETIC"].startswith("builtin:headland seed=")
     assert path != builtin_dem_path(tmp_path)
-    with pytest.raises(ValueError, match=r"unknown built-in terrain 'builtin:alps'; known: builtin, builtin:headland"):
+    with pytest.raises(ValueError, match=r"unknown built-in terrain 'builtin:alps'; known: builtin, builtin:v2, builtin:headland"):
         builtin_dem_path(tmp_path, name="builtin:alps")
 
 
-def _shadowed_shares(grids, altitude_m, names=("builtin", "builtin:headland")):
+def _shadowed_shares(grids, altitude_m, names=("builtin:v2", "builtin:headland")):
     """Per terrain of ``names``, the share of the positions at ``altitude_m`` 150-750 m from the base (50 m lattice,
     at least d_TIN above the ground of every terrain) whose link to the base exceeds L_max = 98 dB (ITM)."""
     x, y = np.meshgrid(np.arange(2800.0, 4201.0, 50.0), np.arange(700.0, 2501.0, 50.0))
@@ -147,18 +147,18 @@ def test_the_headland_variant_shadows_more_of_the_links_to_the_base(grids):
     # the mast of about 11 m sees less past the plateau's rough edge, the knoll and the ridge's foot:
     # measured 4.1 % -> 8.1 % of the positions at 200 m, 8.3 % -> 11.3 % at 250 m
     low, mid = _shadowed_shares(grids, 200.0), _shadowed_shares(grids, 250.0)
-    assert 0.02 < low["builtin"] and low["builtin:headland"] > 1.5 * low["builtin"]
-    assert mid["builtin:headland"] > mid["builtin"] + 0.02
+    assert 0.02 < low["builtin:v2"] and low["builtin:headland"] > 1.5 * low["builtin:v2"]
+    assert mid["builtin:headland"] > mid["builtin:v2"] + 0.02
     # a UAV north of the base, near W1: a free-space link over the plain terrain, 2.5 dB over L_max here
     uav = np.array([[3728.0, 2163.0, 275.0]])
     loss = {name: analyse_links({"uav": uav, "base": np.array(BASE, dtype=float)}, grids[name],
                                 RadioConfig(l_max_db=98.0)).query("tx == 'uav'").loss_db.iloc[0]
             for name in RELIEFS}
-    assert loss["builtin"] < 98.0 < loss["builtin:headland"] - 1.0
+    assert loss["builtin:v2"] < 98.0 < loss["builtin:headland"] - 1.0
 
 
-def test_the_knoll_variant_shadows_the_west_from_the_base_and_changes_nothing_far_from_the_knolls(grids):
-    plain, knoll = grids["builtin"], grids["builtin:knoll"]
+def test_version_3_s_knoll_shadows_the_west_from_the_base_and_changes_nothing_far_from_the_knolls(grids):
+    plain, knoll = grids["builtin:v2"], grids["builtin"]
     x, y = np.meshgrid(plain.x_m, plain.y_m)
     far = (np.hypot(x - 3380.0, y - 1480.0) > 700.0) & (np.hypot(x - 3520.0, y - 1420.0) > 700.0)
     assert np.allclose(plain.z_m[far], knoll.z_m[far], atol=0.5)
@@ -166,21 +166,21 @@ def test_the_knoll_variant_shadows_the_west_from_the_base_and_changes_nothing_fa
     assert 250.0 < top < 320.0 and top - _ground_m(plain, 3520.0, 1420.0)[0] > 40.0  # the knoll moved, not grown
     assert abs(_ground_m(knoll, *BASE[:2])[0] - _ground_m(plain, *BASE[:2])[0]) < 20.0  # the mast stays tall
     # a UAV relaying from the start area's side at cruise altitude, 510-620 m west-south-west of the
-    # base: a clear link over the default terrain, deep in the knoll's shadow on the variant
+    # base: a clear link over version 2, deep in the knoll's shadow on version 3
     west = np.array([[3167.0, 1311.0, 333.0], [3209.0, 1301.0, 319.0], [3251.0, 1292.0, 304.0]])
     # and one east of the base, over W4: the knoll is behind the mast and changes nothing
     east = np.array([[4000.0, 1300.0, 250.0]])
     for points, shadowed in ((west, True), (east, False)):
         loss = {name: analyse_links({"uav": points, "base": np.array(BASE, dtype=float)}, grids[name],
                                     RadioConfig(l_max_db=98.0)).query("tx == 'uav'").loss_db.to_numpy()
-                for name in ("builtin", "builtin:knoll")}
-        assert (loss["builtin"] < 98.0).all()
-        assert ((loss["builtin:knoll"] > 98.0 + 20.0) if shadowed else (loss["builtin:knoll"] < 98.0)).all(), loss
+                for name in ("builtin:v2", "builtin")}
+        assert (loss["builtin:v2"] < 98.0).all()
+        assert ((loss["builtin"] > 98.0 + 20.0) if shadowed else (loss["builtin"] < 98.0)).all(), loss
         # an independent physical check of ITM's verdict: the single dominant knife edge of ITU-R P.526
-        knife = np.array([_knife_edge_loss_db(grids["builtin:knoll"], p, BASE) for p in points])
+        knife = np.array([_knife_edge_loss_db(grids["builtin"], p, BASE) for p in points])
         assert ((knife > 98.0 + 10.0) if shadowed else (knife < 98.0)).all(), knife
-    shares = _shadowed_shares(grids, 250.0, names=("builtin", "builtin:knoll"))
-    assert shares["builtin:knoll"] > shares["builtin"]
+    shares = _shadowed_shares(grids, 250.0, names=("builtin:v2", "builtin"))
+    assert shares["builtin"] > shares["builtin:v2"]
 
 
 def _knife_edge_loss_db(grid, tx_m, rx_m, f_mhz=2400.0, spacing_m=5.0):

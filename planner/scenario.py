@@ -172,12 +172,11 @@ def names_a_made_dem(dem: str) -> bool:
 class TerrainSource(_Strict):
     """The DEM a scenario is planned over and the geodetic origin of its ENU frame.
 
-    ``dem`` is "builtin" (the seeded synthetic terrain, version 3), "builtin:v2" (its version 2) or
+    ``dem`` is "builtin" (the seeded synthetic terrain, version 3), "builtin:v2" (its version 2),
     "builtin:headland" (version 2 with the base station's headland a plateau; terrain.builtin.RELIEFS),
-    "sample:jacksboro" (the real DEM matplotlib
-    ships, terrain.samples) or a DEM file (a path relative to the scenario file, or absolute). The
-    origin defaults to the built-in one for the built-in terrains and to the sample's for
-    "sample:jacksboro"; a file needs it. ``dtnplan --terrain/--origin`` override both.
+    "sample:jacksboro" (the real DEM matplotlib ships, terrain.samples) or a DEM file (a path relative
+    to the scenario file, or absolute). The origin defaults to the built-in one for the built-in
+    terrains and to the sample's for "sample:jacksboro"; a file needs it. ``dtnplan --terrain/--origin`` override both.
     """
 
     dem: str = "builtin"

@@ -176,7 +176,8 @@ class TerrainSource(_Strict):
     "builtin:headland" (version 2 with the base station's headland a plateau; terrain.builtin.RELIEFS),
     "sample:jacksboro" (the real DEM matplotlib ships, terrain.samples) or a DEM file (a path relative
     to the scenario file, or absolute). The origin defaults to the built-in one for the built-in
-    terrains and to the sample's for "sample:jacksboro"; a file needs it. ``dtnplan --terrain/--origin`` override both.
+    terrains and to the sample's for "sample:jacksboro"; a file needs it. ``dtnplan --terrain/--origin``
+    override both.
     """
 
     dem: str = "builtin"

@@ -5,6 +5,7 @@ import pytest
 import rasterio
 
 from propagation import RadioConfig, analyse_links
+from propagation.itm import free_space_loss_db
 from terrain import (BUILTIN_BOX, BUILTIN_FRAME, build_tin, builtin_dem_path, load_terrain,
                      write_builtin_dem)
 from terrain.builtin import RELIEFS
@@ -195,5 +196,4 @@ def _knife_edge_loss_db(grid, tx_m, rx_m, f_mhz=2400.0, spacing_m=5.0):
     d1, d2 = s * d_m, (1.0 - s) * d_m
     v = float(np.max(h * np.sqrt(2.0 / wavelength_m * (1.0 / d1 + 1.0 / d2))))
     j_db = 0.0 if v <= -0.78 else 6.9 + 20.0 * np.log10(np.sqrt((v - 0.1) ** 2 + 1.0) + v - 0.1)
-    fspl_db = 32.45 + 20.0 * np.log10(float(np.linalg.norm(rx - tx)) / 1000.0) + 20.0 * np.log10(f_mhz)
-    return fspl_db + j_db
+    return float(free_space_loss_db(np.linalg.norm(rx - tx), f_mhz)) + j_db

@@ -19,9 +19,9 @@ import numpy as np
 
 from ..data import PlannerData
 from .budget import Budget
-from .ferry import ferry_plan, ferry_schedule
-from .geometry import bases_in_range, link_need_m, nearest_base
-from .margins import RELAY_POINT_MARGIN_M
+from .ferry import ferry_plan, ferry_point, ferry_schedule
+from .geometry import bases_in_range, link_need_m, nearest_base, pair_r_con_m
+from .margins import RELAY_POINT_MARGIN_M, SIMULATION_RANGE_MARGIN_M
 from .timing import (MAX_CHAIN, centre_m, path_home, reference_track, runs, safe_legs, sensing_steps, spread,
                      timed_visits, vehicle_route)
 from .trajectory import Link, plan_trajectories
@@ -119,6 +119,15 @@ def relay_route(data: PlannerData, q: int, tasks, land_step: int, blocks, route=
     return None
 
 
+def _toward_base(data: PlannerData, server_m: np.ndarray, reach_m: float) -> np.ndarray:
+    """The point of the line from the server towards its nearest base station whose link to the server
+    needs ``reach_m`` (57) (the base station's position where that is nearer): the polytope range is
+    a norm, so the point is the server's plus reach / range of the whole difference of it."""
+    b = data.base_position(nearest_base(data, server_m))
+    need = link_need_m(data, server_m, b)
+    return b if need <= reach_m else server_m + (b - server_m) * (reach_m / need)
+
+
 def _chain_points(data: PlannerData, server_m: np.ndarray, base: int, hops: int) -> list[np.ndarray]:
     """Points evenly spaced on the line from the server to the base station, one per relay."""
     b = data.base_position(base)
@@ -146,9 +155,10 @@ def with_links(data: PlannerData, assignment, timed, plan, lands, budget: Budget
         direct, out = split_links(data, p, state.timed[p], state.reference[p])
         links += direct
         missing = [i for i in out if i not in state.relayed[p]]
-        if missing:
+        if missing or state.carried[p]:
             sensing = [i for i in sensing_steps(state.timed[p], data) if i not in state.relayed[p]]
-            ferried = ferry_schedule(data, state.reference, p, sensing) if s.t_delay_steps > 0 else None
+            ferried = (ferry_schedule(data, state.reference, p, sensing, carried=state.carried[p])
+                       if s.t_delay_steps > 0 else None)
             if ferried is None:
                 return None
             links += ferried
@@ -171,6 +181,8 @@ class _LinkSearch:
         self.blocks = {q: [] for q in P}        # relay visits per vehicle: [(step, point)]
         self.busy = {q: set() for q in P}       # steps at which a vehicle relays
         self.relayed = {q: set() for q in P}    # steps at which a vehicle's own data are relayed
+        self.carried = {q: [] for q in P}       # steps of the messages a vehicle took from others
+        self.holds_to = {q: 0 for q in P}       # the last step by which it must deliver them
         self.relay_links: list[Link] = []
 
     def unserved_run(self, p):
@@ -182,7 +194,7 @@ class _LinkSearch:
             return None
         if data.scenario.t_delay_steps > 0:
             sensing = [i for i in sensing_steps(self.timed[p], data) if i not in self.relayed[p]]
-            _, late = ferry_plan(data, self.reference, p, sensing)
+            _, late = ferry_plan(data, self.reference, p, sensing, carried=self.carried[p])
             if late is None:
                 return None
             for run in runs(out):
@@ -199,16 +211,20 @@ class _LinkSearch:
         out.blocks = {q: list(b) for q, b in self.blocks.items()}
         out.busy = {q: set(b) for q, b in self.busy.items()}
         out.relayed = {q: set(b) for q, b in self.relayed.items()}
+        out.carried = {q: list(b) for q, b in self.carried.items()}
+        out.holds_to = dict(self.holds_to)
         out.relay_links = list(self.relay_links)
         return out
 
     def options(self, p, run, max_delay) -> list:
-        """Ways to relay p over ``run``, earliest last landing first (the least delay on ties): for
-        each delay of p from 0 to ``max_delay`` (none where p relays, or is relayed, later), the
-        first chain that fits; [(last landing, delay, (chain, itineraries, base, landings))]."""
-        later = [i for i in self.busy[p] | self.relayed[p] if i >= run[0]]
+        """Ways to get p's data of ``run`` home, earliest last landing first (the least delay on ties):
+        p carries them into range itself (:meth:`_ferries`); another vehicle takes them and carries
+        them (:meth:`_handovers`); or, for each delay of p from 0 to ``max_delay`` (none where p
+        relays, is relayed, or carries data for others later), the first relay chain that fits.
+        [(last landing, delay, kind, payload)], kind "ferry", "handover" or "chain"."""
+        later = [i for i in self.busy[p] | self.relayed[p] | {self.holds_to[p]} if i >= run[0]]
         delays = range(0, max_delay + 1) if not later else range(1)  # relays placed later keep their timing
-        found = []
+        found = self._ferries(p, run, max_delay) + self._handovers(p, run, max_delay)
         for delay in delays:
             if delay and not self._can_delay(p, delay):
                 continue
@@ -216,26 +232,144 @@ class _LinkSearch:
                 break  # p itself would land no earlier than the options found: later delays cannot do better
             got = self._chain(p, run, delay, max_delay)
             if got is not None:
-                found.append((max(got[3]), delay, got))
+                found.append((max(got[3]), delay, "chain", got))
         return sorted(found, key=lambda f: (f[0], f[1]))
 
     def apply(self, p, run, option) -> None:
-        """Place one option of :meth:`options`: delay p, re-time the chain, add its links."""
-        _, delay, (chain, trial, base, lands) = option
+        """Place one option of :meth:`options`."""
+        _, delay, kind, payload = option
+        if kind == "ferry":  # p's own visit into range; its uploads are found on the final itineraries
+            blocks, got, lands = payload
+            self._retime(p, blocks, got)
+            self.lands[p] = lands[p]
+            return
+        if kind == "handover":  # q takes the run's messages from p and uploads them itself (48)-(52)
+            q, blocks, got, lands = payload
+            self._retime(q, blocks, got)
+            self.lands[q] = lands[q]
+            self.busy[q] |= set(run)
+            self.carried[q] += list(run)
+            self.holds_to[q] = max(self.holds_to[q], run[0] + self.data.scenario.t_delay_steps)
+            self.relay_links += [Link(i, p, q) for i in run]
+            self.relayed[p] |= set(run)
+            return
+        chain, trial, base, lands = payload
         if delay:
             self._delay(p, run[0], delay)
         for q in chain:
             self.lands[q] = lands[q]
-        for q, (new_blocks, (timed_q, events)) in trial.items():
-            self.blocks[q] = new_blocks
-            self.timed[q] = timed_q
-            self.reference[q] = reference_track(self.data, q, events)
+        for q, (new_blocks, got) in trial.items():
+            self._retime(q, new_blocks, got)
             self.busy[q] |= {i + delay for i in run}
         nodes = [p, *chain]
         for i in run:
             j = i + delay
             self.relay_links += [Link(j, a, b) for a, b in zip(nodes, nodes[1:])] + [Link(j, nodes[-1], base)]
             self.relayed[p].add(j)
+
+    def _retime(self, q, blocks, got) -> None:
+        """Vehicle q's new itinerary: its fixed-time visits ``blocks`` and relay_route's result ``got``."""
+        timed_q, events = got
+        self.blocks[q] = blocks
+        self.timed[q] = timed_q
+        self.reference[q] = reference_track(self.data, q, events)
+
+    def _frozen_to(self, q) -> int:
+        """The last step up to which q's itinerary must stay as it is: its data relayed then, or the
+        data it carries for others to deliver by then."""
+        return max([0, *self.relayed[q], self.holds_to[q]])
+
+    def _visits(self, q, blocks, max_delay, frozen_to):
+        """relay_route for q with the fixed-time visits ``blocks``, its visits up to ``frozen_to`` kept,
+        landing as early as it can from its own landing step on: (relay_route's result, landings) or None."""
+        frozen = [(pt, i) for pt, i in self.timed[q] if i <= frozen_to and pt != "land"]
+        for land in self._landings(q, self.lands, max_delay):
+            got = relay_route(self.data, q, self.assignment[q], land, blocks, _route_of(self.timed[q]), frozen)
+            if got is not None:
+                lands = list(self.lands)
+                lands[q] = land
+                return got, lands
+        return None
+
+    def _deadline_steps(self, run, after: int) -> range:
+        """The steps after ``after`` at which the first message of ``run`` can still be uploaded (52)."""
+        return range(after + 1, min(run[0] + self.data.scenario.t_delay_steps, self.data.n) + 1)
+
+    def _ferries(self, p, run, max_delay) -> list:
+        """Ways for p to carry the data of ``run`` into range itself (52): a fixed-time visit to a point
+        in range of the nearest base station (:func:`ferry_point`, at two depths) at a step after the
+        run and before its first message is late, inserted into p's route after its visits up to the
+        run (and up to any step its data are relayed at, or it carries data to deliver by: those stay
+        valid), earliest step first; kept where the run's data then arrive in time."""
+        data = self.data
+        if data.scenario.t_delay_steps <= 0:
+            return []
+        frozen_to = max(run[-1], self._frozen_to(p))
+        found = []
+        for step in self._deadline_steps(run, frozen_to):
+            for point in self._upload_points(p, self.reference[p, step], step):
+                blocks = sorted(self.blocks[p] + [(step, point)], key=lambda b: b[0])
+                got = self._visits(p, blocks, max_delay, frozen_to)
+                if got is None or not self._delivered(p, run, got[0]):
+                    continue
+                found.append((max(got[1]), 0, "ferry", (blocks, got[0], got[1])))
+                if len(found) >= OPTIONS_PER_RUN:
+                    return found
+        return found
+
+    def _upload_points(self, q, here_m, step) -> list[np.ndarray]:
+        """Points in range of the base station nearest ``here_m`` for q to upload at ``step``: half a
+        step and a whole step deep inside R_con less the simulation's margin (uploads take steps)."""
+        hop_m = self.data.v_max(q) * self.data.scenario.dt_s
+        base = nearest_base(self.data, here_m)
+        return [ferry_point(self.data, q, here_m, base, step, SIMULATION_RANGE_MARGIN_M + depth * hop_m)
+                for depth in (0.5, 1.0)]
+
+    def _handovers(self, p, run, max_delay) -> list:
+        """Ways for another vehicle q to take p's data of ``run`` and deliver them itself (store and
+        forward, (48)-(52)): at each step of the run q visits the point of the line from p towards the
+        base station that is just in range of p (57), and then, where its route does not pass in
+        range before the run's first message is late, a point in range (:meth:`_upload_points`)."""
+        data = self.data
+        s = data.scenario
+        if s.t_delay_steps <= 0:
+            return []
+        where = {i: self.reference[p, i] for i in run}
+        found = []
+        others = [q for q in data.vehicles if q != p and not (self.busy[q] & set(run)) and run[0] > self._frozen_to(q)]
+        mid = np.mean(list(where.values()), axis=0)
+        for q in sorted(others, key=lambda q: float(np.min(np.linalg.norm(self.reference[q, run] - mid, axis=1)))):
+            reach_m = min(pair_r_con_m(data, p, q, i) for i in run) - RELAY_POINT_MARGIN_M
+            points = [(i, _toward_base(data, where[i], reach_m)) for i in run]
+            blocks = sorted(self.blocks[q] + points, key=lambda b: b[0])
+            got = self._visits(q, blocks, max_delay, 0)
+            if got is not None and not self._delivered(q, run, got[0], carried=run):
+                got = None
+                for step in self._deadline_steps(run, run[-1]):
+                    for point in self._upload_points(q, self.reference[q, step], step):
+                        more = sorted(blocks + [(step, point)], key=lambda b: b[0])
+                        got = self._visits(q, more, max_delay, 0)
+                        if got is not None and self._delivered(q, run, got[0], carried=run):
+                            blocks = more
+                            break
+                        got = None
+                    if got is not None:
+                        break
+            if got is not None:
+                found.append((max(got[1]), 0, "handover", (q, blocks, got[0], got[1])))
+                if len(found) >= OPTIONS_PER_RUN:
+                    return found
+        return found
+
+    def _delivered(self, q, run, got, carried=()) -> bool:
+        """Whether on q's itinerary ``got`` (relay_route's) what q stores (its own data not relayed,
+        what it carries for others, and ``carried``) reaches a base in time (52) up to the run."""
+        timed_q, events = got
+        pos = self.reference.copy()
+        pos[q] = reference_track(self.data, q, events)
+        sensing = [i for i in sensing_steps(timed_q, self.data) if i not in self.relayed[q]]
+        _, late = ferry_plan(self.data, pos, q, sensing, carried=[*self.carried[q], *carried])
+        return late is None or late > run[-1]
 
     def _can_delay(self, p, delay) -> bool:
         lands = list(self.lands)
@@ -260,7 +394,7 @@ class _LinkSearch:
         base = nearest_base(data, where[steps[0]])
         # a relay keeps its itinerary up to the last step its own data are relayed at (those relays
         # stay valid) and may re-time the rest: postpone its own tasks, land later
-        frozen_to = {q: max(self.relayed[q], default=0) for q in data.vehicles}
+        frozen_to = {q: self._frozen_to(q) for q in data.vehicles}
         others = [q for q in data.vehicles if q != p and not (self.busy[q] & set(steps)) and steps[0] > frozen_to[q]]
         for hops in range(1, MAX_CHAIN + 1):
             points = {j: _chain_points(data, where[j], base, hops) for j in steps}
@@ -301,24 +435,29 @@ class _LinkSearch:
                 yield land
 
 
-def _search(state, max_delay, budget, nodes_left, depth=0):
+def _search(state, max_delay, budget, nodes_left, depth=0, best=None):
     """Depth-first over the placements: the earliest run of any vehicle without a way home first
     (relays may re-time others), its OPTIONS_PER_RUN best options (earliest last landing) in turn;
-    MAX_NODES placements tried at most. Returns the state with every run placed, or None."""
+    MAX_NODES placements tried at most. Returns the state with every run placed that lands earliest
+    (last landing, then the sum of the landings) among those met, or None. No placement lands any
+    vehicle earlier, so a branch that lands no earlier than the best so far is cut."""
+    best = [None] if best is None else best
+    key = (max(state.lands), sum(state.lands))
+    if best[0] is not None and key >= (max(best[0].lands), sum(best[0].lands)):
+        return best[0]
     if depth > MAX_PLACEMENTS or nodes_left[0] <= 0 or (budget is not None and budget.expired()):
-        return None
+        return best[0]
     pending = [(run, p) for p in state.data.vehicles for run in [state.unserved_run(p)] if run is not None]
     if not pending:
+        best[0] = state
         return state
     run, p = min(pending)
     for option in state.options(p, run, max_delay)[:OPTIONS_PER_RUN]:
         nodes_left[0] -= 1
         nxt = state.copy()
         nxt.apply(p, run, option)
-        done = _search(nxt, max_delay, budget, nodes_left, depth + 1)
-        if done is not None:
-            return done
-    return None
+        _search(nxt, max_delay, budget, nodes_left, depth + 1, best)
+    return best[0]
 
 
 def _separated(lands, separation_steps) -> bool:

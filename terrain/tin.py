@@ -8,10 +8,17 @@ implementation of exactly that algorithm); this module adds the ENU frame, exact
 heights from the grid, the triangle budget as a hard cap, the true error measured on every grid
 node, the conservative lift, and the vertex-to-triangle sets D_l of eq. (23).
 
-Conservative mode lifts the TIN so that it is nowhere below the grid's nodes, so clearance planned
-over the TIN (eq. (24)) holds over the terrain. ``lift="vertex"`` lifts each vertex by the least
-amount (a linear programme minimising the added volume, solved by HiGHS through SciPy);
-``lift="uniform"`` raises the whole TIN by its largest shortfall.
+Conservative mode lifts the TIN so that it is nowhere below the terrain, the grid's bilinear surface
+(``TerrainGrid.height_at``), so clearance planned over the TIN (eq. (24)) holds over the terrain.
+Holding it at the grid's nodes is not enough: where a TIN edge crosses a cell the bilinear surface
+can rise above it between the nodes (up to 1.17 m on the built-in terrain's 32-triangle TIN, which a
+plan flying at the clearance then broke). On each piece of a cell that no TIN edge crosses the
+difference terrain - TIN is bilinear, so linear along every axis-parallel line and largest on the
+piece's boundary: at a node, where a TIN edge crosses a grid line, or at the top of the parabola
+that the difference follows along a TIN edge inside one cell (:func:`_edge_points`). The lift holds
+the TIN above the terrain at all of these. ``lift="vertex"`` lifts each vertex by the least amount
+(a linear programme minimising the added volume, solved by HiGHS through SciPy); ``lift="uniform"``
+raises the whole TIN by its largest shortfall.
 """
 
 from __future__ import annotations
@@ -144,20 +151,98 @@ def build_tin(grid: TerrainGrid, max_error_m: float = 10.0, max_triangles: int |
     stop = "max_error" if max_error <= max_error_m + 1e-6 else "max_triangles"
 
     lift_m = np.zeros(len(h))
+    below_m = float(np.max(grid.z_m - surface))
     if conservative:
-        shortfall = grid.z_m - surface
-        if lift == "uniform":
-            lift_m[:] = max(0.0, float(shortfall.max()))
-        else:
-            rows, cols = np.nonzero(shortfall > 1e-9)
-            tri = tri_idx[rows, cols]
-            bary = _node_barycentric(iy, ix, triangles, tri, rows, cols)
-            lift_m = _least_lift(xy, triangles, triangles[tri], bary, shortfall[rows, cols])
+        lift_m = _conservative_lift(grid.z_m, iy, ix, triangles, h, tri_idx, xy, surface, lift)
         surface = _surface(iy, ix, triangles, h + lift_m, tri_idx)
+        corner, bary, shortfall = _edge_points(grid.z_m, iy, ix, triangles, h + lift_m)
+        below_m = max(float(np.max(grid.z_m - surface)), float(shortfall.max(initial=-np.inf)))
     vertices = np.column_stack([xy, h + lift_m])
     return Tin(vertices_m=vertices, triangles=triangles, lift_m=lift_m, max_error_m=max_error,
-               max_below_m=float(max(0.0, np.max(grid.z_m - surface))),
+               max_below_m=float(max(0.0, below_m)),
                max_above_m=float(max(0.0, np.max(surface - grid.z_m))), stop_reason=stop)
+
+
+#: rounds of the vertex lift's LP, each adding the edge points where the lifted TIN is still below
+LIFT_ROUNDS = 6
+
+
+def _conservative_lift(z, iy, ix, triangles, h, tri_idx, xy, surface, lift) -> np.ndarray:
+    """Per-vertex lifts [m] that keep the TIN at or above the grid's bilinear surface everywhere
+    (module docstring): at every node and at the edge points of :func:`_edge_points`. The tops of
+    the parabolas move as the TIN is lifted, so the LP is solved again with the points still below
+    added, and what remains after LIFT_ROUNDS (or in uniform mode, all of it) is added to every vertex."""
+    shortfall = z - surface
+    if lift == "uniform":
+        _, _, edge_short = _edge_points(z, iy, ix, triangles, h)
+        return np.full(len(h), max(0.0, float(shortfall.max()), float(edge_short.max(initial=0.0))))
+    rows, cols = np.nonzero(shortfall > 1e-9)
+    tri = tri_idx[rows, cols]
+    corner = [triangles[tri]]
+    bary = [_node_barycentric(iy, ix, triangles, tri, rows, cols)]
+    need = [shortfall[rows, cols]]
+    lift_m = np.zeros(len(h))
+    for _ in range(LIFT_ROUNDS):
+        e_corner, e_bary, e_short = _edge_points(z, iy, ix, triangles, h + lift_m)
+        below = e_short > 1e-9
+        if not below.any():
+            return lift_m
+        # as a shortfall of the unlifted TIN: what the lift must add there
+        corner.append(e_corner[below])
+        bary.append(e_bary[below])
+        need.append(e_short[below] + (e_bary[below] * lift_m[e_corner[below]]).sum(axis=1))
+        lift_m = _least_lift(xy, triangles, np.concatenate(corner), np.concatenate(bary), np.concatenate(need))
+    _, _, e_short = _edge_points(z, iy, ix, triangles, h + lift_m)
+    return lift_m + max(0.0, float(e_short.max(initial=0.0)))
+
+
+def _bilinear(z: np.ndarray, cols: np.ndarray, rows: np.ndarray) -> np.ndarray:
+    """The grid's bilinear surface at points given in grid-index space (as TerrainGrid.height_at)."""
+    ny, nx = z.shape
+    c0 = np.clip(np.floor(cols).astype(np.int64), 0, nx - 2)
+    r0 = np.clip(np.floor(rows).astype(np.int64), 0, ny - 2)
+    fc, fr = cols - c0, rows - r0
+    return (z[r0, c0] * (1 - fc) * (1 - fr) + z[r0, c0 + 1] * fc * (1 - fr)
+            + z[r0 + 1, c0] * (1 - fc) * fr + z[r0 + 1, c0 + 1] * fc * fr)
+
+
+def _edge_points(z, iy, ix, triangles, h):
+    """The points of the TIN's edges where the grid's bilinear surface can rise furthest above the
+    TIN with vertex heights ``h``: where each edge crosses a grid line, and inside each cell the top
+    of the parabola terrain - TIN follows along the edge, where it has one. Returns (corner (n, 3),
+    barycentric coordinates (n, 3) in one of the edge's triangles, shortfall grid - TIN (n,) [m]),
+    in grid-index space."""
+    edges = {}
+    for t, tri in enumerate(triangles):
+        for a, b in ((tri[0], tri[1]), (tri[1], tri[2]), (tri[2], tri[0])):
+            edges.setdefault((min(a, b), max(a, b)), (t, tri))
+    corners, barys, shorts = [], [], []
+    for (a, b), (t, tri) in edges.items():
+        c0, r0, c1, r1 = float(ix[a]), float(iy[a]), float(ix[b]), float(iy[b])
+        ts = [0.0, 1.0]
+        for lo, hi in ((c0, c1), (r0, r1)):
+            if hi != lo:
+                k = np.arange(math.ceil(min(lo, hi)), math.floor(max(lo, hi)) + 1, dtype=float)
+                ts.append((k - lo) / (hi - lo))
+        ts = np.unique(np.clip(np.concatenate([np.atleast_1d(np.asarray(x, dtype=float)) for x in ts]), 0.0, 1.0))
+        # inside each cell the difference is a parabola in t: its top from the ends and the middle
+        ta, tb = ts[:-1], ts[1:]
+        tm = (ta + tb) / 2
+        diff = [_bilinear(z, c0 + u * (c1 - c0), r0 + u * (r1 - r0)) - (h[a] + u * (h[b] - h[a])) for u in (ta, tm, tb)]
+        curve = 2 * diff[0] - 4 * diff[1] + 2 * diff[2]
+        slope = -3 * diff[0] + 4 * diff[1] - diff[2]
+        with np.errstate(divide="ignore", invalid="ignore"):
+            s_top = np.where(curve < -1e-12, -slope / (2 * curve), -1.0)
+        inner = (s_top > 0) & (s_top < 1)
+        u = np.concatenate([ts, ta[inner] + s_top[inner] * (tb[inner] - ta[inner])])
+        short = _bilinear(z, c0 + u * (c1 - c0), r0 + u * (r1 - r0)) - (h[a] + u * (h[b] - h[a]))
+        w = {a: 1 - u, b: u}
+        corners.append(np.tile(tri, (len(u), 1)))
+        barys.append(np.column_stack([w.get(v, np.zeros_like(u)) for v in tri]))
+        shorts.append(short)
+    if not corners:
+        return np.zeros((0, 3), dtype=np.int64), np.zeros((0, 3)), np.zeros(0)
+    return np.concatenate(corners), np.concatenate(barys), np.concatenate(shorts)
 
 
 def _rasterize(iy: np.ndarray, ix: np.ndarray, triangles: np.ndarray, shape: tuple[int, int]):

@@ -89,6 +89,20 @@ def test_conservative_lift_keeps_the_tin_above_every_node(real_grid, lift):
     assert tin.max_above_m == pytest.approx(np.max(surface - real_grid.z_m), abs=1e-6)
 
 
+@pytest.mark.parametrize("lift", ["vertex", "uniform"])
+def test_conservative_lift_keeps_the_tin_above_the_terrain_between_the_nodes(real_grid, lift):
+    # the terrain is the grid's bilinear surface (TerrainGrid.height_at), which rises above a TIN edge
+    # crossing a cell between its nodes: sampled on a lattice 1/7 of a cell apart, off the nodes
+    tin = build_tin(real_grid, max_error_m=1.0, max_triangles=40, lift=lift)
+    cell = real_grid.x_m[1] - real_grid.x_m[0]
+    xs = np.arange(real_grid.x_m[0], real_grid.x_m[-1], cell / 7)
+    ys = np.arange(real_grid.y_m[0], real_grid.y_m[-1], cell / 7)
+    gx, gy = np.meshgrid(xs, ys)
+    above = tin_on_nodes_brute_force(tin, gx, gy) - real_grid.height_at(gx, gy)
+    assert np.nanmin(above) >= -1e-6
+    assert tin.max_below_m <= 1e-6
+
+
 def test_vertex_lift_adds_less_than_uniform_lift(real_grid):
     per_vertex = build_tin(real_grid, max_error_m=1.0, max_triangles=40, lift="vertex")
     uniform = build_tin(real_grid, max_error_m=1.0, max_triangles=40, lift="uniform")

@@ -163,8 +163,11 @@ def build_tin(grid: TerrainGrid, max_error_m: float = 10.0, max_triangles: int |
                max_above_m=float(max(0.0, np.max(surface - grid.z_m))), stop_reason=stop)
 
 
-#: rounds of the vertex lift's LP, each adding the edge points where the lifted TIN is still below
-LIFT_ROUNDS = 6
+#: rounds of the vertex lift's LP, each adding the edge points where the lifted TIN is still below.
+#: One: the LP over the nodes and the unlifted TIN's edge points leaves only the shift of the parabola
+#: tops (a few mm on the built-in terrain), which the uniform top-up covers; each further round solves
+#: the whole LP again (benchmarks/tin.py, 1025 x 1025 grid at 1 m: 12.4 s with one round, 40.4 s with three)
+LIFT_ROUNDS = 1
 
 
 def _conservative_lift(z, iy, ix, triangles, h, tri_idx, xy, surface, lift) -> np.ndarray:
@@ -211,38 +214,48 @@ def _edge_points(z, iy, ix, triangles, h):
     TIN with vertex heights ``h``: where each edge crosses a grid line, and inside each cell the top
     of the parabola terrain - TIN follows along the edge, where it has one. Returns (corner (n, 3),
     barycentric coordinates (n, 3) in one of the edge's triangles, shortfall grid - TIN (n,) [m]),
-    in grid-index space."""
-    edges = {}
-    for t, tri in enumerate(triangles):
-        for a, b in ((tri[0], tri[1]), (tri[1], tri[2]), (tri[2], tri[0])):
-            edges.setdefault((min(a, b), max(a, b)), (t, tri))
-    corners, barys, shorts = [], [], []
-    for (a, b), (t, tri) in edges.items():
-        c0, r0, c1, r1 = float(ix[a]), float(iy[a]), float(ix[b]), float(iy[b])
-        ts = [0.0, 1.0]
-        for lo, hi in ((c0, c1), (r0, r1)):
-            if hi != lo:
-                k = np.arange(math.ceil(min(lo, hi)), math.floor(max(lo, hi)) + 1, dtype=float)
-                ts.append((k - lo) / (hi - lo))
-        ts = np.unique(np.clip(np.concatenate([np.atleast_1d(np.asarray(x, dtype=float)) for x in ts]), 0.0, 1.0))
-        # inside each cell the difference is a parabola in t: its top from the ends and the middle
-        ta, tb = ts[:-1], ts[1:]
-        tm = (ta + tb) / 2
-        diff = [_bilinear(z, c0 + u * (c1 - c0), r0 + u * (r1 - r0)) - (h[a] + u * (h[b] - h[a])) for u in (ta, tm, tb)]
-        curve = 2 * diff[0] - 4 * diff[1] + 2 * diff[2]
-        slope = -3 * diff[0] + 4 * diff[1] - diff[2]
-        with np.errstate(divide="ignore", invalid="ignore"):
-            s_top = np.where(curve < -1e-12, -slope / (2 * curve), -1.0)
-        inner = (s_top > 0) & (s_top < 1)
-        u = np.concatenate([ts, ta[inner] + s_top[inner] * (tb[inner] - ta[inner])])
-        short = _bilinear(z, c0 + u * (c1 - c0), r0 + u * (r1 - r0)) - (h[a] + u * (h[b] - h[a]))
-        w = {a: 1 - u, b: u}
-        corners.append(np.tile(tri, (len(u), 1)))
-        barys.append(np.column_stack([w.get(v, np.zeros_like(u)) for v in tri]))
-        shorts.append(short)
-    if not corners:
-        return np.zeros((0, 3), dtype=np.int64), np.zeros((0, 3)), np.zeros(0)
-    return np.concatenate(corners), np.concatenate(barys), np.concatenate(shorts)
+    in grid-index space, for all edges at once."""
+    pairs = np.concatenate([triangles[:, [0, 1]], triangles[:, [1, 2]], triangles[:, [2, 0]]])
+    owner = np.tile(np.arange(len(triangles)), 3)
+    pairs = np.sort(pairs, axis=1)
+    pairs, first = np.unique(pairs, axis=0, return_index=True)
+    owner = owner[first]
+    a, b = pairs[:, 0], pairs[:, 1]
+    c0, r0 = ix[a].astype(float), iy[a].astype(float)
+    dc, dr = (ix[b] - ix[a]).astype(float), (iy[b] - iy[a]).astype(float)
+    # the edge parameters u in [0, 1] of its ends and of its crossings with grid lines
+    edge = [np.arange(len(a)), np.arange(len(a))]
+    u = [np.zeros(len(a)), np.ones(len(a))]
+    for d in (np.abs(dc).astype(np.int64), np.abs(dr).astype(np.int64)):
+        inner = np.maximum(d - 1, 0)
+        e = np.repeat(np.arange(len(a)), inner)
+        k = np.arange(int(inner.sum())) - np.repeat(np.cumsum(inner) - inner, inner) + 1
+        edge.append(e)
+        u.append(k / np.maximum(d[e], 1))
+    edge, u = np.concatenate(edge), np.concatenate(u)
+    order = np.lexsort((u, edge))
+    edge, u = edge[order], u[order]
+    keep = np.ones(len(u), dtype=bool)
+    keep[1:] = (edge[1:] != edge[:-1]) | (u[1:] - u[:-1] > 1e-12)
+    edge, u = edge[keep], u[keep]
+
+    def short(e, t):  # grid - TIN at parameter t of edge e
+        return _bilinear(z, c0[e] + t * dc[e], r0[e] + t * dr[e]) - (h[a[e]] + t * (h[b[e]] - h[a[e]]))
+    # inside each cell the difference is a parabola in u: its top from the ends and the middle
+    same = edge[1:] == edge[:-1]
+    e = edge[:-1][same]
+    ta, tb = u[:-1][same], u[1:][same]
+    d0, dm, d1 = short(e, ta), short(e, (ta + tb) / 2), short(e, tb)
+    curve = 2 * d0 - 4 * dm + 2 * d1
+    slope = -3 * d0 + 4 * dm - d1
+    with np.errstate(divide="ignore", invalid="ignore"):
+        s_top = np.where(curve < -1e-12, -slope / (2 * curve), -1.0)
+    top = (s_top > 0) & (s_top < 1)
+    edge = np.concatenate([edge, e[top]])
+    u = np.concatenate([u, ta[top] + s_top[top] * (tb[top] - ta[top])])
+    corner = triangles[owner[edge]]
+    bary = (corner == a[edge][:, None]) * (1 - u)[:, None] + (corner == b[edge][:, None]) * u[:, None]
+    return corner, bary, short(edge, u)
 
 
 def _rasterize(iy: np.ndarray, ix: np.ndarray, triangles: np.ndarray, shape: tuple[int, int]):

@@ -165,7 +165,7 @@ def build_tin(grid: TerrainGrid, max_error_m: float = 10.0, max_triangles: int |
 
 #: rounds of the vertex lift's LP, each adding the edge points where the lifted TIN is still below.
 #: One: the LP over the nodes and the unlifted TIN's edge points leaves only the shift of the parabola
-#: tops (a few mm on the built-in terrain), which the uniform top-up covers; each further round solves
+#: tops (none on the built-in terrain's 32-triangle TIN), which the uniform top-up covers; each further round solves
 #: the whole LP again (benchmarks/tin.py, 1025 x 1025 grid at 1 m: 12.4 s with one round, 40.4 s with three)
 LIFT_ROUNDS = 1
 

@@ -7,11 +7,19 @@ fixed, the visit binaries outside their windows fixed to 0 and every vehicle lan
 If every such probe is infeasible, eta >= E + 1 is a valid inequality; a probe that finds a plan has
 found a mission of at most E steps (the values stay in the model as the next start). The communication
 constraints stay in, so the probes see what the relaxation cannot: a relay needed where none can be.
+
+A probe asks for feasibility only, so it minimises eta alone (fixed by the landings it holds) instead
+of the model's objective: measured on three-uav at the bound (24 steps, its least-mission assignment,
+70 s each, 1 thread), HiGHS found a plan after 37.4 s this way and none in 86.8 s with the acceleration
+cost in the objective; mixed-fleet at its bound (21 steps): a plan after 20.6 s.
 """
 
 from __future__ import annotations
 
+from contextlib import contextmanager
 from dataclasses import dataclass
+
+import pyomo.environ as pyo
 
 from ..clock import now
 from ..mission_bound import assignment_bounds, visit_windows
@@ -57,8 +65,9 @@ def probe_assignment(built, assignment, land_by: int, time_limit_s: float):
                     fix(m.tasks__bland[p, i], 0)
                 elif i >= land_by:
                     fix(m.tasks__bland[p, i], 1)
-        result = solve_model(m, SolveOptions(time_limit_s=time_limit_s, mip_gap=1.0, progress=False,
-                                             highs_options={"mip_max_improving_sols": 1}))
+        with _feasibility_objective(m):
+            result = solve_model(m, SolveOptions(time_limit_s=time_limit_s, mip_gap=1.0, progress=False,
+                                                 highs_options={"mip_max_improving_sols": 1}))
         found = result.has_plan
     finally:
         for var, value in fixed:
@@ -70,10 +79,25 @@ def probe_assignment(built, assignment, land_by: int, time_limit_s: float):
     return "plan" if result.has_plan else "unknown"
 
 
-def probe_missions(built, below: int, time_limit_s: float, probe_time_limit_s: float, say=None):
+@contextmanager
+def _feasibility_objective(m):
+    """The model minimising eta alone while a probe runs (module docstring); its objective after."""
+    m.objective.deactivate()
+    m.probes__objective = pyo.Objective(expr=m.tasks__eta, sense=pyo.minimize)
+    try:
+        yield
+    finally:
+        m.del_component(m.probes__objective)
+        m.objective.activate()
+
+
+def probe_missions(built, below: int, time_limit_s: float, probe_time_limit_s: float, say=None,
+                   first_probe_s: float | None = None):
     """Raise the model's lower bound on eta from the mission bound towards ``below`` (an incumbent's
     eta) by assignment probes, within ``time_limit_s``. Returns the outcomes, one per E tried;
-    ``say`` (a callable taking a line) reports each."""
+    ``say`` (a callable taking a line) reports each. The first probe (the least mission's assignment
+    at the lowest E) may get ``first_probe_s`` instead of ``probe_time_limit_s``: where the incumbent
+    is far above the bound, a plan at the bound is worth more than proofs one assignment at a time."""
     t0 = now()
     m, data = built.model, built.data
     bounds = assignment_bounds(data)
@@ -91,8 +115,9 @@ def probe_missions(built, below: int, time_limit_s: float, probe_time_limit_s: f
             if left < 1.0:
                 result = "unknown"
                 break
+            each_s = first_probe_s if (first_probe_s is not None and not outcomes and not tried) else probe_time_limit_s
             tried += 1
-            result = probe_assignment(built, bound.assignment, E, min(probe_time_limit_s, left))
+            result = probe_assignment(built, bound.assignment, E, min(each_s, left))
             if result != "infeasible":
                 break
         outcomes.append(ProbeOutcome(E, result, tried, now() - tE))

@@ -18,7 +18,7 @@ from ..data import PlannerData
 from ..mission_bound import assignment_bounds
 from ..solve import FEASIBLE, NO_PLAN, OPTIMAL, SolveOptions, SolveResult, relative_gap, solve_model
 from .budget import Budget
-from .candidate import Candidate
+from .candidate import Candidate, candidate_from_values
 from .compress import compress
 from .construct import best_first, constructed_search
 from .bound_guided import bound_guided_plans
@@ -58,6 +58,13 @@ class StrategyOptions:
         bound on eta, a probe that finds a plan gives a shorter mission
     assignment_probe_time_s : time for each assignment probe
     assignment_probes_budget_s : time for all of them
+    wide_gap_steps, wide_gap_probe_share : where the best start's mission is at least
+        ``wide_gap_steps`` above the model's bound on eta, the first probe (the least mission's
+        assignment at the bound, for a plan there) gets up to this share of the time limit, within
+        what is left before the final solve's share. Measured (120 s, 1 thread): three-uav from a
+        27-step start to a 24-step plan (the bound), mixed-fleet from 26 to 21 steps
+    improve_stall_s : the starts' search for shorter missions also stops once it has found no shorter
+        one for this long (from the last completed start)
     fix_proven_eta : once the start's eta equals the bound on eta, solve with eta fixed (the model's
         bound then covers the acceleration cost only; gamma (eta + 1) bounds the longer missions).
         Off: seconds to the 1 % gap went 44.9 -> 71.4 (S0), 73.3 -> 49.4 (S1), 34.7 -> 47.1 (S2)
@@ -89,6 +96,9 @@ class StrategyOptions:
     assignment_probes: bool = True
     assignment_probe_time_s: float = 5.0
     assignment_probes_budget_s: float = 40.0
+    wide_gap_steps: int = 2
+    wide_gap_probe_share: float = 0.5
+    improve_stall_s: float = 10.0
     fix_proven_eta: bool = False
     mission_probes: bool = False
     probe_time_limit_s: float = 30.0
@@ -250,6 +260,25 @@ def _offer(guided, limit: int, goal: _Goal):
             yield candidate
 
 
+def _settle_probe_plan(built, budget: Budget, reserve: float, strategy: StrategyOptions, options: SolveOptions) -> float:
+    """The objective of the plan a probe left in the model, its binaries and flows completed again
+    with its positions held under the model's own objective (a probe minimises eta alone, so its
+    acceleration slacks need not be tight); the probe's values stay where the completion finds none."""
+    m = built.model
+    snapshot = _snapshot(m)
+    values = {var.name: value for var, value in snapshot}
+    candidate = candidate_from_values(built.data, values)
+    limit = budget.allow(strategy.completion_time_limit_s, reserve_s=reserve)
+    done = complete_candidate(built, candidate, limit, replace(options, progress_label="completion",
+                                                               clock_offset_s=budget.elapsed())) if limit >= 1.0 else None
+    if done is not None and done.has_plan:
+        return done.objective
+    for var, value in snapshot:
+        if not var.fixed:
+            var.set_value(value, skip_validation=True)
+    return float(m.objective.expr())
+
+
 def _snapshot(model) -> list:
     """Every variable with its value, to put a completed plan back after later attempts."""
     return [(v, v.value) for v in model.component_data_objects(pyo.Var)]
@@ -344,7 +373,8 @@ def _solve_with_strategy(data, options, strategy, built, started_at) -> Strategy
                 start_objective = done.objective
                 best = (done.objective, candidate.mission_steps, _snapshot(m))
                 goal.shorter_than = candidate.mission_steps
-                goal.until_s = strategy.improve_share * options.time_limit_s
+                goal.until_s = min(strategy.improve_share * options.time_limit_s,
+                                   budget.elapsed() + strategy.improve_stall_s)
                 budget.best = f"objective {done.objective:.2f} ({candidate.mission_steps} steps)"
                 budget.say(f"start: plan {tried} completed, {budget.best}")
                 if candidate.mission_steps - ranking.least_eta_steps <= strategy.improve_above_bound_steps:
@@ -362,11 +392,17 @@ def _solve_with_strategy(data, options, strategy, built, started_at) -> Strategy
     if strategy.assignment_probes and start is not None:
         with budget.phase("probes"):
             eta = int(round(m.tasks__eta.value))
-            allowed = min(strategy.assignment_probes_budget_s, 0.5 * budget.allow(budget.left(), reserve_s=reserve))
-            outcomes = probe_missions(built, eta, allowed, strategy.assignment_probe_time_s, say=budget.say)
+            left = budget.allow(budget.left(), reserve_s=reserve)
+            allowed = min(strategy.assignment_probes_budget_s, 0.5 * left)
+            first_s = None
+            if eta - max(int(m.tasks__eta.lb), ranking.least_eta_steps) >= strategy.wide_gap_steps:
+                first_s = min(strategy.wide_gap_probe_share * options.time_limit_s, left)
+                allowed = max(allowed, first_s)
+            outcomes = probe_missions(built, eta, allowed, strategy.assignment_probe_time_s, say=budget.say,
+                                      first_probe_s=first_s)
             probes += [(o.mission_steps, o.outcome, o.seconds) for o in outcomes]
             if outcomes and outcomes[-1].outcome == "plan":
-                start_objective = float(m.objective.expr())
+                start_objective = _settle_probe_plan(built, budget, reserve, strategy, quiet)
     eta_proven = False  # by the mission bound or the assignment probes: the model's bound on eta
     if start is not None:
         eta_proven = int(m.tasks__eta.lb) >= int(round(m.tasks__eta.value))

@@ -5,6 +5,8 @@ with the positions fixed and rounds nothing: every check a construction makes ke
 the limit it checks. They are collected here so that one meaning has one name.
 """
 
+from dataclasses import dataclass
+
 #: inside R_con when judging that a node at a given position is in range of another (57), on positions
 #: that the trajectory LP will then hold with its own LP_RANGE_MARGIN_M
 IN_RANGE_MARGIN_M = 1.0
@@ -29,5 +31,24 @@ LP_SPEED_MARGIN = 1e-3        # relative, below V_max and above V_min / alpha
 LP_SEPARATION_MARGIN_M = 1.0  # beyond the safety distance
 LP_RANGE_MARGIN_M = 1.0       # inside R_con
 LP_NOFLY_MARGIN_M = 1.0       # outside a no-fly zone's face
+
+
+@dataclass(frozen=True)
+class LpMargins:
+    """The trajectory LP's margins, as one set: the named ones above by default; ``EXACT_LP`` (none)
+    for a timing taken from a plan of the MILP itself, whose visits and speeds lie on the limits
+    (there is no room for a margin on a leg flown at its least steps; HiGHS's completion, with its own
+    feasibility tolerance, is then the check)."""
+
+    cube_m: float = LP_CUBE_MARGIN_M
+    terrain_m: float = LP_TERRAIN_MARGIN_M
+    speed: float = LP_SPEED_MARGIN
+    separation_m: float = LP_SEPARATION_MARGIN_M
+    range_m: float = LP_RANGE_MARGIN_M
+    nofly_m: float = LP_NOFLY_MARGIN_M
+
+
+LP_MARGINS = LpMargins()
+EXACT_LP = LpMargins(0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
 #: outside a no-fly zone's polygon for the detours of reference tracks (planner.strategy.timing) [m]
 DETOUR_MARGIN_M = 30.0

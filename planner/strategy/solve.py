@@ -20,6 +20,7 @@ from ..solve import FEASIBLE, NO_PLAN, OPTIMAL, SolveOptions, SolveResult, relat
 from .budget import Budget
 from .candidate import Candidate, candidate_from_values
 from .compress import compress
+from .polish import polish
 from .construct import best_first, constructed_search
 from .bound_guided import bound_guided_plans
 from .probes import probe_missions
@@ -261,18 +262,23 @@ def _offer(guided, limit: int, goal: _Goal):
 
 
 def _settle_probe_plan(built, budget: Budget, reserve: float, strategy: StrategyOptions, options: SolveOptions) -> float:
-    """The objective of the plan a probe left in the model, its binaries and flows completed again
-    with its positions held under the model's own objective (a probe minimises eta alone, so its
-    acceleration slacks need not be tight); the probe's values stay where the completion finds none."""
+    """The objective of the plan a probe left in the model, made smoother first: a probe minimises eta
+    alone, so its positions are re-planned by the trajectory LP for the same timing and links
+    (planner.strategy.polish) and completed by HiGHS with them held under the model's own objective;
+    where that finds nothing, the probe's plan itself is completed so (its acceleration slacks need
+    not be tight), and where that fails too its values stay."""
     m = built.model
     snapshot = _snapshot(m)
     values = {var.name: value for var, value in snapshot}
-    candidate = candidate_from_values(built.data, values)
-    limit = budget.allow(strategy.completion_time_limit_s, reserve_s=reserve)
-    done = complete_candidate(built, candidate, limit, replace(options, progress_label="completion",
-                                                               clock_offset_s=budget.elapsed())) if limit >= 1.0 else None
-    if done is not None and done.has_plan:
-        return done.objective
+    for candidate in (polish(built.data, values), candidate_from_values(built.data, values)):
+        limit = budget.allow(strategy.completion_time_limit_s, reserve_s=reserve)
+        if candidate is None or limit < 1.0:
+            continue
+        done = complete_candidate(built, candidate, limit, replace(options, progress_label="completion",
+                                                                   clock_offset_s=budget.elapsed()))
+        if done.has_plan:
+            budget.say(f"probes: the probe's plan completed, objective {done.objective:.2f}")
+            return done.objective
     for var, value in snapshot:
         if not var.fixed:
             var.set_value(value, skip_validation=True)

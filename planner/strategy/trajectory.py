@@ -36,8 +36,7 @@ from ..clock import clock, highs_work_s
 from ..constraints.nofly import zone_faces
 from ..data import PlannerData
 from .geometry import box_bounds, pair_r_con_m, triangles_meeting_square
-from .margins import (LP_CUBE_MARGIN_M, LP_NOFLY_MARGIN_M, LP_RANGE_MARGIN_M, LP_SEPARATION_MARGIN_M,
-                      LP_SPEED_MARGIN, LP_TERRAIN_MARGIN_M, NARROW_TRUST_SQUARES_M, TRUST_SQUARE_M)
+from .margins import LP_MARGINS, NARROW_TRUST_SQUARES_M, TRUST_SQUARE_M, LpMargins
 
 
 @dataclass(frozen=True)
@@ -141,20 +140,21 @@ def _triangle_planes(tin) -> tuple[np.ndarray, np.ndarray]:
 
 
 def plan_trajectories(data: PlannerData, routes: list[TimedRoute], reference_m: np.ndarray, links: list[Link] = (),
-                      trust_m: float = TRUST_SQUARE_M, passes: int = 4, tolerance: float = 0.05) -> Trajectories | None:
+                      trust_m: float = TRUST_SQUARE_M, passes: int = 4, tolerance: float = 0.05,
+                      margins: LpMargins = LP_MARGINS) -> Trajectories | None:
     """Positions for ``routes`` near ``reference_m`` (vehicles, N + 1, 3), or None when the LP is
     infeasible over the trust square ``trust_m`` and over each of NARROW_TRUST_SQUARES_M below it (the
     first that is feasible serves every pass). Re-linearised ``passes`` times at most, until J_acc falls
-    by less than ``tolerance``."""
+    by less than ``tolerance``. ``margins``: how far inside the MILP's limits the LP keeps."""
     reference = np.array(reference_m, dtype=float)
     best = None
     history = []
     squares = [trust_m, *(t for t in NARROW_TRUST_SQUARES_M if t < trust_m)]
     for k in range(passes):
-        out = _solve_once(data, routes, reference, links, squares[0])
+        out = _solve_once(data, routes, reference, links, squares[0], margins=margins)
         while out is None and k == 0 and len(squares) > 1:
             squares.pop(0)
-            out = _solve_once(data, routes, reference, links, squares[0])
+            out = _solve_once(data, routes, reference, links, squares[0], margins=margins)
         if out is None:
             break
         positions, cost = out
@@ -170,14 +170,14 @@ def plan_trajectories(data: PlannerData, routes: list[TimedRoute], reference_m: 
     return best
 
 
-def _solve_once(data, routes, reference, links, trust_m, skip=()):
+def _solve_once(data, routes, reference, links, trust_m, skip=(), margins: LpMargins = LP_MARGINS):
     s = data.scenario
     N, dt = data.n, s.dt_s
     P = list(data.vehicles)
     xi = data.speed_directions
     box_lo, box_hi = box_bounds(data)
     planes, corners = _triangle_planes(data.tin)
-    clearance = s.terrain_clearance_m + LP_TERRAIN_MARGIN_M
+    clearance = s.terrain_clearance_m + margins.terrain_m
 
     lp = _Lp()
     x = {p: lp.variables((N + 1, 3)) for p in P}
@@ -186,8 +186,8 @@ def _solve_once(data, routes, reference, links, trust_m, skip=()):
     for p in P:
         land = routes[p].landing_step
         start = np.array(s.vehicles[p].initial_position_m, dtype=float)
-        vmax = data.v_max(p) * (1 - LP_SPEED_MARGIN)
-        vmin = data.v_min(p) / s.alpha_vel * (1 + LP_SPEED_MARGIN)
+        vmax = data.v_max(p) * (1 - margins.speed)
+        vmin = data.v_min(p) / s.alpha_vel * (1 + margins.speed)
         for d in range(3):
             lp.bound(x[p][0, d], start[d], start[d])
             for i in range(1, N + 1):
@@ -211,11 +211,11 @@ def _solve_once(data, routes, reference, links, trust_m, skip=()):
                 lp.row([w[p][i, d], v[p][i + 1, d], v[p][i, d]], [1.0, 1.0, -1.0], lower=0.0)
         for visit in routes[p].visits:  # (25)-(30)
             c = np.asarray(visit.centre_m, dtype=float)
-            half = visit.half_m - LP_CUBE_MARGIN_M
+            half = visit.half_m - margins.cube_m
             for d in range(3):
                 lp.bound(x[p][visit.step, d], c[d] - half, c[d] + half)
         landing = np.asarray(s.landing_m, dtype=float)
-        half = s.waypoint_tolerance_m - LP_CUBE_MARGIN_M
+        half = s.waypoint_tolerance_m - margins.cube_m
         for d in range(3):
             lp.bound(x[p][land, d], landing[d] - half, landing[d] + half)
         for i in range(1, N + 1):  # (17)-(24) inside the trust square
@@ -233,8 +233,8 @@ def _solve_once(data, routes, reference, links, trust_m, skip=()):
             for i in range(1, N + 1):
                 a, b = max(faces, key=lambda f: float(f[0] @ reference[p, i]) - f[1])
                 cols = [x[p][i, d] for d in range(3) if a[d] != 0]
-                lp.row(cols, [a[d] for d in range(3) if a[d] != 0], lower=b + LP_NOFLY_MARGIN_M)
-    dist = np.asarray(s.safety_distance_m, dtype=float) + LP_SEPARATION_MARGIN_M
+                lp.row(cols, [a[d] for d in range(3) if a[d] != 0], lower=b + margins.nofly_m)
+    dist = np.asarray(s.safety_distance_m, dtype=float) + margins.separation_m
     for p in P:  # (13)-(16) while both fly
         for q in P:
             if q <= p:
@@ -253,14 +253,14 @@ def _solve_once(data, routes, reference, links, trust_m, skip=()):
                 for k in range(len(chi)):
                     idx = [c for d in range(3) if chi[k, d] != 0 for c in cols(d)]
                     val = [sgn * chi[k, d] for d in range(3) if chi[k, d] != 0 for sgn in (1.0, -1.0)]
-                    lp.row(idx, val, upper=r - LP_RANGE_MARGIN_M)
+                    lp.row(idx, val, upper=r - margins.range_m)
             else:
                 r = data.r_con_m[link.a, link.b, link.step]
                 base = data.base_position(link.b)
                 for k in range(len(chi)):
                     idx = [x[link.a][link.step, d] for d in range(3) if chi[k, d] != 0]
                     val = [chi[k, d] for d in range(3) if chi[k, d] != 0]
-                    lp.row(idx, val, upper=r - LP_RANGE_MARGIN_M + float(chi[k] @ base))
+                    lp.row(idx, val, upper=r - margins.range_m + float(chi[k] @ base))
     sol = lp.solve()
     if sol is None:
         return None

@@ -51,3 +51,39 @@ def test_probes_raise_the_bound_where_no_relay_exists(tin):
     outcomes = probe_missions(built, below=first + 3, time_limit_s=60.0, probe_time_limit_s=20.0)
     assert [o.outcome for o in outcomes] == ["infeasible"] * 3
     assert built.model.tasks__eta.lb == first + 3
+
+
+def test_a_probe_asks_for_feasibility_and_gives_the_model_its_objective_back(tin):
+    import pyomo.environ as pyo
+
+    built = build_model(PlannerData(scenario(), tin))
+    objective = built.model.objective
+    assert probe_assignment(built, ((0,),), 14, 20.0) == "plan"
+    active = list(built.model.component_data_objects(pyo.Objective, active=True))
+    assert active == [objective] and not hasattr(built.model, "probes__objective")
+
+
+def test_a_probe_plan_smoothed_by_the_trajectory_lp_costs_less_and_passes_the_checker(grid, tin):
+    # the relay plan HiGHS finds for feasibility at the bound (12 steps), re-planned by the trajectory
+    # LP for the same timing and links without margins (it lies on the MILP's limits): completed by
+    # HiGHS and judged by the checker, it costs less than the probe's own plan completed the same way
+    import pyomo.environ as pyo
+
+    from planner.strategy.candidate import candidate_from_values
+    from planner.strategy.polish import polish, timing_of_values
+
+    from .tiny import completed
+
+    data = PlannerData(relay_scenario(0.0).model_copy(update={"horizon_s": 80.0}), tin)
+    built = build_model(data)
+    assert probe_assignment(built, ((0,), ()), 12, 30.0) == "plan"
+    values = {v.name: v.value for v in built.model.component_data_objects(pyo.Var)}
+    routes, links = timing_of_values(data, values)
+    assert max(r.landing_step for r in routes) <= 12
+    assert any(data.is_vehicle(lk.b) for lk in links), "the far task's data go through the relay"
+    smoother = polish(data, values)
+    assert smoother is not None and smoother.mission_steps <= 12
+    as_probed, _ = completed(data, candidate_from_values(data, values), grid)
+    smoothed, plan = completed(data, smoother, grid)
+    assert plan.mission_steps <= 12
+    assert smoothed.objective < as_probed.objective  # measured: 1211.5 against 1306.1

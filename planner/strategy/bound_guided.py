@@ -8,7 +8,7 @@ mission time from the bound upwards:
 2. the positions come from the trajectory LP (planner.strategy.trajectory), which also minimises the
    acceleration cost for that timing;
 3. with communication, the data must reach a base station: direct, ferried within t_delay, or relayed
-   by other vehicles (planner.strategy.relays).
+   by other vehicles (planner.strategy.link_search).
 
 Each plan is returned as a :class:`Candidate` whose binaries and flows HiGHS then completes.
 """
@@ -25,7 +25,7 @@ from ..mission_bound import landing_steps
 from .budget import Budget
 from .candidate import Candidate
 from .pair_relays import pair_relays
-from .relays import with_links
+from .link_search import with_links
 from .routing import ranked_assignments
 from .timing import timed_reference, timed_route, timed_visits, vehicle_route
 from .trajectory import plan_trajectories

@@ -1,5 +1,5 @@
 """Two vehicles that relay for each other, found by trying every spread of their slack: the timing
-search that complements planner.strategy.relays for a pair of vehicles."""
+search that complements planner.strategy.link_search for a pair of vehicles."""
 
 from __future__ import annotations
 

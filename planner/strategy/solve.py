@@ -34,7 +34,7 @@ PROBING_RULE_BIT = 1 << 15
 class StrategyOptions:
     """bound_guided_start : plans built on the mission bound's routes (planner.strategy.bound_guided):
         each route timed with its least steps per leg, positions and acceleration cost from the
-        trajectory LP, the data's way home from planner.strategy.relays; tried first, least mission first
+        trajectory LP, the data's way home from planner.strategy.link_search; tried first, least mission first
     bound_guided_time_s : time for building those plans
     bound_guided_first_s : of which first, before the simulated plans where it has none
     constructed_start : simulated plans (planner.strategy.construct), their positions fixed and HiGHS

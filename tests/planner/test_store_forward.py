@@ -1,4 +1,4 @@
-"""Store and forward in the constructed plans (planner.strategy.relays): a server that carries its
+"""Store and forward in the constructed plans (planner.strategy.link_search): a server that carries its
 data into range itself, and a vehicle that takes another's data and carries them home, on flat
 terrain where each is the only way the data reach the base station in time (52)."""
 
@@ -7,7 +7,7 @@ import numpy as np
 from planner import PlannerData
 from planner.mission_bound import landing_steps
 from planner.strategy.geometry import link_need_m
-from planner.strategy.relays import with_links
+from planner.strategy.link_search import with_links
 from planner.strategy.candidate import Candidate
 from planner.strategy.timing import timed_reference, timed_route, timed_visits, vehicle_route
 from planner.strategy.trajectory import plan_trajectories

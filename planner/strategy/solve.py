@@ -64,8 +64,6 @@ class StrategyOptions:
         assignment at the bound, for a plan there) gets up to this share of the time limit, within
         what is left before the final solve's share. Measured (120 s, 1 thread): three-uav from a
         27-step start to a 24-step plan (the bound), mixed-fleet from 26 to 21 steps
-    improve_stall_s : the starts' search for shorter missions also stops once it has found no shorter
-        one for this long (from the last completed start)
     fix_proven_eta : once the start's eta equals the bound on eta, solve with eta fixed (the model's
         bound then covers the acceleration cost only; gamma (eta + 1) bounds the longer missions).
         Off: seconds to the 1 % gap went 44.9 -> 71.4 (S0), 73.3 -> 49.4 (S1), 34.7 -> 47.1 (S2)
@@ -99,7 +97,6 @@ class StrategyOptions:
     assignment_probes_budget_s: float = 40.0
     wide_gap_steps: int = 2
     wide_gap_probe_share: float = 0.5
-    improve_stall_s: float = 10.0
     fix_proven_eta: bool = False
     mission_probes: bool = False
     probe_time_limit_s: float = 30.0
@@ -379,8 +376,7 @@ def _solve_with_strategy(data, options, strategy, built, started_at) -> Strategy
                 start_objective = done.objective
                 best = (done.objective, candidate.mission_steps, _snapshot(m))
                 goal.shorter_than = candidate.mission_steps
-                goal.until_s = min(strategy.improve_share * options.time_limit_s,
-                                   budget.elapsed() + strategy.improve_stall_s)
+                goal.until_s = strategy.improve_share * options.time_limit_s
                 budget.best = f"objective {done.objective:.2f} ({candidate.mission_steps} steps)"
                 budget.say(f"start: plan {tried} completed, {budget.best}")
                 if candidate.mission_steps - ranking.least_eta_steps <= strategy.improve_above_bound_steps:

@@ -21,12 +21,13 @@ The plan found is then the MIP start of the full model; the assignment probes
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 from ..data import PlannerData
 from ..solve import NO_PLAN, SolveOptions, SolveResult
 from .budget import Budget
 from .candidate import candidate_from_values
 from .geometry import link_need_m
-from .probes import probe_missions
 from .repair import repair
 
 #: steps around a broken link within which its vehicles' positions are set free, tried in turn
@@ -35,8 +36,6 @@ WINDOWS_STEPS = (3, 6)
 STEP_SHARE = 0.25
 #: and seconds at most
 STEP_MAX_S = 20.0
-#: the share of the time left that the assignment probes may take before the final solve
-PROBES_SHARE = 0.3
 
 
 def broken_links(data: PlannerData, values: dict) -> list[tuple[int, int, int]]:
@@ -91,7 +90,7 @@ def solve_from_previous(data: PlannerData, built, values: dict, options: SolveOp
     phase (planner.strategy.solve.final_solve and settle: the plan found stands where the final solve
     finds none in its time). Returns (the SolveResult, "keep" | "repair" | "window <steps>" |
     "retime"), or None when none of them gives a plan."""
-    from .solve import StrategyOptions, complete_candidate, final_solve, settle
+    from .solve import StrategyOptions, complete_candidate, final_solve, probe_for_shorter, settle
 
     budget = Budget(options.time_limit_s, started_at)
     limit = min(STEP_MAX_S, options.time_limit_s * STEP_SHARE)
@@ -116,16 +115,13 @@ def solve_from_previous(data: PlannerData, built, values: dict, options: SolveOp
     if not found.has_plan:
         return None
     found_s = budget.elapsed()
-    m = built.model
     strategy = StrategyOptions()
     found_objective = found.objective
-    if strategy.assignment_probes:  # proofs that no plan lands sooner raise the model's bound on eta
-        eta = int(round(m.tasks__eta.value))
-        outcomes = probe_missions(built, eta, min(strategy.assignment_probes_budget_s, PROBES_SHARE * budget.left()),
-                                  strategy.assignment_probe_time_s)
-        if outcomes and outcomes[-1].outcome == "plan":  # a shorter mission, loaded in the model
-            found_objective = float(m.objective.expr())
     floor_s = strategy.final_share * options.time_limit_s  # deterministic mode: see final_solve
+    if strategy.assignment_probes:  # proofs that no plan lands sooner raise the model's bound on eta
+        _, shorter = probe_for_shorter(built, budget, floor_s, strategy, replace(options, progress=False))
+        if shorter is not None:  # a shorter mission, loaded in the model
+            found_objective = shorter
     result = settle(final_solve(built, options, budget, "model", floor_s=floor_s), data, built, budget, found_s,
                     found_objective)
     return result, how

@@ -258,6 +258,27 @@ def _offer(guided, limit: int, goal: _Goal):
             yield candidate
 
 
+def probe_for_shorter(built, budget: Budget, reserve: float, strategy: StrategyOptions, options: SolveOptions):
+    """The assignment probes after a start (planner.strategy.probes), from the model's bound on eta up
+    to the start's eta (loaded in the model), within half of what ``budget`` has left before
+    ``reserve``; where the start is ``wide_gap_steps`` or more above the bound, the first probe gets up
+    to ``wide_gap_probe_share`` of the time limit. Returns (outcomes, the objective of a shorter plan
+    the probes left in the model, smoothed and completed, or None)."""
+    m = built.model
+    eta = int(round(m.tasks__eta.value))
+    left = budget.allow(budget.left(), reserve_s=reserve)
+    allowed = min(strategy.assignment_probes_budget_s, 0.5 * left)
+    first_s = None
+    if eta - max(int(m.tasks__eta.lb), assignment_bounds(built.data).least_eta_steps) >= strategy.wide_gap_steps:
+        first_s = min(strategy.wide_gap_probe_share * options.time_limit_s, left)
+        allowed = max(allowed, first_s)
+    outcomes = probe_missions(built, eta, allowed, strategy.assignment_probe_time_s, say=budget.say,
+                              first_probe_s=first_s)
+    if outcomes and outcomes[-1].outcome == "plan":
+        return outcomes, _settle_probe_plan(built, budget, reserve, strategy, options)
+    return outcomes, None
+
+
 def _settle_probe_plan(built, budget: Budget, reserve: float, strategy: StrategyOptions, options: SolveOptions) -> float:
     """The objective of the plan a probe left in the model, made smoother first: a probe minimises eta
     alone, so its positions are re-planned by the trajectory LP for the same timing and links
@@ -393,18 +414,10 @@ def _solve_with_strategy(data, options, strategy, built, started_at) -> Strategy
     proven = False
     if strategy.assignment_probes and start is not None:
         with budget.phase("probes"):
-            eta = int(round(m.tasks__eta.value))
-            left = budget.allow(budget.left(), reserve_s=reserve)
-            allowed = min(strategy.assignment_probes_budget_s, 0.5 * left)
-            first_s = None
-            if eta - max(int(m.tasks__eta.lb), ranking.least_eta_steps) >= strategy.wide_gap_steps:
-                first_s = min(strategy.wide_gap_probe_share * options.time_limit_s, left)
-                allowed = max(allowed, first_s)
-            outcomes = probe_missions(built, eta, allowed, strategy.assignment_probe_time_s, say=budget.say,
-                                      first_probe_s=first_s)
+            outcomes, shorter = probe_for_shorter(built, budget, reserve, strategy, quiet)
             probes += [(o.mission_steps, o.outcome, o.seconds) for o in outcomes]
-            if outcomes and outcomes[-1].outcome == "plan":
-                start_objective = _settle_probe_plan(built, budget, reserve, strategy, quiet)
+            if shorter is not None:
+                start_objective = shorter
     eta_proven = False  # by the mission bound or the assignment probes: the model's bound on eta
     if start is not None:
         eta_proven = int(m.tasks__eta.lb) >= int(round(m.tasks__eta.value))

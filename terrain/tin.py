@@ -185,12 +185,13 @@ def _conservative_lift(z, iy, ix, triangles, h, tri_idx, xy, surface, lift) -> n
     bary = [_node_barycentric(iy, ix, triangles, tri, rows, cols)]
     need = [shortfall[rows, cols]]
     lift_m = np.zeros(len(h))
-    for _ in range(LIFT_ROUNDS):
+    for k in range(LIFT_ROUNDS):
         e_corner, e_bary, e_short = _edge_points(z, iy, ix, triangles, h + lift_m)
         below = e_short > 1e-9
-        if not below.any():
+        if not below.any() and k > 0:
             return lift_m
-        # as a shortfall of the unlifted TIN: what the lift must add there
+        # as a shortfall of the unlifted TIN: what the lift must add there (the first round's LP holds
+        # the nodes too, edge points below or not)
         corner.append(e_corner[below])
         bary.append(e_bary[below])
         need.append(e_short[below] + (e_bary[below] * lift_m[e_corner[below]]).sum(axis=1))

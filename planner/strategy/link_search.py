@@ -148,7 +148,7 @@ class _LinkSearch:
             self.lands[q] = lands[q]
             self.busy[q] |= set(run)
             self.carried[q] += list(run)
-            self.holds_to[q] = max(self.holds_to[q], run[0] + self.data.scenario.t_delay_steps)
+            self.holds_to[q] = max(self.holds_to[q], min(run[-1] + self.data.scenario.t_delay_steps, self.data.n))
             self.relay_links += [Link(i, p, q) for i in run]
             self.relayed[p] |= set(run)
             return
@@ -241,13 +241,13 @@ class _LinkSearch:
             reach_m = min(pair_r_con_m(data, p, q, i) for i in run) - RELAY_POINT_MARGIN_M
             points = [(i, toward_base(data, where[i], reach_m)) for i in run]
             blocks = sorted(self.blocks[q] + points, key=lambda b: b[0])
-            got = self._visits(q, blocks, max_delay, 0)
+            got = self._visits(q, blocks, max_delay, self._frozen_to(q))
             if got is not None and not self._delivered(q, run, got[0], carried=run):
                 got = None
                 for step in self._deadline_steps(run, run[-1]):
                     for point in self._upload_points(q, self.reference[q, step], step):
                         more = sorted(blocks + [(step, point)], key=lambda b: b[0])
-                        got = self._visits(q, more, max_delay, 0)
+                        got = self._visits(q, more, max_delay, self._frozen_to(q))
                         if got is not None and self._delivered(q, run, got[0], carried=run):
                             blocks = more
                             break

@@ -103,6 +103,20 @@ def test_conservative_lift_keeps_the_tin_above_the_terrain_between_the_nodes(rea
     assert tin.max_below_m <= 1e-6
 
 
+def test_a_node_above_the_tin_is_lifted_over_where_no_edge_point_is_below():
+    # a 5 m spike at one node inside a triangle, away from the two-triangle TIN's diagonal: no point
+    # of an edge is below the terrain, and the node alone must still lift the TIN (a review found the
+    # lift skipped its LP then)
+    xs, ys = np.arange(9) * 10.0, np.arange(9) * 10.0
+    z = np.zeros((9, 9))
+    z[1, 4] = 5.0
+    grid = TerrainGrid(x_m=xs, y_m=ys, z_m=z, elevation_m=z, frame=EnuFrame(60.0, 10.0))
+    for lift in ("vertex", "uniform"):
+        tin = build_tin(grid, max_error_m=10.0, max_triangles=2, lift=lift)
+        assert tin.n_triangles == 2
+        assert tin.height_at([40.0], [10.0])[0] >= 5.0 - 1e-6 and tin.max_below_m <= 1e-6
+
+
 def test_vertex_lift_adds_less_than_uniform_lift(real_grid):
     per_vertex = build_tin(real_grid, max_error_m=1.0, max_triangles=40, lift="vertex")
     uniform = build_tin(real_grid, max_error_m=1.0, max_triangles=40, lift="uniform")

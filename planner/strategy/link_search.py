@@ -205,16 +205,22 @@ class _LinkSearch:
             return []
         frozen_to = max(run[-1], self._frozen_to(p))
         found = []
-        for step in self._deadline_steps(run, frozen_to):
-            for point in self._upload_points(p, self.reference[p, step], step):
-                blocks = sorted(self.blocks[p] + [(step, point)], key=lambda b: b[0])
-                got = self._visits(p, blocks, max_delay, frozen_to)
-                if got is None or not self._delivered(p, run, got[0]):
-                    continue
-                found.append((max(got[1]), 0, "ferry", (blocks, got[0], got[1])))
-                if len(found) >= OPTIONS_PER_RUN:
-                    return found
+        for blocks, got in self._upload_visits(p, self.blocks[p], run, frozen_to, max_delay, frozen_to):
+            found.append((max(got[1]), 0, "ferry", (blocks, got[0], got[1])))
+            if len(found) >= OPTIONS_PER_RUN:
+                break
         return found
+
+    def _upload_visits(self, q, blocks, run, after: int, max_delay, frozen_to: int, carried=()):
+        """q's itineraries with one more fixed-time visit into range (:meth:`_upload_points`) at a step
+        after ``after`` and before the run's first message is late, besides ``blocks``, that deliver
+        the run's data (and ``carried``) in time: (blocks, :meth:`_visits` result), earliest step first."""
+        for step in self._deadline_steps(run, after):
+            for point in self._upload_points(q, self.reference[q, step], step):
+                more = sorted(blocks + [(step, point)], key=lambda b: b[0])
+                got = self._visits(q, more, max_delay, frozen_to)
+                if got is not None and self._delivered(q, run, got[0], carried=carried):
+                    yield more, got
 
     def _upload_points(self, q, here_m, step) -> list[np.ndarray]:
         """Points in range of the base station nearest ``here_m`` for q to upload at ``step``: half a
@@ -243,17 +249,8 @@ class _LinkSearch:
             blocks = sorted(self.blocks[q] + points, key=lambda b: b[0])
             got = self._visits(q, blocks, max_delay, self._frozen_to(q))
             if got is not None and not self._delivered(q, run, got[0], carried=run):
-                got = None
-                for step in self._deadline_steps(run, run[-1]):
-                    for point in self._upload_points(q, self.reference[q, step], step):
-                        more = sorted(blocks + [(step, point)], key=lambda b: b[0])
-                        got = self._visits(q, more, max_delay, self._frozen_to(q))
-                        if got is not None and self._delivered(q, run, got[0], carried=run):
-                            blocks = more
-                            break
-                        got = None
-                    if got is not None:
-                        break
+                blocks, got = next(self._upload_visits(q, blocks, run, run[-1], max_delay, self._frozen_to(q),
+                                                       carried=run), (blocks, None))
             if got is not None:
                 found.append((max(got[1]), 0, "handover", (q, blocks, got[0], got[1])))
                 if len(found) >= OPTIONS_PER_RUN:

@@ -153,10 +153,9 @@ def build_tin(grid: TerrainGrid, max_error_m: float = 10.0, max_triangles: int |
     lift_m = np.zeros(len(h))
     below_m = float(np.max(grid.z_m - surface))
     if conservative:
-        lift_m = _conservative_lift(grid.z_m, iy, ix, triangles, h, tri_idx, xy, surface, lift)
+        lift_m, edge_below_m = _conservative_lift(grid.z_m, iy, ix, triangles, h, tri_idx, xy, surface, lift)
         surface = _surface(iy, ix, triangles, h + lift_m, tri_idx)
-        corner, bary, shortfall = _edge_points(grid.z_m, iy, ix, triangles, h + lift_m)
-        below_m = max(float(np.max(grid.z_m - surface)), float(shortfall.max(initial=-np.inf)))
+        below_m = max(float(np.max(grid.z_m - surface)), edge_below_m)
     vertices = np.column_stack([xy, h + lift_m])
     return Tin(vertices_m=vertices, triangles=triangles, lift_m=lift_m, max_error_m=max_error,
                max_below_m=float(max(0.0, below_m)),
@@ -170,15 +169,17 @@ def build_tin(grid: TerrainGrid, max_error_m: float = 10.0, max_triangles: int |
 LIFT_ROUNDS = 1
 
 
-def _conservative_lift(z, iy, ix, triangles, h, tri_idx, xy, surface, lift) -> np.ndarray:
+def _conservative_lift(z, iy, ix, triangles, h, tri_idx, xy, surface, lift) -> tuple[np.ndarray, float]:
     """Per-vertex lifts [m] that keep the TIN at or above the grid's bilinear surface everywhere
     (module docstring): at every node and at the edge points of :func:`_edge_points`. The tops of
     the parabolas move as the TIN is lifted, so the LP is solved again with the points still below
-    added, and what remains after LIFT_ROUNDS (or in uniform mode, all of it) is added to every vertex."""
+    added, and what remains after LIFT_ROUNDS (or in uniform mode, all of it) is added to every vertex.
+    Returns (the lifts, the largest shortfall grid - TIN left at the edge points of the lifted TIN [m])."""
     shortfall = z - surface
     if lift == "uniform":
         _, _, edge_short = _edge_points(z, iy, ix, triangles, h)
-        return np.full(len(h), max(0.0, float(shortfall.max()), float(edge_short.max(initial=0.0))))
+        top = max(0.0, float(shortfall.max()), float(edge_short.max(initial=0.0)))
+        return np.full(len(h), top), float(edge_short.max(initial=-np.inf)) - top
     rows, cols = np.nonzero(shortfall > 1e-9)
     tri = tri_idx[rows, cols]
     corner = [triangles[tri]]
@@ -189,7 +190,7 @@ def _conservative_lift(z, iy, ix, triangles, h, tri_idx, xy, surface, lift) -> n
         e_corner, e_bary, e_short = _edge_points(z, iy, ix, triangles, h + lift_m)
         below = e_short > 1e-9
         if not below.any() and k > 0:
-            return lift_m
+            return lift_m, float(e_short.max(initial=-np.inf))
         # as a shortfall of the unlifted TIN: what the lift must add there (the first round's LP holds
         # the nodes too, edge points below or not)
         corner.append(e_corner[below])
@@ -197,7 +198,8 @@ def _conservative_lift(z, iy, ix, triangles, h, tri_idx, xy, surface, lift) -> n
         need.append(e_short[below] + (e_bary[below] * lift_m[e_corner[below]]).sum(axis=1))
         lift_m = _least_lift(xy, triangles, np.concatenate(corner), np.concatenate(bary), np.concatenate(need))
     _, _, e_short = _edge_points(z, iy, ix, triangles, h + lift_m)
-    return lift_m + max(0.0, float(e_short.max(initial=0.0)))
+    top = max(0.0, float(e_short.max(initial=0.0)))
+    return lift_m + top, float(e_short.max(initial=-np.inf)) - top
 
 
 def _bilinear(z: np.ndarray, cols: np.ndarray, rows: np.ndarray) -> np.ndarray:

@@ -8,7 +8,7 @@ from dataclasses import dataclass, field
 import pyomo.environ as pyo
 
 from .clearance import check_clearance
-from .constraints.acceleration import acceleration_cost, add_acceleration
+from .constraints.acceleration import acceleration_cost, add_acceleration, add_turn_bound
 from .constraints.box import add_box
 from .constraints.collision import add_collision
 from .constraints.connectivity import add_connectivity
@@ -31,6 +31,7 @@ GROUPS = (
     ("acceleration", add_acceleration, False), # (7)-(9)
     ("tasks", add_tasks, False),               # (25)-(42)
     ("cuts", add_travel_time_cuts, False),     # valid travel-time inequalities (an option)
+    ("turns", add_turn_bound, False),          # J_acc >= the turns' bound (an option, planner.acceleration_bound)
     ("speed", add_speed_limits, False),        # (6)
     ("collision", add_collision, False),       # (13)-(16)
     ("terrain", add_terrain, False),           # (17)-(24)
@@ -124,6 +125,8 @@ def build_model(data: PlannerData, skip_groups: tuple[str, ...] = ()) -> BuiltMo
         if needs_comm and not communication:
             continue
         if name in skip_groups or (name == "cuts" and not data.options.travel_time_cuts):
+            continue
+        if name == "turns" and (not data.options.turn_bound_cut or "tasks" not in built):
             continue
         add(m, data)
         built.append(name)

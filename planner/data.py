@@ -32,6 +32,9 @@ class FormulationOptions:
     travel_time_cuts : valid inequalities from the speed limit between waypoints, from the start and to
         the landing site (planner.constraints.cuts). Off by default: on paper-s0 with the constructed
         start the bound after 60 s was 1915 with them against 1985 without (one run each).
+    turn_bound_cut : J_acc >= what the turns of every plan cost, for missions as short as the least
+        eta (planner.acceleration_bound; planner.constraints.acceleration.add_turn_bound): a valid
+        inequality. Without it HiGHS's bound on J_acc stays near 0
     """
 
     reachable_bounds: bool = True
@@ -39,6 +42,7 @@ class FormulationOptions:
     inscribed_speed: bool = False
     mission_bound_cut: bool = True
     travel_time_cuts: bool = False
+    turn_bound_cut: bool = True
 
 
 @dataclass(frozen=True)

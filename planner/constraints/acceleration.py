@@ -1,8 +1,13 @@
-"""Acceleration cost, eqs. (7)-(9) in [GJ], Section 3.4: slacks w >= |v_{i+1} - v_i| per axis."""
+"""Acceleration cost, eqs. (7)-(9) in [GJ], Section 3.4: slacks w >= |v_{i+1} - v_i| per axis; and a
+valid inequality on it from the turns every plan must make (planner.acceleration_bound)."""
 
 from __future__ import annotations
 
+import math
+
 import pyomo.environ as pyo
+
+from ..acceleration_bound import acceleration_lower_bound
 
 
 def add_acceleration(m, data) -> None:
@@ -20,3 +25,16 @@ def acceleration_cost(m, data):
     """J_acc of eq. (7): sum over vehicles and steps of r_p . w_pi."""
     return sum(data.scenario.vehicles[p].acceleration_weights[d] * m.acceleration__w[p, i, d]
                for p in data.vehicles for i in range(data.n - 1) for d in range(3))
+
+
+def add_turn_bound(m, data) -> None:
+    """J_acc >= A (E + 1 - eta), E the model's least eta (its lower bound) and A the J_acc bound of
+    planner.acceleration_bound for missions landing by step E. Valid for every plan: one with
+    eta < E + 1 lands by step E (landing steps are whole), so J_acc >= A; one with eta >= E + 1 has a
+    right-hand side <= 0. Without it HiGHS's bound on J_acc stays near 0 (fractional visits)."""
+    least = int(math.ceil(m.tasks__eta.lb - 1e-9))
+    bound, _ = acceleration_lower_bound(data, least)
+    if not math.isfinite(bound) or bound <= 0.0:
+        return
+    m.acceleration__turn_bound_value = bound
+    m.acceleration__turn_bound = pyo.Constraint(expr=acceleration_cost(m, data) >= bound * (least + 1 - m.tasks__eta))

@@ -8,6 +8,7 @@ Each lever is a named option of :class:`StrategyOptions` and can be switched off
 from __future__ import annotations
 
 import itertools
+import math
 from dataclasses import dataclass, field, replace
 
 import pyomo.environ as pyo
@@ -15,6 +16,7 @@ import pyomo.environ as pyo
 from ..clock import clock, deterministic_clock, now
 from ..build import build_model
 from ..data import PlannerData
+from ..acceleration_bound import objective_lower_bound
 from ..mission_bound import assignment_bounds
 from ..solve import FEASIBLE, NO_PLAN, OPTIMAL, SolveOptions, SolveResult, relative_gap, solve_model
 from .budget import Budget
@@ -324,12 +326,25 @@ def final_solve(built, options: SolveOptions, budget: Budget, start: str | None,
     return built.session().solve(final, sync=[built.model.tasks__eta], start=start)
 
 
+def objective_floor(data: PlannerData, least_eta_steps: float) -> float:
+    """A valid lower bound on J where eta >= ``least_eta_steps`` holds: gamma times it, raised by the
+    turns' bound where the formulation has it (planner.acceleration_bound; computed once per data)."""
+    least = float(least_eta_steps)
+    floor = data.scenario.gamma_finish * least
+    if data.options.turn_bound_cut:
+        floor = max(floor, objective_lower_bound(data, int(math.ceil(least - 1e-9))).objective)
+    return floor
+
+
 def settle(result: SolveResult, data: PlannerData, built, budget: Budget, start_s: float | None,
            start_objective: float | None) -> SolveResult:
-    """The final solve's result as the whole solve's: the bound at least gamma lb(eta) (J_acc >= 0 and
-    eta >= its valid lower bound), the start plan (still loaded in the model) where the final solve
-    found none, and every time counted from the budget's start, as the time limit is."""
-    floor = data.scenario.gamma_finish * float(built.model.tasks__eta.lb)
+    """The final solve's result as the whole solve's: the bound at least that of the turns every plan
+    makes (planner.acceleration_bound, for missions no shorter than eta's valid lower bound) and gamma
+    lb(eta), the trace's bounds too; the start plan (still loaded in the model) where the final solve
+    found none; and every time counted from the budget's start, as the time limit is."""
+    floor = objective_floor(data, built.model.tasks__eta.lb)
+    known = objective_floor(data, assignment_bounds(data).least_eta_steps)  # known from the build on
+    result.trace = [(t, inc, None if bnd is None else max(bnd, known)) for t, inc, bnd in result.trace]
     if result.has_plan:
         if result.bound is None or result.bound < floor:
             result.bound = floor

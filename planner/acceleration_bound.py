@@ -1,0 +1,221 @@
+"""A lower bound on the objective J = J_acc + gamma eta (58)-(60) from a relaxation of the model.
+
+HiGHS's own bound on J_acc stays near zero: the LP relaxation lets a vehicle visit a waypoint by a
+fraction at many steps, and then it need never turn. This module bounds what turning must cost.
+
+Block averages. Let a vehicle visit points at steps s_1 < s_2 < ... and land at step L, where v_L = 0
+(6). Between two visits s_{k-1} < s_k its mean velocity is a_k = (x_{s_k} - x_{s_{k-1}}) / ((s_k -
+s_{k-1}) dt), the mean of v_{s_{k-1}} ... v_{s_k - 1}. Per axis d the piecewise-linear interpolation
+of v_0 ... v_L takes the value a_{k,d} somewhere on block k (it lies between the block's least and
+largest value), at instants that increase with k, and the value 0 at L. Its total variation is that
+of the sequence, so
+
+    sum_i |v_{i+1,d} - v_{i,d}| >= sum_k |a_{k+1,d} - a_{k,d}| + |a_{last,d}|                  (A1)
+
+and J_acc (7) of the vehicle is at least sum_d r_d times the right-hand side. Each x_s lies in its
+waypoint cube (25)-(30) (the start is exact, the landing in its cube (32)); the cubes are relaxed per
+leg, so a_k lies in a box of centre c_k and half-sides rho_k and the turn between legs costs at least
+sum_d r_d max(0, |c_{k+1,d} - c_{k,d}| - rho_{k,d} - rho_{k+1,d}). Dropping a visit from the sequence
+leaves a valid bound, so two visits at one step are merged.
+
+Over the visit steps, every interleaving of the vehicle's tasks that keeps each task's order (35),
+legs no shorter than the speed limit allows ((L1) of planner.mission_bound) and landing by a deadline,
+the least of (A1) is a shortest path over states (tasks' progress, last two points, steps of the last
+leg, step), pruned by the mission bound's least steps to landing. Over every assignment of tasks
+(41)-(42) and every order of the landings t_separation apart (40), the least sum over vehicles is a
+lower bound on J_acc for a mission of eta steps; min over eta of gamma eta plus it bounds J. Terrain,
+minimum speed, collision and communication are relaxed, never tightened. Where a vehicle's search
+would pass ``MAX_STATES`` states its bound is taken as 0, which is always valid.
+"""
+
+from __future__ import annotations
+
+import itertools
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from .data import PlannerData
+from .mission_bound import assignment_bounds, route_dp, tasks_of
+
+#: states one vehicle's search may visit for one deadline before its bound falls back to 0
+MAX_STATES = 200_000
+_INF = float("inf")
+
+
+@dataclass(frozen=True)
+class ObjectiveBound:
+    objective: float            # lower bound on J over every plan (gamma eta + J_acc)
+    eta_steps: int              # the mission length that attains it
+    acceleration: float         # the J_acc lower bound at that mission length
+    exact: bool                 # False where some vehicle's search fell back to 0 (still valid)
+    seconds: float
+
+
+class _Budget(Exception):
+    pass
+
+
+class TurnSearch:
+    """Vehicle p's least (A1) for each set of tasks and landing deadline (memoised). A search that
+    would pass ``max_states`` states, or run past ``stop_at`` (perf_counter seconds), falls back to the
+    largest bound over the sets with one task fewer (dropping a task's visits leaves a valid bound),
+    and to 0 for a single task."""
+
+    def __init__(self, data: PlannerData, p: int, max_states: int = MAX_STATES, stop_at: float = _INF):
+        s = data.scenario
+        self.dp = route_dp(data, p)
+        self.legs = self.dp.legs
+        self.weights = np.asarray(s.vehicles[p].acceleration_weights, dtype=float)
+        self.dt = s.dt_s
+        self.centre = {k: (lo + hi) / 2.0 for k, (lo, hi) in self.legs.boxes.items()}
+        self.half = {k: (hi - lo) / 2.0 for k, (lo, hi) in self.legs.boxes.items()}
+        self.max_states = max_states
+        self.stop_at = stop_at
+        self._leg: dict = {}
+        self._memo: dict = {}
+        self._go_memo: dict = {}
+        self._states = 0
+        self.exact = True
+
+    def leg(self, a, b, tau: int):
+        """(centre, half-sides) of the mean velocity [m/s] over a leg of ``tau`` steps from a to b."""
+        key = (a, b, tau)
+        if key not in self._leg:
+            span = tau * self.dt
+            self._leg[key] = ((self.centre[b] - self.centre[a]) / span, (self.half[a] + self.half[b]) / span)
+        return self._leg[key]
+
+    def turn(self, first, second) -> float:
+        """Least weighted |a_{k+1} - a_k| between two legs' mean-velocity boxes (A1)."""
+        (c1, r1), (c2, r2) = first, second
+        return float(self.weights @ np.maximum(np.abs(c2 - c1) - r1 - r2, 0.0))
+
+    def stop(self, leg) -> float:
+        """Least weighted |a_last| of the leg into the landing (v = 0 once landed, (6))."""
+        c, r = leg
+        return float(self.weights @ np.maximum(np.abs(c) - r, 0.0))
+
+    def bound(self, mask: int, deadline: int) -> float:
+        """Least (A1) for serving the tasks of ``mask`` and landing by step ``deadline`` [weighted
+        m/s]; inf where the speed limit cannot fit them."""
+        key = (mask, deadline)
+        if key in self._memo:
+            return self._memo[key]
+        tasks = tasks_of(mask)
+        progress, last = self.dp.start(tasks)
+        if self.dp.to_land(progress, last) > deadline:
+            value = _INF
+        else:
+            self._states = 0
+            self._go_memo = {}
+            try:
+                value = self._go(progress, None, last, 0, 0, deadline)
+            except _Budget:
+                self.exact = False
+                value = max((self.bound(mask & ~(1 << t), deadline) for t in tasks), default=0.0) if len(tasks) > 1 else 0.0
+            self._go_memo = {}
+        self._memo[key] = value
+        return value
+
+    def _go(self, progress, prev, last, tau_in: int, t: int, deadline: int) -> float:
+        """Least (A1) from visiting ``last`` at step t, ``tau_in`` steps after ``prev``, to the landing."""
+        key = (progress, prev, last, tau_in, t)
+        memo = self._go_memo
+        if key in memo:
+            return memo[key]
+        self._states += 1
+        if self._states > self.max_states or (self._states % 1024 == 0 and time.perf_counter() > self.stop_at):
+            raise _Budget
+        into = self.leg(prev, last, tau_in) if prev is not None else None
+        best = _INF
+        after = self.dp.after(progress, last)
+        # every waypoint visited: a leg of tau steps into the landing cube, then v = 0 (or land now)
+        least = self.legs.steps(last, "land", at_least=1 if last == "start" else 0)
+        for tau in (range(least, deadline - t + 1) if not after else ()):
+            if tau == 0:
+                cost = self.stop(into)
+            else:
+                down = self.leg(last, "land", tau)
+                cost = self.stop(down) + (self.turn(into, down) if into is not None else 0.0)
+            best = min(best, cost)
+        for (nxt_progress, nxt), least in after:
+            rest = self.dp.to_land(nxt_progress, nxt)
+            for tau in range(least, deadline - t - rest + 1):
+                if tau == 0:  # visited at the same step: merged with ``last`` (a valid relaxation)
+                    cost = self._go(nxt_progress, prev, nxt, tau_in, t, deadline)
+                else:
+                    out = self.leg(last, nxt, tau)
+                    cost = (self.turn(into, out) if into is not None else 0.0) + \
+                        self._go(nxt_progress, last, nxt, tau, t + tau, deadline)
+                best = min(best, cost)
+        memo[key] = best
+        return best
+
+
+def _deadlines(eta_steps: int, n_vehicles: int, separation_steps: int) -> list[int]:
+    """Landing deadlines in landing order: the k-th from last lands by eta - k t_separation (40)."""
+    return [eta_steps - (n_vehicles - 1 - k) * separation_steps for k in range(n_vehicles)]
+
+
+def acceleration_lower_bound(data: PlannerData, eta_steps: int, searches=None) -> tuple[float, bool]:
+    """A lower bound on J_acc (7) [weighted m/s] over every plan whose vehicles all land by step
+    ``eta_steps``, and whether every vehicle's search was exact; inf where no assignment fits. Past
+    the mission bound's MAX_ASSIGNMENTS it is 0 (valid, not exact)."""
+    s = data.scenario
+    P = len(data.vehicles)
+    searches = searches or [TurnSearch(data, p) for p in data.vehicles]
+    ranking = assignment_bounds(data)
+    if not ranking.exhaustive:
+        return 0.0, False
+    rows = np.flatnonzero(ranking._eta <= eta_steps)
+    if len(rows) == 0:
+        return _INF, True
+    T = ranking._assign.shape[1]
+    bits = 1 << np.arange(T, dtype=np.int64)
+    masks = np.stack([((ranking._assign[rows] == p) * bits).sum(axis=1) for p in range(P)], axis=1)
+    deadlines = _deadlines(eta_steps, P, s.t_separation_steps)
+    # cost[p][a, k]: vehicle p's bound for assignment row a when it lands k-th
+    cost = []
+    for p in range(P):
+        unique, inverse = np.unique(masks[:, p], return_inverse=True)
+        table = np.array([[searches[p].bound(int(mask), L) for L in deadlines] for mask in unique])
+        cost.append(table[inverse.ravel()])
+    best = _INF
+    for order in itertools.permutations(range(P)):
+        total = sum(cost[p][:, k] for p, k in zip(range(P), order))
+        best = min(best, float(total.min()))
+    return best, all(sr.exact for sr in searches)
+
+
+def objective_lower_bound(data: PlannerData, least_eta_steps: int | None = None, seconds: float = 10.0) -> ObjectiveBound:
+    """min over eta >= ``least_eta_steps`` (the mission bound's by default) of gamma eta plus the J_acc
+    bound for eta (see the module docstring), within about ``seconds``; computed once per ``data``
+    and least eta (kept in ``data.derived``)."""
+    ranking = assignment_bounds(data)
+    least = max(ranking.least_eta_steps, least_eta_steps or 0)
+    cache = data.derived.setdefault("objective_bound", {})
+    if least in cache:
+        return cache[least]
+    t0 = time.perf_counter()
+    gamma = data.scenario.gamma_finish
+    searches = [TurnSearch(data, p, stop_at=t0 + seconds) for p in data.vehicles]
+    best, best_eta, best_acc, exact = _INF, least, 0.0, True
+    for eta in range(least, data.n + 1):
+        if gamma * eta >= best:
+            break
+        acc, ok = acceleration_lower_bound(data, eta, searches)
+        exact = exact and ok
+        if gamma * eta + acc < best:
+            best, best_eta, best_acc = gamma * eta + acc, eta, acc
+        if time.perf_counter() > t0 + seconds:  # the later missions get J_acc >= 0 only
+            exact = False
+            if gamma * (eta + 1) < best:
+                best, best_eta, best_acc = gamma * (eta + 1), eta + 1, 0.0
+            break
+    if not np.isfinite(best):  # no mission fits the horizon: the eta bound alone
+        best, best_eta, best_acc = gamma * least, least, 0.0
+    out = ObjectiveBound(best, best_eta, best_acc, exact, time.perf_counter() - t0)
+    cache[least] = out
+    return out

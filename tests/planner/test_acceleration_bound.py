@@ -1,0 +1,98 @@
+"""The turns' lower bound on J (planner.acceleration_bound): checked by hand on a straight out-and-back
+flight, against HiGHS's proven optimum of the model without it, and as the strategy's reported bound."""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+
+from planner import FormulationOptions, PlannerData, SolveOptions, build_model
+from planner.acceleration_bound import TurnSearch, acceleration_lower_bound, objective_lower_bound
+from planner.strategy.solve import StrategyOptions, solve_with_strategy
+
+from .tiny import flat_grid, flat_tin, scenario
+
+WITHOUT_CUT = FormulationOptions(turn_bound_cut=False)
+
+
+@pytest.fixture(scope="module")
+def tin():
+    return flat_tin(flat_grid())
+
+
+def _out_and_back_by_hand(sc, deadline):
+    """Start (100, 100) -> waypoint (1000, 100) -> land at the start, all at one altitude: only the x
+    axis moves. Mean velocities per leg, each cube (half-side d) widening the leg's mean by d / (tau
+    dt) at either end: J_acc >= w_x [(|a_out| + |a_back| - slack of both legs) + (|a_back| - its
+    slack)], least over the legs' steps (each leg at least its distance less the cubes at V_max)."""
+    d, dt, v = sc.waypoint_tolerance_m, sc.dt_s, sc.vehicles[0].v_max_mps
+    w_x = sc.vehicles[0].acceleration_weights[0]
+    best = math.inf
+    for out in range(1, deadline + 1):
+        for back in range(1, deadline - out + 1):
+            if (900.0 - d) / (out * dt) > v + 1e-9 or (900.0 - 2 * d) / (back * dt) > v + 1e-9:
+                continue
+            a_out, r_out = 900.0 / (out * dt), d / (out * dt)
+            a_back, r_back = 900.0 / (back * dt), 2 * d / (back * dt)
+            best = min(best, w_x * (max(a_out + a_back - r_out - r_back, 0.0) + max(a_back - r_back, 0.0)))
+    return best
+
+
+def test_out_and_back_matches_the_hand_computation(tin):
+    sc = scenario(horizon_s=80.0)
+    data = PlannerData(sc, tin)
+    search = TurnSearch(data, 0)
+    for deadline in (14, 15, 17):
+        assert search.bound(1, deadline) == pytest.approx(_out_and_back_by_hand(sc, deadline), abs=1e-9)
+    assert search.bound(1, 13) == math.inf  # each 900 m leg less its cubes needs 7 steps at 28 m/s
+    assert search.exact
+
+
+@pytest.mark.parametrize("case", ["out-and-back", "L-turn"])
+def test_bound_is_below_highs_proven_optimum(tin, case):
+    """HiGHS proves the optimum of the model without the cut; the bound lies below it and close."""
+    if case == "out-and-back":
+        sc = scenario(horizon_s=80.0)
+    else:
+        sc = scenario(horizon_s=100.0, tasks=[dict(name="A", waypoints_m=[[1000.0, 100.0, 150.0], [1000.0, 600.0, 150.0]])])
+    data = PlannerData(sc, tin, options=WITHOUT_CUT)
+    bound = objective_lower_bound(data)
+    result = build_model(data).session().solve(SolveOptions(time_limit_s=60.0, mip_gap=1e-6, threads=1, seed=0))
+    assert result.status == "optimal"
+    assert bound.exact
+    assert bound.objective <= result.objective + 1e-6
+    optimum_acc = result.objective - sc.gamma_finish * bound.eta_steps
+    assert bound.acceleration >= 0.95 * optimum_acc > 0.0  # tight on flat terrain: no climbs, no links
+
+
+def test_two_vehicles_take_the_cheaper_landing_order(tin):
+    """Landings one step apart: the vehicle whose route is cheaper to hurry lands first."""
+    sc = scenario(horizon_s=100.0, t_separation_s=5.0,
+                  vehicles=[dict(name="uav1", initial_position_m=[100.0, 100.0, 150.0]),
+                            dict(name="uav2", initial_position_m=[100.0, 300.0, 150.0])],
+                  tasks=[dict(name="A", waypoints_m=[[1000.0, 100.0, 150.0]])])
+    data = PlannerData(sc, tin)
+    eta = 15
+    both = acceleration_lower_bound(data, eta)[0]
+    searches = [TurnSearch(data, p) for p in data.vehicles]
+    # one vehicle serves A, the other only lands; either lands first
+    options = [searches[a].bound(1, la) + searches[1 - a].bound(0, lb)
+               for a in (0, 1) for la, lb in ((eta, eta - 1), (eta - 1, eta))]
+    assert both == pytest.approx(min(options))
+    assert acceleration_lower_bound(data, 12)[0] == math.inf
+
+
+def test_strategy_reports_at_least_the_turns_bound(tin):
+    """The cut is in the model and the reported bound (and the trace's) is no lower than the turns'."""
+    sc = scenario(horizon_s=100.0, tasks=[dict(name="A", waypoints_m=[[1000.0, 100.0, 150.0], [1000.0, 600.0, 150.0]])])
+    data = PlannerData(sc, tin)
+    floor = objective_lower_bound(data).objective
+    strategy = solve_with_strategy(data, SolveOptions(time_limit_s=30.0, mip_gap=0.01, threads=1, seed=0),
+                                   StrategyOptions())
+    m = strategy.built.model
+    assert m.acceleration__turn_bound.active
+    assert strategy.solve.has_plan
+    assert strategy.solve.bound >= floor - 1e-6
+    assert all(b is None or b >= floor - 1e-6 for _, _, b in strategy.solve.trace)
+    assert strategy.solve.objective >= floor - 1e-6

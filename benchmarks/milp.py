@@ -7,9 +7,10 @@ or all over ``--terrain`` (a DEM file or a built-in terrain).
     python benchmarks/milp.py [--scenario NAME-OR-FILE ...] [--method plain] [--time-limit 120] [--threads 1]
                               [--deterministic] [--terrain builtin:headland] [--out DIR]
 
-Methods: plain and strategy (the default pair); no-bound-cut, constructed-start and no-probes are the
-strategy with one lever off (FormulationOptions.mission_bound_cut, StrategyOptions.bound_guided_start,
-StrategyOptions.assignment_probes), to measure it.
+Methods: plain and strategy (the default pair); no-bound-cut, no-turn-cut, constructed-start and
+no-probes are the strategy with one lever off (FormulationOptions.mission_bound_cut and turn_bound_cut,
+StrategyOptions.bound_guided_start, StrategyOptions.assignment_probes), to measure it; fix-eta fixes eta
+once it is proven (StrategyOptions.fix_proven_eta).
 
 Per scenario and method: binaries, continuous variables, constraints, build seconds, seconds to the
 first checked plan, seconds to a 1 % gap, final incumbent, bound, gap, mission time, the checker's
@@ -55,9 +56,11 @@ SCENARIOS = ("paper-s0", "paper-s1", "paper-s2", "three-uav", "four-uav", "two-b
 #: plain and strategy run by default; the others switch one lever of the strategy off (--method)
 METHODS = {"plain": StrategyOptions.plain(), "strategy": StrategyOptions(),
            "no-bound-cut": StrategyOptions(), "constructed-start": StrategyOptions(bound_guided_start=False),
-           "no-probes": StrategyOptions(assignment_probes=False)}
+           "no-probes": StrategyOptions(assignment_probes=False), "no-turn-cut": StrategyOptions(),
+           "fix-eta": StrategyOptions(fix_proven_eta=True)}
 #: the plain method is the straightforward formulation: no mission-bound cut either
-FORMULATIONS = {"plain": FormulationOptions(mission_bound_cut=False), "no-bound-cut": FormulationOptions(mission_bound_cut=False)}
+FORMULATIONS = {"plain": FormulationOptions(mission_bound_cut=False), "no-bound-cut": FormulationOptions(mission_bound_cut=False),
+                "no-turn-cut": FormulationOptions(turn_bound_cut=False)}
 DEFAULT_METHODS = ("plain", "strategy")
 KEYS = ("scenario", "method", "binaries", "continuous", "constraints", "build_s", "first_feasible_s", "gap_1pct_s",
         "incumbent", "bound", "gap", "mission_s", "checker_ok", "total_s", "limit_share", "phases", "deterministic",

@@ -97,6 +97,37 @@ class TurnSearch:
         c, r = leg
         return float(self.weights @ np.maximum(np.abs(c) - r, 0.0))
 
+    def timing(self, points: list, landing_step: int) -> tuple[float, tuple[int, ...]] | None:
+        """The visit steps that turn least (A1) for one fixed sequence of ``points`` (waypoint indices)
+        from the start, landing at exactly ``landing_step``: (cost, steps of each point and of the
+        landing), each leg at least its speed limit's least steps and one step; None where none fit."""
+        names = ["start", *points, "land"]
+        memo: dict = {}
+
+        def go(k: int, tau_in: int, t: int):
+            key = (k, tau_in, t)
+            if key in memo:
+                return memo[key]
+            into = self.leg(names[k - 1], names[k], tau_in) if k > 0 else None
+            best = (_INF, ())
+            final = k == len(names) - 2
+            least = max(self.legs.steps(names[k], names[k + 1]), 1)
+            for tau in ([landing_step - t] if final else range(least, landing_step - t + 1)):
+                if tau < least:
+                    continue
+                out = self.leg(names[k], names[k + 1], tau)
+                cost = self.turn(into, out) if into is not None else 0.0
+                if final:
+                    best = min(best, (cost + self.stop(out), (t + tau,)))
+                else:
+                    rest, steps = go(k + 1, tau, t + tau)
+                    best = min(best, (cost + rest, (t + tau, *steps)))
+            memo[key] = best
+            return best
+
+        cost, steps = go(0, 0, 0)
+        return None if not np.isfinite(cost) else (cost, steps)
+
     def bound(self, mask: int, deadline: int) -> float:
         """Least (A1) for serving the tasks of ``mask`` and landing by step ``deadline`` [weighted
         m/s]; inf where the speed limit cannot fit them."""

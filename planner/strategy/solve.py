@@ -22,7 +22,7 @@ from ..solve import FEASIBLE, NO_PLAN, OPTIMAL, SolveOptions, SolveResult, relat
 from .budget import Budget
 from .candidate import Candidate, candidate_from_values
 from .compress import compress
-from .polish import polish
+from .polish import DESCENT_S, descended, polish, retimed, unlinked
 from .construct import best_first, constructed_search
 from .bound_guided import bound_guided_plans
 from .probes import probe_missions
@@ -298,11 +298,56 @@ def _settle_probe_plan(built, budget: Budget, reserve: float, strategy: Strategy
                                                                    clock_offset_s=budget.elapsed()))
         if done.has_plan:
             budget.say(f"probes: the probe's plan completed, objective {done.objective:.2f}")
-            return done.objective
+            return smoothed(built, done.objective, budget, reserve, strategy, options)
     for var, value in snapshot:
         if not var.fixed:
             var.set_value(value, skip_validation=True)
     return float(m.objective.expr())
+
+
+SMOOTHINGS = ("retimed", "descended", "descended with its links", "unlinked", "polished")
+
+
+def _smoothing(label: str, data: PlannerData, values: dict, seconds: float):
+    """The candidate of one smoothing of planner.strategy.polish (see :func:`smoothed`)."""
+    if label == "retimed":
+        return retimed(data, values)
+    if label.startswith("descended"):
+        return descended(data, values, seconds, hold_links=label.endswith("links"))
+    return unlinked(data, values) if label == "unlinked" else polish(data, values)
+
+
+def smoothed(built, objective: float, budget: Budget, reserve: float, strategy: StrategyOptions,
+             options: SolveOptions) -> float:
+    """The objective of the completed plan in the model (``objective``) after trying to lower its
+    acceleration cost with the trajectory LP (planner.strategy.polish), in the order of SMOOTHINGS:
+    its visits re-timed to turn least; moved a step at a time while the LP costs less, without the
+    links its data flowed over and then with them; its own timing without its links, then with them.
+    Each is completed by HiGHS from the best plan so far and kept where that costs less, until the
+    plan is within the gap of the valid floor (objective_floor). The best plan stays in the model."""
+    m = built.model
+    floor = objective_floor(built.data, m.tasks__eta.lb)
+    best = (objective, _snapshot(m))
+    for label in SMOOTHINGS:
+        if relative_gap(best[0], floor) <= options.mip_gap:
+            break  # within the gap of a valid bound already: nothing to gain
+        if budget.allow(strategy.completion_time_limit_s, reserve_s=reserve) < 2.0:
+            break
+        # a descent gets half of what is left before the reserve, the rest is for its completion
+        seconds = min(DESCENT_S, 0.5 * budget.allow(budget.left(), reserve_s=reserve))
+        candidate = _smoothing(label, built.data, {var.name: value for var, value in best[1]}, seconds)
+        limit = budget.allow(strategy.completion_time_limit_s, reserve_s=reserve)
+        if candidate is None or limit < 1.0:
+            continue
+        done = complete_candidate(built, candidate, limit, replace(options, progress_label="completion",
+                                                                   clock_offset_s=budget.elapsed()))
+        if done.has_plan and done.objective < best[0] - 1e-6:
+            budget.say(f"smoothing: {label} plan completed, objective {done.objective:.2f}")
+            best = (done.objective, _snapshot(m))
+    for var, value in best[1]:
+        if not var.fixed:
+            var.set_value(value, skip_validation=True)
+    return best[0]
 
 
 def _snapshot(model) -> list:
@@ -425,6 +470,8 @@ def _solve_with_strategy(data, options, strategy, built, started_at) -> Strategy
             for var, value in best[2]:  # the best completed plan, whatever came after it
                 if not var.fixed:
                     var.set_value(value, skip_validation=True)
+            if best[1] - ranking.least_eta_steps < strategy.wide_gap_steps:  # else the wide-gap probe's turn
+                start_objective = smoothed(built, start_objective, budget, reserve, strategy, quiet)
     probes = []
     proven = False
     if strategy.assignment_probes and start is not None:

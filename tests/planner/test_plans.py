@@ -113,7 +113,7 @@ def test_model_size_snapshot_per_group(tin):
         built = build_model(PlannerData(relay_scenario(0.0), tin), skip_groups=skip)
         sizes[skip] = built.size()
     full = sizes[()]
-    assert full == {"binaries": 1709, "continuous": 915, "constraints": 5994}
+    assert full == {"binaries": 1709, "continuous": 915, "constraints": 5995}  # 5994 + the turns' cut
     assert full["binaries"] - sizes[("collision",)]["binaries"] == 6 * 24
     n_tri = tin.n_triangles
     assert full["binaries"] - sizes[("terrain",)]["binaries"] == 2 * 24 * n_tri

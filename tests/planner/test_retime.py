@@ -86,9 +86,10 @@ def test_retime_keeps_the_previous_assignment(first, grid, tin):
 
 def test_the_plan_found_stands_when_the_final_solve_finds_none(first, tin):
     """The final phase shared with the default strategy (planner.strategy.solve.settle): a final solve
-    that found nothing in its time leaves the start plan, with a bound of gamma lb(eta), its time
-    counted from the solve's start."""
+    that found nothing in its time leaves the start plan, with a bound of gamma lb(eta) raised by the
+    turns' bound (planner.acceleration_bound), its time counted from the solve's start."""
     from planner.solve import FEASIBLE, NO_PLAN, SolveResult
+    from planner.acceleration_bound import objective_lower_bound
     from planner.strategy.solve import settle
 
     sc, values, plan, relayed = first
@@ -98,6 +99,9 @@ def test_the_plan_found_stands_when_the_final_solve_finds_none(first, tin):
     nothing = SolveResult(NO_PLAN, None, None, None, 0.0, None, [], "time limit")
     out = settle(nothing, data, built, budget, start_s=1.5, start_objective=1234.0)
     assert out.status == FEASIBLE and out.objective == 1234.0
-    assert out.bound == pytest.approx(sc.gamma_finish * built.model.tasks__eta.lb)
+    least = built.model.tasks__eta.lb
+    turns = objective_lower_bound(data, int(least)).objective
+    assert turns > sc.gamma_finish * least
+    assert out.bound == pytest.approx(turns)
     assert out.first_plan_s == 1.5 and out.trace[0] == (1.5, 1234.0, None)
     assert 0.0 <= out.solve_s <= budget.elapsed()

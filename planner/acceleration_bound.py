@@ -12,6 +12,9 @@ of the sequence, so
 
     sum_i |v_{i+1,d} - v_{i,d}| >= sum_k |a_{k+1,d} - a_{k,d}| + |a_{last,d}|                  (A1)
 
+(velocities exist for steps 0 ... N - 1 only, so a landing at step N drops the last term; v_0 is
+free, so the first leg's mean costs nothing by itself).
+
 and J_acc (7) of the vehicle is at least sum_d r_d times the right-hand side. Each x_s lies in its
 waypoint cube (25)-(30) (the start is exact, the landing in its cube (32)); the cubes are relaxed per
 leg, so a_k lies in a box of centre c_k and half-sides rho_k and the turn between legs costs at least
@@ -37,10 +40,13 @@ from dataclasses import dataclass
 import numpy as np
 
 from .data import PlannerData
-from .mission_bound import assignment_bounds, route_dp, tasks_of
+from .clock import clock
+from .mission_bound import EXACT_STATES, assignment_bounds, progress_states, route_dp, tasks_of
 
 #: states one vehicle's search may visit for one deadline before its bound falls back to 0
 MAX_STATES = 200_000
+#: wall seconds a bound's searches may take by default before they fall back (valid, weaker)
+SEARCH_S = 5.0
 _INF = float("inf")
 
 
@@ -69,6 +75,8 @@ class TurnSearch:
         self.legs = self.dp.legs
         self.weights = np.asarray(s.vehicles[p].acceleration_weights, dtype=float)
         self.dt = s.dt_s
+        self.n = data.n
+        self.data = data
         self.centre = {k: (lo + hi) / 2.0 for k, (lo, hi) in self.legs.boxes.items()}
         self.half = {k: (hi - lo) / 2.0 for k, (lo, hi) in self.legs.boxes.items()}
         self.max_states = max_states
@@ -92,41 +100,56 @@ class TurnSearch:
         (c1, r1), (c2, r2) = first, second
         return float(self.weights @ np.maximum(np.abs(c2 - c1) - r1 - r2, 0.0))
 
-    def stop(self, leg) -> float:
-        """Least weighted |a_last| of the leg into the landing (v = 0 once landed, (6))."""
+    def stop(self, leg, landing_step: int) -> float:
+        """Least weighted |a_last| of the leg into the landing at ``landing_step``: v = 0 once landed
+        (6), but velocities exist for steps 0 ... N - 1 only, so a landing at step N costs no stop."""
+        if landing_step >= self.n:
+            return 0.0
         c, r = leg
         return float(self.weights @ np.maximum(np.abs(c) - r, 0.0))
 
     def timing(self, points: list, landing_step: int) -> tuple[float, tuple[int, ...]] | None:
         """The visit steps that turn least (A1) for one fixed sequence of ``points`` (waypoint indices)
         from the start, landing at exactly ``landing_step``: (cost, steps of each point and of the
-        landing), each leg at least its speed limit's least steps and one step; None where none fit."""
+        landing), each leg at least its speed limit's least steps and one step; None where none fit
+        or the search passes ``max_states`` states or ``stop_at``."""
         names = ["start", *points, "land"]
+        least = [max(self.legs.steps(a, b), 1) for a, b in zip(names, names[1:])]
+        after = np.concatenate([np.cumsum(least[::-1])[::-1], [0]])  # least steps from leg k on
         memo: dict = {}
 
         def go(k: int, tau_in: int, t: int):
             key = (k, tau_in, t)
             if key in memo:
                 return memo[key]
+            if len(memo) > self.max_states or (len(memo) % 1024 == 1023 and self.late()):
+                raise _Budget
             into = self.leg(names[k - 1], names[k], tau_in) if k > 0 else None
             best = (_INF, ())
             final = k == len(names) - 2
-            least = max(self.legs.steps(names[k], names[k + 1]), 1)
-            for tau in ([landing_step - t] if final else range(least, landing_step - t + 1)):
-                if tau < least:
+            for tau in ([landing_step - t] if final else range(least[k], landing_step - t - int(after[k + 1]) + 1)):
+                if tau < least[k]:
                     continue
                 out = self.leg(names[k], names[k + 1], tau)
                 cost = self.turn(into, out) if into is not None else 0.0
                 if final:
-                    best = min(best, (cost + self.stop(out), (t + tau,)))
+                    best = min(best, (cost + self.stop(out, t + tau), (t + tau,)))
                 else:
                     rest, steps = go(k + 1, tau, t + tau)
                     best = min(best, (cost + rest, (t + tau, *steps)))
             memo[key] = best
             return best
 
-        cost, steps = go(0, 0, 0)
+        try:
+            cost, steps = go(0, 0, 0)
+        except _Budget:
+            return None
         return None if not np.isfinite(cost) else (cost, steps)
+
+    def late(self) -> bool:
+        """Past ``stop_at`` (wall seconds; never in deterministic mode, where only the state cap
+        holds, so that the bound does not depend on the machine's speed)."""
+        return not clock().deterministic and time.perf_counter() > self.stop_at
 
     def bound(self, mask: int, deadline: int) -> float:
         """Least (A1) for serving the tasks of ``mask`` and landing by step ``deadline`` [weighted
@@ -136,7 +159,10 @@ class TurnSearch:
             return self._memo[key]
         tasks = tasks_of(mask)
         progress, last = self.dp.start(tasks)
-        if self.dp.to_land(progress, last) > deadline:
+        if progress_states(self.data, tasks) > EXACT_STATES or self.late():  # as the mission bound does
+            self.exact = False
+            value = max((self.bound(mask & ~(1 << t), deadline) for t in tasks), default=0.0) if len(tasks) > 1 else 0.0
+        elif self.dp.to_land(progress, last) > deadline:
             value = _INF
         else:
             self._states = 0
@@ -157,7 +183,7 @@ class TurnSearch:
         if key in memo:
             return memo[key]
         self._states += 1
-        if self._states > self.max_states or (self._states % 1024 == 0 and time.perf_counter() > self.stop_at):
+        if self._states > self.max_states or (self._states % 1024 == 0 and self.late()):
             raise _Budget
         into = self.leg(prev, last, tau_in) if prev is not None else None
         best = _INF
@@ -166,10 +192,10 @@ class TurnSearch:
         least = self.legs.steps(last, "land", at_least=1 if last == "start" else 0)
         for tau in (range(least, deadline - t + 1) if not after else ()):
             if tau == 0:
-                cost = self.stop(into)
+                cost = self.stop(into, t)
             else:
                 down = self.leg(last, "land", tau)
-                cost = self.stop(down) + (self.turn(into, down) if into is not None else 0.0)
+                cost = self.stop(down, t + tau) + (self.turn(into, down) if into is not None else 0.0)
             best = min(best, cost)
         for (nxt_progress, nxt), least in after:
             rest = self.dp.to_land(nxt_progress, nxt)
@@ -190,13 +216,15 @@ def _deadlines(eta_steps: int, n_vehicles: int, separation_steps: int) -> list[i
     return [eta_steps - (n_vehicles - 1 - k) * separation_steps for k in range(n_vehicles)]
 
 
-def acceleration_lower_bound(data: PlannerData, eta_steps: int, searches=None) -> tuple[float, bool]:
+def acceleration_lower_bound(data: PlannerData, eta_steps: int, searches=None,
+                             seconds: float = SEARCH_S) -> tuple[float, bool]:
     """A lower bound on J_acc (7) [weighted m/s] over every plan whose vehicles all land by step
     ``eta_steps``, and whether every vehicle's search was exact; inf where no assignment fits. Past
-    the mission bound's MAX_ASSIGNMENTS it is 0 (valid, not exact)."""
+    the mission bound's MAX_ASSIGNMENTS it is 0 (valid, not exact). New searches stop after about
+    ``seconds`` (wall seconds; state caps only in deterministic mode), falling back as TurnSearch does."""
     s = data.scenario
     P = len(data.vehicles)
-    searches = searches or [TurnSearch(data, p) for p in data.vehicles]
+    searches = searches or [TurnSearch(data, p, stop_at=time.perf_counter() + seconds) for p in data.vehicles]
     ranking = assignment_bounds(data)
     if not ranking.exhaustive:
         return 0.0, False
@@ -220,7 +248,7 @@ def acceleration_lower_bound(data: PlannerData, eta_steps: int, searches=None) -
     return best, all(sr.exact for sr in searches)
 
 
-def objective_lower_bound(data: PlannerData, least_eta_steps: int | None = None, seconds: float = 10.0) -> ObjectiveBound:
+def objective_lower_bound(data: PlannerData, least_eta_steps: int | None = None, seconds: float = SEARCH_S) -> ObjectiveBound:
     """min over eta >= ``least_eta_steps`` (the mission bound's by default) of gamma eta plus the J_acc
     bound for eta (see the module docstring), within about ``seconds``; computed once per ``data``
     and least eta (kept in ``data.derived``)."""
@@ -240,9 +268,9 @@ def objective_lower_bound(data: PlannerData, least_eta_steps: int | None = None,
         exact = exact and ok
         if gamma * eta + acc < best:
             best, best_eta, best_acc = gamma * eta + acc, eta, acc
-        if time.perf_counter() > t0 + seconds:  # the later missions get J_acc >= 0 only
+        if searches[0].late():  # the later missions get J_acc >= 0 only
             exact = False
-            if gamma * (eta + 1) < best:
+            if eta < data.n and gamma * (eta + 1) < best:
                 best, best_eta, best_acc = gamma * (eta + 1), eta + 1, 0.0
             break
     if not np.isfinite(best):  # no mission fits the horizon: the eta bound alone

@@ -16,7 +16,7 @@ import pyomo.environ as pyo
 from ..clock import clock, deterministic_clock, now
 from ..build import build_model
 from ..data import PlannerData
-from ..acceleration_bound import objective_lower_bound
+from ..acceleration_bound import SEARCH_S, objective_lower_bound
 from ..mission_bound import assignment_bounds
 from ..solve import FEASIBLE, NO_PLAN, OPTIMAL, SolveOptions, SolveResult, relative_gap, solve_model
 from .budget import Budget
@@ -318,7 +318,7 @@ def _smoothing(label: str, data: PlannerData, values: dict, seconds: float):
 
 
 def smoothed(built, objective: float, budget: Budget, reserve: float, strategy: StrategyOptions,
-             options: SolveOptions) -> float:
+             options: SolveOptions, events: list | None = None) -> float:
     """The objective of the completed plan in the model (``objective``) after trying to lower its
     acceleration cost with the trajectory LP (planner.strategy.polish), in the order of SMOOTHINGS:
     its visits re-timed to turn least; moved a step at a time while the LP costs less, without the
@@ -328,25 +328,29 @@ def smoothed(built, objective: float, budget: Budget, reserve: float, strategy: 
     m = built.model
     floor = objective_floor(built.data, m.tasks__eta.lb)
     best = (objective, _snapshot(m))
-    for label in SMOOTHINGS:
-        if relative_gap(best[0], floor) <= options.mip_gap:
-            break  # within the gap of a valid bound already: nothing to gain
-        if budget.allow(strategy.completion_time_limit_s, reserve_s=reserve) < 2.0:
-            break
-        # a descent gets half of what is left before the reserve, the rest is for its completion
-        seconds = min(DESCENT_S, 0.5 * budget.allow(budget.left(), reserve_s=reserve))
-        candidate = _smoothing(label, built.data, {var.name: value for var, value in best[1]}, seconds)
-        limit = budget.allow(strategy.completion_time_limit_s, reserve_s=reserve)
-        if candidate is None or limit < 1.0:
-            continue
-        done = complete_candidate(built, candidate, limit, replace(options, progress_label="completion",
-                                                                   clock_offset_s=budget.elapsed()))
-        if done.has_plan and done.objective < best[0] - 1e-6:
-            budget.say(f"smoothing: {label} plan completed, objective {done.objective:.2f}")
-            best = (done.objective, _snapshot(m))
-    for var, value in best[1]:
-        if not var.fixed:
-            var.set_value(value, skip_validation=True)
+    try:
+        for label in SMOOTHINGS:
+            if relative_gap(best[0], floor) <= options.mip_gap:
+                break  # within the gap of a valid bound already: nothing to gain
+            if budget.allow(strategy.completion_time_limit_s, reserve_s=reserve) < 2.0:
+                break
+            # a descent gets half of what is left before the reserve, the rest is for its completion
+            seconds = min(DESCENT_S, 0.5 * budget.allow(budget.left(), reserve_s=reserve))
+            candidate = _smoothing(label, built.data, {var.name: value for var, value in best[1]}, seconds)
+            limit = budget.allow(strategy.completion_time_limit_s, reserve_s=reserve)
+            if candidate is None or limit < 1.0:
+                continue
+            done = complete_candidate(built, candidate, limit, replace(options, progress_label="completion",
+                                                                       clock_offset_s=budget.elapsed()))
+            if done.has_plan and done.objective < best[0] - 1e-6:
+                budget.say(f"smoothing: {label} plan completed, objective {done.objective:.2f}")
+                best = (done.objective, _snapshot(m))
+                if events is not None:
+                    events.append((budget.elapsed(), done.objective))
+    finally:  # the best plan back in the model, whatever a later attempt left there
+        for var, value in best[1]:
+            if not var.fixed:
+                var.set_value(value, skip_validation=True)
     return best[0]
 
 
@@ -371,24 +375,32 @@ def final_solve(built, options: SolveOptions, budget: Budget, start: str | None,
     return built.session().solve(final, sync=[built.model.tasks__eta], start=start)
 
 
-def objective_floor(data: PlannerData, least_eta_steps: float) -> float:
+#: wall seconds the turns' bound may take where probes raised eta's bound after the bound phase
+RAISED_FLOOR_S = 1.0
+
+
+def objective_floor(data: PlannerData, least_eta_steps: float, seconds: float = RAISED_FLOOR_S) -> float:
     """A valid lower bound on J where eta >= ``least_eta_steps`` holds: gamma times it, raised by the
-    turns' bound where the formulation has it (planner.acceleration_bound; computed once per data)."""
+    turns' bound where the formulation has it (planner.acceleration_bound; computed once per data and
+    least eta, within about ``seconds`` where not computed yet)."""
     least = float(least_eta_steps)
     floor = data.scenario.gamma_finish * least
     if data.options.turn_bound_cut:
-        floor = max(floor, objective_lower_bound(data, int(math.ceil(least - 1e-9))).objective)
+        floor = max(floor, objective_lower_bound(data, int(math.ceil(least - 1e-9)), seconds).objective)
     return floor
 
 
 def settle(result: SolveResult, data: PlannerData, built, budget: Budget, start_s: float | None,
-           start_objective: float | None) -> SolveResult:
+           start_objective: float | None, events=None) -> SolveResult:
     """The final solve's result as the whole solve's: the bound at least that of the turns every plan
     makes (planner.acceleration_bound, for missions no shorter than eta's valid lower bound) and gamma
-    lb(eta), the trace's bounds too; the start plan (still loaded in the model) where the final solve
-    found none; and every time counted from the budget's start, as the time limit is."""
+    lb(eta); the trace's bounds at least the floor known since the bound phase; the start plan (still
+    loaded in the model) where the final solve found none; the plans found before the final solve
+    (``events``: (seconds, objective); the start alone by default) put in the trace at their times;
+    and every time counted from the budget's start, as the time limit is."""
+    offset = budget.elapsed() - result.solve_s  # when the final solve began
     floor = objective_floor(data, built.model.tasks__eta.lb)
-    known = objective_floor(data, assignment_bounds(data).least_eta_steps)  # known from the build on
+    known = objective_floor(data, assignment_bounds(data).least_eta_steps)  # since the bound phase
     result.trace = [(t, inc, None if bnd is None else max(bnd, known)) for t, inc, bnd in result.trace]
     if result.has_plan:
         if result.bound is None or result.bound < floor:
@@ -397,12 +409,12 @@ def settle(result: SolveResult, data: PlannerData, built, budget: Budget, start_
     elif start_s is not None:
         result = SolveResult(FEASIBLE, start_objective, floor, relative_gap(start_objective, floor), result.solve_s,
                              None, result.trace, "the start plan: the final solve found no better one in its time")
-    offset = budget.elapsed() - result.solve_s
     result.solve_s = budget.elapsed()
     result.trace = [(t + offset, inc, bnd) for t, inc, bnd in result.trace]
     if start_s is not None:
         result.first_plan_s = start_s if result.first_plan_s is None else min(start_s, result.first_plan_s + offset)
-        result.trace.insert(0, (start_s, start_objective, None))
+        before = sorted(events) if events else [(start_s, start_objective)]
+        result.trace[:0] = [(t, objective, None) for t, objective in before]
     elif result.first_plan_s is not None:
         result.first_plan_s += offset
     return result
@@ -430,8 +442,9 @@ def _solve_with_strategy(data, options, strategy, built, started_at) -> Strategy
         budget.say(f"model built ({built.build_s:.1f} s)")
     with budget.phase("bound"):
         ranking = assignment_bounds(data)
+        floor = objective_floor(data, ranking.least_eta_steps, seconds=min(SEARCH_S, 0.05 * options.time_limit_s))
     budget.say(f"mission bound {ranking.least_eta_steps} steps over "
-               f"{len(ranking) if ranking.exhaustive else 'too many to list'} assignments")
+               f"{len(ranking) if ranking.exhaustive else 'too many to list'} assignments; J >= {floor:.2f}")
     reserve = strategy.final_share * options.time_limit_s
     m = built.model
     quiet = replace(options, progress_every_s=max(options.progress_every_s, budget.every_s))
@@ -440,6 +453,7 @@ def _solve_with_strategy(data, options, strategy, built, started_at) -> Strategy
     tried = 0
     goal = _Goal(budget)
     best = None  # (objective, mission steps, snapshot of the model's values)
+    events = []  # (seconds, objective) of each better plan before the final solve
     with budget.phase("starts"):
         for candidate in _starts(data, strategy, budget, reserve, goal):
             if best is not None and budget.elapsed() > strategy.improve_share * options.time_limit_s:
@@ -455,6 +469,7 @@ def _solve_with_strategy(data, options, strategy, built, started_at) -> Strategy
                 start = "model"
                 start_s = budget.elapsed() if start_s is None else start_s
                 start_objective = done.objective
+                events.append((budget.elapsed(), done.objective))
                 best = (done.objective, candidate.mission_steps, _snapshot(m))
                 goal.shorter_than = candidate.mission_steps
                 goal.until_s = strategy.improve_share * options.time_limit_s
@@ -471,7 +486,7 @@ def _solve_with_strategy(data, options, strategy, built, started_at) -> Strategy
                 if not var.fixed:
                     var.set_value(value, skip_validation=True)
             if best[1] - ranking.least_eta_steps < strategy.wide_gap_steps:  # else the wide-gap probe's turn
-                start_objective = smoothed(built, start_objective, budget, reserve, strategy, quiet)
+                start_objective = smoothed(built, start_objective, budget, reserve, strategy, quiet, events)
     probes = []
     proven = False
     if strategy.assignment_probes and start is not None:
@@ -480,6 +495,7 @@ def _solve_with_strategy(data, options, strategy, built, started_at) -> Strategy
             probes += [(o.mission_steps, o.outcome, o.seconds) for o in outcomes]
             if shorter is not None:
                 start_objective = shorter
+                events.append((budget.elapsed(), shorter))
     eta_proven = False  # by the mission bound or the assignment probes: the model's bound on eta
     if start is not None:
         eta_proven = int(m.tasks__eta.lb) >= int(round(m.tasks__eta.value))
@@ -510,6 +526,7 @@ def _solve_with_strategy(data, options, strategy, built, started_at) -> Strategy
                 if not done.has_plan:
                     break
                 start_objective = done.objective
+                events.append((budget.elapsed(), done.objective))
                 eta = int(round(m.tasks__eta.value))
             if proven:
                 m.tasks__eta.fix(eta)
@@ -528,7 +545,7 @@ def _solve_with_strategy(data, options, strategy, built, started_at) -> Strategy
             result.gap = relative_gap(result.objective, result.bound)
             if result.status == OPTIMAL and result.gap is not None and result.gap > options.mip_gap:
                 result.status = FEASIBLE
-    result = settle(result, data, built, budget, start_s, start_objective)
+    result = settle(result, data, built, budget, start_s, start_objective, events)
     budget.say(f"done: {result.status}" + (f", objective {result.objective:.2f}" if result.objective is not None else ""))
     return StrategyResult(result, start_s, start_objective, tried, built, proven or eta_proven, probes,
                           dict(budget.phases))

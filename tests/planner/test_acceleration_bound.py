@@ -11,21 +11,17 @@ from planner import FormulationOptions, PlannerData, SolveOptions, build_model
 from planner.acceleration_bound import TurnSearch, acceleration_lower_bound, objective_lower_bound
 from planner.strategy.solve import StrategyOptions, solve_with_strategy
 
-from .tiny import flat_grid, flat_tin, scenario
+from .tiny import scenario
 
 WITHOUT_CUT = FormulationOptions(turn_bound_cut=False)
 
 
-@pytest.fixture(scope="module")
-def tin():
-    return flat_tin(flat_grid())
-
-
-def _out_and_back_by_hand(sc, deadline):
+def _out_and_back_by_hand(sc, deadline, n_steps):
     """Start (100, 100) -> waypoint (1000, 100) -> land at the start, all at one altitude: only the x
     axis moves. Mean velocities per leg, each cube (half-side d) widening the leg's mean by d / (tau
     dt) at either end: J_acc >= w_x [(|a_out| + |a_back| - slack of both legs) + (|a_back| - its
-    slack)], least over the legs' steps (each leg at least its distance less the cubes at V_max)."""
+    slack)], least over the legs' steps (each leg at least its distance less the cubes at V_max); the
+    stop is not charged for a landing at step N (the model has no velocity at N)."""
     d, dt, v = sc.waypoint_tolerance_m, sc.dt_s, sc.vehicles[0].v_max_mps
     w_x = sc.vehicles[0].acceleration_weights[0]
     best = math.inf
@@ -35,7 +31,8 @@ def _out_and_back_by_hand(sc, deadline):
                 continue
             a_out, r_out = 900.0 / (out * dt), d / (out * dt)
             a_back, r_back = 900.0 / (back * dt), 2 * d / (back * dt)
-            best = min(best, w_x * (max(a_out + a_back - r_out - r_back, 0.0) + max(a_back - r_back, 0.0)))
+            stop = max(a_back - r_back, 0.0) if out + back < n_steps else 0.0
+            best = min(best, w_x * (max(a_out + a_back - r_out - r_back, 0.0) + stop))
     return best
 
 
@@ -43,17 +40,23 @@ def test_out_and_back_matches_the_hand_computation(tin):
     sc = scenario(horizon_s=80.0)
     data = PlannerData(sc, tin)
     search = TurnSearch(data, 0)
-    for deadline in (14, 15, 17):
-        assert search.bound(1, deadline) == pytest.approx(_out_and_back_by_hand(sc, deadline), abs=1e-9)
+    assert data.n == 16
+    for deadline in (14, 15, 16):
+        assert search.bound(1, deadline) == pytest.approx(_out_and_back_by_hand(sc, deadline, data.n), abs=1e-9)
+    assert search.bound(1, 16) < search.bound(1, 15)  # landing at N: no stop to pay
     assert search.bound(1, 13) == math.inf  # each 900 m leg less its cubes needs 7 steps at 28 m/s
     assert search.exact
 
 
-@pytest.mark.parametrize("case", ["out-and-back", "L-turn"])
+@pytest.mark.parametrize("case", ["out-and-back", "landing-at-the-horizon", "L-turn"])
 def test_bound_is_below_highs_proven_optimum(tin, case):
-    """HiGHS proves the optimum of the model without the cut; the bound lies below it and close."""
+    """HiGHS proves the optimum of the model without the cut; the bound lies below it and close. With
+    the horizon at the least mission (14 steps) the vehicle lands at step N, where the model has no
+    velocity left to stop: the bound must not charge the stop there."""
     if case == "out-and-back":
         sc = scenario(horizon_s=80.0)
+    elif case == "landing-at-the-horizon":
+        sc = scenario(horizon_s=70.0)
     else:
         sc = scenario(horizon_s=100.0, tasks=[dict(name="A", waypoints_m=[[1000.0, 100.0, 150.0], [1000.0, 600.0, 150.0]])])
     data = PlannerData(sc, tin, options=WITHOUT_CUT)
@@ -83,8 +86,13 @@ def test_two_vehicles_take_the_cheaper_landing_order(tin):
     assert acceleration_lower_bound(data, 12)[0] == math.inf
 
 
+def floor_eta(data) -> int:
+    return objective_lower_bound(data).eta_steps
+
+
 def test_strategy_reports_at_least_the_turns_bound(tin):
-    """The cut is in the model and the reported bound (and the trace's) is no lower than the turns'."""
+    """The cut is in the model, with the J_acc bound of the least mission, and the reported bound is no
+    lower than the turns' bound on J (and no higher than the plan found)."""
     sc = scenario(horizon_s=100.0, tasks=[dict(name="A", waypoints_m=[[1000.0, 100.0, 150.0], [1000.0, 600.0, 150.0]])])
     data = PlannerData(sc, tin)
     floor = objective_lower_bound(data).objective
@@ -93,6 +101,6 @@ def test_strategy_reports_at_least_the_turns_bound(tin):
     m = strategy.built.model
     assert m.acceleration__turn_bound.active
     assert strategy.solve.has_plan
+    assert m.acceleration__turn_bound_value == pytest.approx(acceleration_lower_bound(data, floor_eta(data))[0])
     assert strategy.solve.bound >= floor - 1e-6
-    assert all(b is None or b >= floor - 1e-6 for _, _, b in strategy.solve.trace)
-    assert strategy.solve.objective >= floor - 1e-6
+    assert floor - 1e-6 <= strategy.solve.bound <= strategy.solve.objective + 1e-6

@@ -15,19 +15,9 @@ from planner.strategy.polish import descended, least_turn_routes, retimed, timin
 from planner.strategy.probes import probe_assignment
 from planner.strategy.solve import StrategyOptions, complete_candidate, smoothed
 
-from .tiny import flat_grid, flat_tin, scenario
+from .tiny import scenario
 
 L_TURN = dict(horizon_s=110.0, tasks=[dict(name="A", waypoints_m=[[1000.0, 100.0, 150.0], [1000.0, 600.0, 150.0]])])
-
-
-@pytest.fixture(scope="module")
-def grid():
-    return flat_grid()
-
-
-@pytest.fixture(scope="module")
-def tin(grid):
-    return flat_tin(grid)
 
 
 @pytest.fixture(scope="module")
@@ -45,7 +35,7 @@ def _turn_cost(search: TurnSearch, points, steps) -> float:
     names = ["start", *points, "land"]
     times = [0, *steps]
     legs = [search.leg(a, b, t1 - t0) for a, b, t0, t1 in zip(names, names[1:], times, times[1:])]
-    return sum(search.turn(x, y) for x, y in zip(legs, legs[1:])) + search.stop(legs[-1])
+    return sum(search.turn(x, y) for x, y in zip(legs, legs[1:])) + search.stop(legs[-1], times[-1])
 
 
 def test_re_timing_keeps_order_and_landing_and_turns_least(probed):

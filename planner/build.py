@@ -20,7 +20,7 @@ from .constraints.tasks import add_tasks
 from .constraints.terrain import add_terrain
 from .constraints.vehicle import add_speed_limits, add_vehicle
 from .data import PlannerData
-from .mission_bound import mission_lower_bound
+from .mission_bound import bounds_hold, mission_lower_bound
 from .scenario import ScenarioError
 from .solve import HighsSession
 
@@ -68,7 +68,7 @@ def objective_expression(m, data):
 def check_horizon(data: PlannerData) -> None:
     """A horizon shorter than the least mission of the relaxation (planner.mission_bound) is bad
     input, not a solve: it raises ScenarioError naming horizon_s (only with mission_bound_cut)."""
-    if not data.options.mission_bound_cut:
+    if not data.options.mission_bound_cut or not bounds_hold(data):
         return
     bound = mission_lower_bound(data)
     if bound.eta_steps > data.n:

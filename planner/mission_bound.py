@@ -298,6 +298,18 @@ def assignment_bounds(data: PlannerData) -> AssignmentRanking:
     return data.derived["assignment_ranking"]
 
 
+def bounds_hold(data: PlannerData) -> bool:
+    """Whether the itineraries above cover every plan of the model: they visit every waypoint before
+    the landing, but a landed vehicle still "visits" a waypoint whose cube (25)-(30) holds its parked
+    position, at any later step. Where a waypoint cube meets the landing cube that can land a plan
+    earlier than every itinerary (two waypoints of one task at the landing site, one step apart, the
+    second after the landing), so the bounds on eta and J (planner.acceleration_bound), and the
+    assignment probes that skip assignments by them, are not used there."""
+    reach = 2.0 * data.scenario.waypoint_tolerance_m
+    land = np.asarray(data.scenario.landing_m, dtype=float)
+    return all(np.max(np.abs(np.asarray(w.position_m, dtype=float) - land)) > reach for w in data.waypoints)
+
+
 def mission_lower_bound(data: PlannerData) -> MissionBound:
     """The least eta over every assignment of tasks to vehicles (see the module docstring)."""
     ranking = assignment_bounds(data)

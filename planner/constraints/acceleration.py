@@ -8,6 +8,7 @@ import math
 import pyomo.environ as pyo
 
 from ..acceleration_bound import acceleration_lower_bound
+from ..mission_bound import bounds_hold
 
 
 def add_acceleration(m, data) -> None:
@@ -32,6 +33,8 @@ def add_turn_bound(m, data) -> None:
     planner.acceleration_bound for missions landing by step E. Valid for every plan: one with
     eta < E + 1 lands by step E (landing steps are whole), so J_acc >= A; one with eta >= E + 1 has a
     right-hand side <= 0. Without it HiGHS's bound on J_acc stays near 0 (fractional visits)."""
+    if not bounds_hold(data):
+        return  # a landed vehicle may still visit a waypoint here: no itinerary bound holds
     least = int(math.ceil(m.tasks__eta.lb - 1e-9))
     bound, _ = acceleration_lower_bound(data, least)
     if not math.isfinite(bound) or bound <= 0.0:

@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import pyomo.environ as pyo
 
-from ..mission_bound import mission_lower_bound
+from ..mission_bound import bounds_hold, mission_lower_bound
 
 
 def _cube(m, data, prefix, index, binary, point):
@@ -73,7 +73,7 @@ def add_tasks(m, data) -> None:
 
     m.tasks__theta_finish = pyo.Var(P, bounds=(1, N))
     # eta >= the least mission of a relaxation (planner.mission_bound): a valid inequality
-    least = mission_lower_bound(data).eta_steps if data.options.mission_bound_cut else 1
+    least = mission_lower_bound(data).eta_steps if data.options.mission_bound_cut and bounds_hold(data) else 1
     m.tasks__eta = pyo.Var(bounds=(least, N))
 
     def landed(p, i):

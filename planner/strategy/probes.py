@@ -22,7 +22,7 @@ from dataclasses import dataclass
 import pyomo.environ as pyo
 
 from ..clock import now
-from ..mission_bound import assignment_bounds, visit_windows
+from ..mission_bound import assignment_bounds, bounds_hold, visit_windows
 from ..solve import SolveOptions, solve_model
 
 
@@ -102,8 +102,8 @@ def probe_missions(built, below: int, time_limit_s: float, probe_time_limit_s: f
     m, data = built.model, built.data
     bounds = assignment_bounds(data)
     outcomes = []
-    if not bounds.exhaustive:
-        return outcomes  # the assignments are too many to prove anything one at a time
+    if not bounds.exhaustive or not bounds_hold(data):
+        return outcomes  # too many to prove anything one at a time, or the ranking is no bound here
     E = max(int(m.tasks__eta.lb), bounds.least_eta_steps)
     while E < below:
         tried, result = 0, "infeasible"

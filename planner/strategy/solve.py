@@ -17,7 +17,7 @@ from ..clock import clock, deterministic_clock, now
 from ..build import build_model
 from ..data import PlannerData
 from ..acceleration_bound import SEARCH_S, objective_lower_bound
-from ..mission_bound import assignment_bounds
+from ..mission_bound import assignment_bounds, bounds_hold
 from ..solve import FEASIBLE, NO_PLAN, OPTIMAL, SolveOptions, SolveResult, relative_gap, solve_model
 from .budget import Budget
 from .candidate import Candidate, candidate_from_values
@@ -385,7 +385,7 @@ def objective_floor(data: PlannerData, least_eta_steps: float, seconds: float = 
     least eta, within about ``seconds`` where not computed yet)."""
     least = float(least_eta_steps)
     floor = data.scenario.gamma_finish * least
-    if data.options.turn_bound_cut:
+    if data.options.turn_bound_cut and bounds_hold(data):
         floor = max(floor, objective_lower_bound(data, int(math.ceil(least - 1e-9)), seconds).objective)
     return floor
 

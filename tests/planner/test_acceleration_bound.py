@@ -104,3 +104,23 @@ def test_strategy_reports_at_least_the_turns_bound(tin):
     assert m.acceleration__turn_bound_value == pytest.approx(acceleration_lower_bound(data, floor_eta(data))[0])
     assert strategy.solve.bound >= floor - 1e-6
     assert floor - 1e-6 <= strategy.solve.bound <= strategy.solve.objective + 1e-6
+
+
+def test_a_waypoint_at_the_landing_site_turns_the_itinerary_bounds_off(tin):
+    """A landed vehicle still 'visits' a waypoint whose cube holds its parked position: with task B's
+    two waypoints at the landing site the model lands at step 14 and visits B's second waypoint at a
+    later step, while every itinerary of the bounds visits before landing (15 steps). The model then
+    gets neither bound, and the proven optimum stands."""
+    from planner.mission_bound import bounds_hold, mission_lower_bound
+
+    sc = scenario(horizon_s=80.0, tasks=[dict(name="A", waypoints_m=[[1000.0, 100.0, 150.0]]),
+                                         dict(name="B", waypoints_m=[[100.0, 100.0, 150.0], [105.0, 100.0, 150.0]])])
+    data = PlannerData(sc, tin)
+    assert not bounds_hold(data)
+    built = build_model(data)
+    assert built.model.tasks__eta.lb == 1 and not hasattr(built.model, "acceleration__turn_bound")
+    result = built.session().solve(SolveOptions(time_limit_s=60.0, mip_gap=1e-6, threads=1, seed=0))
+    assert result.status == "optimal"
+    eta = int(round(built.model.tasks__eta.value))
+    assert eta == 14 < mission_lower_bound(data).eta_steps  # the itineraries' 15 would cut the optimum off
+    assert bounds_hold(PlannerData(scenario(horizon_s=80.0), tin))

@@ -183,6 +183,11 @@ class HighsSession:
         self.model = model
         self._opt = None
 
+    def add(self, constraint) -> None:
+        """A constraint added to the model after the translation, added to HiGHS as well (one row)."""
+        if self._opt is not None:
+            self._opt.add_constraints([constraint])
+
     def solve(self, options: SolveOptions, hold=(), sync=(), start: dict | str | None = None) -> SolveResult:
         with clocks.deterministic_clock(options.deterministic):
             return self._solve(options, hold, sync, start)

@@ -40,4 +40,24 @@ def add_turn_bound(m, data) -> None:
     if not math.isfinite(bound) or bound <= 0.0:
         return
     m.acceleration__turn_bound_value = bound
+    m.acceleration__turn_bound_eta = least
     m.acceleration__turn_bound = pyo.Constraint(expr=acceleration_cost(m, data) >= bound * (least + 1 - m.tasks__eta))
+
+
+def raise_turn_bound(m, data, seconds: float = 1.0):
+    """Where eta's lower bound has risen above the cut's E (probes proved shorter missions impossible),
+    the same cut for the new E as one more constraint (valid for the same reason); returns it, or
+    None where there is no cut, E has not risen, or the bound for the new E is 0."""
+    if not hasattr(m, "acceleration__turn_bound"):
+        return None
+    least = int(math.ceil(m.tasks__eta.lb - 1e-9))
+    if least <= m.acceleration__turn_bound_eta:
+        return None
+    bound, _ = acceleration_lower_bound(data, least, seconds=seconds)
+    if not math.isfinite(bound) or bound <= 0.0:
+        return None
+    name = f"acceleration__turn_bound_{least}"
+    if hasattr(m, name):
+        return None
+    setattr(m, name, pyo.Constraint(expr=acceleration_cost(m, data) >= bound * (least + 1 - m.tasks__eta)))
+    return getattr(m, name)

@@ -15,6 +15,7 @@ import pyomo.environ as pyo
 
 from ..clock import clock, deterministic_clock, now
 from ..build import build_model
+from ..constraints.acceleration import raise_turn_bound
 from ..data import PlannerData
 from ..acceleration_bound import SEARCH_S, objective_lower_bound
 from ..mission_bound import assignment_bounds, bounds_hold
@@ -365,6 +366,11 @@ def final_solve(built, options: SolveOptions, budget: Budget, start: str | None,
     "model", for what is left of ``budget``. In deterministic mode it gets ``floor_s`` work seconds
     at least: there HiGHS cannot stop an earlier run inside its root node (planner.clock), and a run
     that overran must not take the final solve's share."""
+    if built.data.options.turn_bound_cut and budget.left() > 2.0:  # probes raised eta's bound: the cut too
+        raised = raise_turn_bound(built.model, built.data, seconds=min(1.0, 0.1 * budget.left()))
+        if raised is not None:
+            built.session().add(raised)
+            budget.say(f"the turns' cut raised for eta >= {int(built.model.tasks__eta.lb)}")
     left = budget.left()
     if clock().deterministic:
         left = max(left, floor_s)

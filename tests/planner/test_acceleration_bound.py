@@ -124,3 +124,23 @@ def test_a_waypoint_at_the_landing_site_turns_the_itinerary_bounds_off(tin):
     eta = int(round(built.model.tasks__eta.value))
     assert eta == 14 < mission_lower_bound(data).eta_steps  # the itineraries' 15 would cut the optimum off
     assert bounds_hold(PlannerData(scenario(horizon_s=80.0), tin))
+
+
+def test_the_cut_is_raised_with_eta_bound(tin):
+    """Once probes raise eta's bound, the same cut for the new E joins the model (and HiGHS's copy)."""
+    from planner.constraints.acceleration import raise_turn_bound
+
+    sc = scenario(horizon_s=100.0, tasks=[dict(name="A", waypoints_m=[[1000.0, 100.0, 150.0], [1000.0, 600.0, 150.0]])])
+    data = PlannerData(sc, tin)
+    built = build_model(data)
+    m = built.model
+    assert raise_turn_bound(m, data) is None  # eta's bound has not risen
+    E = int(m.tasks__eta.lb) + 1
+    m.tasks__eta.setlb(E)
+    raised = raise_turn_bound(m, data)
+    assert raised is not None and raise_turn_bound(m, data) is None
+    expected = acceleration_lower_bound(data, E)[0]
+    assert 0.0 < expected < m.acceleration__turn_bound_value  # a longer mission turns less
+    built.session().add(raised)
+    result = built.session().solve(SolveOptions(time_limit_s=30.0, mip_gap=1e-4, threads=1, seed=0), sync=[m.tasks__eta])
+    assert result.has_plan and result.objective >= sc.gamma_finish * E + expected - 1e-6

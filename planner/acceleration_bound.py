@@ -160,8 +160,7 @@ class TurnSearch:
         tasks = tasks_of(mask)
         progress, last = self.dp.start(tasks)
         if progress_states(self.data, tasks) > EXACT_STATES or self.late():  # as the mission bound does
-            self.exact = False
-            value = max((self.bound(mask & ~(1 << t), deadline) for t in tasks), default=0.0) if len(tasks) > 1 else 0.0
+            value = self._fallback(mask, tasks, deadline)
         elif self.dp.to_land(progress, last) > deadline:
             value = _INF
         else:
@@ -170,11 +169,16 @@ class TurnSearch:
             try:
                 value = self._go(progress, None, last, 0, 0, deadline)
             except _Budget:
-                self.exact = False
-                value = max((self.bound(mask & ~(1 << t), deadline) for t in tasks), default=0.0) if len(tasks) > 1 else 0.0
+                value = self._fallback(mask, tasks, deadline)
             self._go_memo = {}
         self._memo[key] = value
         return value
+
+    def _fallback(self, mask: int, tasks, deadline: int) -> float:
+        """The bound without the search (not exact): the largest over the sets with one task fewer
+        (dropping a task's visits leaves a valid bound), 0 for a single task."""
+        self.exact = False
+        return max(self.bound(mask & ~(1 << t), deadline) for t in tasks) if len(tasks) > 1 else 0.0
 
     def _go(self, progress, prev, last, tau_in: int, t: int, deadline: int) -> float:
         """Least (A1) from visiting ``last`` at step t, ``tau_in`` steps after ``prev``, to the landing."""
@@ -222,18 +226,18 @@ def acceleration_lower_bound(data: PlannerData, eta_steps: int, searches=None,
     ``eta_steps``, and whether every vehicle's search was exact; inf where no assignment fits. Past
     the mission bound's MAX_ASSIGNMENTS it is 0 (valid, not exact). New searches stop after about
     ``seconds`` (wall seconds; state caps only in deterministic mode), falling back as TurnSearch does."""
+    exact_bounds = data.derived.setdefault("acceleration_bound", {})  # eta -> exact bound, shared by
+    if eta_steps in exact_bounds:  # the model's cut, the strategy's floor and the raised cut
+        return exact_bounds[eta_steps], True
     s = data.scenario
     P = len(data.vehicles)
     searches = searches or [TurnSearch(data, p, stop_at=time.perf_counter() + seconds) for p in data.vehicles]
     ranking = assignment_bounds(data)
     if not ranking.exhaustive:
         return 0.0, False
-    rows = np.flatnonzero(ranking._eta <= eta_steps)
-    if len(rows) == 0:
+    masks = ranking.masks_up_to(eta_steps)
+    if len(masks) == 0:
         return _INF, True
-    T = ranking._assign.shape[1]
-    bits = 1 << np.arange(T, dtype=np.int64)
-    masks = np.stack([((ranking._assign[rows] == p) * bits).sum(axis=1) for p in range(P)], axis=1)
     deadlines = _deadlines(eta_steps, P, s.t_separation_steps)
     # cost[p][a, k]: vehicle p's bound for assignment row a when it lands k-th
     cost = []
@@ -245,7 +249,10 @@ def acceleration_lower_bound(data: PlannerData, eta_steps: int, searches=None,
     for order in itertools.permutations(range(P)):
         total = sum(cost[p][:, k] for p, k in zip(range(P), order))
         best = min(best, float(total.min()))
-    return best, all(sr.exact for sr in searches)
+    exact = all(sr.exact for sr in searches)
+    if exact:
+        exact_bounds[eta_steps] = best
+    return best, exact
 
 
 def objective_lower_bound(data: PlannerData, least_eta_steps: int | None = None, seconds: float = SEARCH_S) -> ObjectiveBound:

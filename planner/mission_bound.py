@@ -261,6 +261,7 @@ class AssignmentRanking:
         bits = (1 << np.arange(T, dtype=np.int64))
         masks = np.stack([((assign == p) * bits).sum(axis=1) for p in range(P)], axis=1)
         ready = table[np.arange(P)[None, :], masks]
+        self._masks = masks
         self._eta = _spread_rows(ready, sep)
         self._ready = ready
         self._assign = assign
@@ -268,6 +269,11 @@ class AssignmentRanking:
 
     def __len__(self) -> int:
         return len(self._order)
+
+    def masks_up_to(self, eta_steps: int) -> np.ndarray:
+        """The task bit masks per vehicle (assignments, vehicles) of every assignment whose least
+        mission is at most ``eta_steps`` (exhaustive rankings only)."""
+        return self._masks[self._eta <= eta_steps]
 
     def _bound(self, k: int) -> MissionBound:
         i = int(self._order[k])

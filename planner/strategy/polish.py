@@ -50,6 +50,17 @@ def timing_of_values(data: PlannerData, values: dict) -> tuple[list[TimedRoute],
     return routes, sorted(links, key=lambda lk: (lk.step, lk.a, lk.b))
 
 
+def _smoothed_candidate(data: PlannerData, routes: list[TimedRoute], reference_m: np.ndarray, links: list[Link],
+                        assignment) -> Candidate | None:
+    """The trajectory LP for ``routes`` around ``reference_m`` without margins (POLISH_PASSES passes) as
+    a candidate of the same assignment; None where the LP finds none."""
+    out = plan_trajectories(data, routes, reference_m, links, passes=POLISH_PASSES, margins=EXACT_LP)
+    if out is None:
+        return None
+    lands = [r.landing_step for r in routes]
+    return Candidate(np.asarray(out.positions_m), lands, max(lands), assignment)
+
+
 def polish(data: PlannerData, values: dict, hold_links: bool = True) -> Candidate | None:
     """The plan given as the MILP's variable values with its positions re-planned by the trajectory LP
     for the same timing and (with ``hold_links``) links, around its own positions; None where the LP
@@ -57,12 +68,7 @@ def polish(data: PlannerData, values: dict, hold_links: bool = True) -> Candidat
     (paper-s1's plan: J_acc 57.1 with its links held, 47.6 for the same timing without)."""
     plan = candidate_from_values(data, values)
     routes, links = timing_of_values(data, values)
-    out = plan_trajectories(data, routes, plan.positions, links if hold_links else [], passes=POLISH_PASSES,
-                            margins=EXACT_LP)
-    if out is None:
-        return None
-    lands = [r.landing_step for r in routes]
-    return Candidate(np.asarray(out.positions_m), lands, max(lands), plan.assignment)
+    return _smoothed_candidate(data, routes, plan.positions, links if hold_links else [], plan.assignment)
 
 
 def least_turn_routes(data: PlannerData, routes: list[TimedRoute]) -> list[TimedRoute] | None:
@@ -105,12 +111,7 @@ def retimed(data: PlannerData, values: dict) -> Candidate | None:
     new = least_turn_routes(data, routes)
     if new is None or all([v.step for v in a.visits] == [v.step for v in b.visits] for a, b in zip(routes, new)):
         return None
-    out = plan_trajectories(data, new, warped(data, plan.positions, routes, new), [], passes=POLISH_PASSES,
-                            margins=EXACT_LP)
-    if out is None:
-        return None
-    lands = [r.landing_step for r in new]
-    return Candidate(np.asarray(out.positions_m), lands, max(lands), plan.assignment)
+    return _smoothed_candidate(data, new, warped(data, plan.positions, routes, new), [], plan.assignment)
 
 
 def unlinked(data: PlannerData, values: dict) -> Candidate | None:
@@ -144,7 +145,7 @@ def descended(data: PlannerData, values: dict, seconds: float = DESCENT_S, hold_
     if first is None:
         return None
     current, reference, cost = routes, np.asarray(first.positions_m), first.acceleration_cost
-    moved, improved = False, True
+    improved = True
     while improved and now() - t0 < seconds:
         improved = False
         for p, route in enumerate(current):
@@ -160,11 +161,7 @@ def descended(data: PlannerData, values: dict, seconds: float = DESCENT_S, hold_
                 out = plan_trajectories(data, trial, ref, links, passes=DESCENT_PASSES, margins=EXACT_LP)
                 if out is not None and out.acceleration_cost < cost - 1e-3:
                     current, reference, cost = trial, np.asarray(out.positions_m), out.acceleration_cost
-                    improved = moved = True
-    if not moved or current is routes:
+                    improved = True
+    if current is routes:  # no move lowered the cost
         return None
-    out = plan_trajectories(data, current, reference, links, passes=POLISH_PASSES, margins=EXACT_LP)
-    if out is None:
-        return None
-    lands = [r.landing_step for r in current]
-    return Candidate(np.asarray(out.positions_m), lands, max(lands), plan.assignment)
+    return _smoothed_candidate(data, current, reference, links, plan.assignment)

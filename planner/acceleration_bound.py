@@ -26,8 +26,15 @@ legs no shorter than the speed limit allows ((L1) of planner.mission_bound) and 
 the least of (A1) is a shortest path over states (tasks' progress, last two points, steps of the last
 leg, step), pruned by the mission bound's least steps to landing. Over every assignment of tasks
 (41)-(42) and every order of the landings t_separation apart (40), the least sum over vehicles is a
-lower bound on J_acc for a mission of eta steps; min over eta of gamma eta plus it bounds J. Terrain,
-minimum speed, collision and communication are relaxed, never tightened. Where a vehicle's search
+lower bound on J_acc for a mission of eta steps; min over eta of gamma eta plus it bounds J.
+
+Terrain. (A1) holds for any partition of the steps into blocks, per axis. Where the terrain forces a
+leg higher than the straight line between its boxes at some step j (planner.leg_floor: the least TIN
+height over the positions the vehicle can reach then, plus d_TIN), its z axis is split there: the
+first block climbs at least (F - z_a) / (j dt), the second descends at least (F - z_b) / ((tau - j)
+dt), and the turn between them is inside the leg. The two blocks' bounds meet the neighbouring legs
+one by one, so each vehicle's bound is the larger of the search with split legs and without.
+Minimum speed, collision and communication are relaxed, never tightened. Where a vehicle's search
 would pass ``MAX_STATES`` states its bound is taken as 0, which is always valid.
 """
 
@@ -41,6 +48,7 @@ import numpy as np
 
 from .data import PlannerData
 from .clock import clock
+from .leg_floor import LegFloor
 from .mission_bound import EXACT_STATES, assignment_bounds, progress_states, route_dp, tasks_of
 
 #: states one vehicle's search may visit for one deadline before its bound falls back to 0
@@ -63,13 +71,28 @@ class _Budget(Exception):
     pass
 
 
+@dataclass(frozen=True)
+class Leg:
+    """The mean velocities [m/s] of one leg: ``head`` / ``tail`` (lo, hi) per axis bound the means of
+    its first and last block, which meet the legs before and after it; ``inner`` is the least weighted
+    turn inside it. Without a terrain split the leg is one block (head = tail, inner = 0)."""
+
+    head_lo: np.ndarray
+    head_hi: np.ndarray
+    tail_lo: np.ndarray
+    tail_hi: np.ndarray
+    inner: float = 0.0
+
+
 class TurnSearch:
-    """Vehicle p's least (A1) for each set of tasks and landing deadline (memoised). A search that
+    """Vehicle p's least (A1) for each set of tasks and landing deadline (memoised), over legs split
+    in z where the terrain forces a climb (``terrain``; planner.leg_floor). A search that
     would pass ``max_states`` states, or run past ``stop_at`` (perf_counter seconds), falls back to the
     largest bound over the sets with one task fewer (dropping a task's visits leaves a valid bound),
     and to 0 for a single task."""
 
-    def __init__(self, data: PlannerData, p: int, max_states: int = MAX_STATES, stop_at: float = _INF):
+    def __init__(self, data: PlannerData, p: int, max_states: int = MAX_STATES, stop_at: float = _INF,
+                 terrain: bool = True):
         s = data.scenario
         self.dp = route_dp(data, p)
         self.legs = self.dp.legs
@@ -77,8 +100,10 @@ class TurnSearch:
         self.dt = s.dt_s
         self.n = data.n
         self.data = data
-        self.centre = {k: (lo + hi) / 2.0 for k, (lo, hi) in self.legs.boxes.items()}
-        self.half = {k: (hi - lo) / 2.0 for k, (lo, hi) in self.legs.boxes.items()}
+        self.floor = LegFloor(data, p) if terrain else None
+        # the same search with one-block legs: a terrain split can lose at the legs' ends what it
+        # gains inside (its blocks' bounds are taken one by one), so the bound is the larger of the two
+        self.plain = TurnSearch(data, p, max_states, stop_at, terrain=False) if terrain else None
         self.max_states = max_states
         self.stop_at = stop_at
         self._leg: dict = {}
@@ -87,26 +112,50 @@ class TurnSearch:
         self._states = 0
         self.exact = True
 
-    def leg(self, a, b, tau: int):
-        """(centre, half-sides) of the mean velocity [m/s] over a leg of ``tau`` steps from a to b."""
+    def leg(self, a, b, tau: int) -> Leg:
+        """The mean velocities over a leg of ``tau`` steps from a to b (A1), with its height split at
+        the step whose terrain floor (planner.leg_floor) forces the steepest climb and descent."""
         key = (a, b, tau)
         if key not in self._leg:
+            (a_lo, a_hi), (b_lo, b_hi) = self.legs.boxes[a], self.legs.boxes[b]
             span = tau * self.dt
-            self._leg[key] = ((self.centre[b] - self.centre[a]) / span, (self.half[a] + self.half[b]) / span)
+            lo, hi = (b_lo - a_hi) / span, (b_hi - a_lo) / span
+            self._leg[key] = self._split(a, b, tau, lo, hi) or Leg(lo, hi, lo, hi)
         return self._leg[key]
 
-    def turn(self, first, second) -> float:
-        """Least weighted |a_{k+1} - a_k| between two legs' mean-velocity boxes (A1)."""
-        (c1, r1), (c2, r2) = first, second
-        return float(self.weights @ np.maximum(np.abs(c2 - c1) - r1 - r2, 0.0))
+    def _split(self, a, b, tau: int, lo: np.ndarray, hi: np.ndarray) -> Leg | None:
+        """The leg as two blocks in z, split at step j where it must be at least F high: the first
+        block climbs at least (F - z_a) / (j dt), the second descends at least (F - z_b) / ((tau - j)
+        dt), and (A1) over the finer blocks holds too. None where no floor rises above the straight
+        line between the boxes (the one-block leg is then at least as strong)."""
+        if self.floor is None or tau < 2:
+            return None
+        (_, a_hi), (_, b_hi) = self.legs.boxes[a], self.legs.boxes[b]
+        floor = self.floor.floors_m(self.legs.boxes[a], self.legs.boxes[b], tau)
+        j = np.arange(1, tau)
+        climb = (floor - a_hi[2]) / (j * self.dt)           # least mean vz before step j
+        descent = (b_hi[2] - floor) / ((tau - j) * self.dt)  # largest mean vz after it
+        k = int(np.argmax(climb - descent))
+        if not (climb[k] > hi[2] and descent[k] < lo[2]):
+            return None
+        head_lo, head_hi, tail_lo, tail_hi = lo.copy(), hi.copy(), lo.copy(), hi.copy()
+        head_lo[2], head_hi[2], tail_lo[2], tail_hi[2] = climb[k], _INF, -_INF, descent[k]
+        return Leg(head_lo, head_hi, tail_lo, tail_hi, float(self.weights[2] * (climb[k] - descent[k])))
 
-    def stop(self, leg, landing_step: int) -> float:
+    def turn(self, first: Leg | None, second: Leg) -> float:
+        """Least weighted |a_{k+1} - a_k| from the last block of ``first`` into ``second`` (A1), plus
+        the turn inside ``second``; ``first`` None for the first leg (v_0 is free)."""
+        if first is None:
+            return second.inner
+        gap = np.maximum(second.head_lo - first.tail_hi, first.tail_lo - second.head_hi)
+        return float(self.weights @ np.maximum(gap, 0.0)) + second.inner
+
+    def stop(self, leg: Leg, landing_step: int) -> float:
         """Least weighted |a_last| of the leg into the landing at ``landing_step``: v = 0 once landed
         (6), but velocities exist for steps 0 ... N - 1 only, so a landing at step N costs no stop."""
         if landing_step >= self.n:
             return 0.0
-        c, r = leg
-        return float(self.weights @ np.maximum(np.abs(c) - r, 0.0))
+        return float(self.weights @ np.maximum(np.maximum(leg.tail_lo, -leg.tail_hi), 0.0))
 
     def timing(self, points: list, landing_step: int) -> tuple[float, tuple[int, ...]] | None:
         """The visit steps that turn least (A1) for one fixed sequence of ``points`` (waypoint indices)
@@ -131,7 +180,7 @@ class TurnSearch:
                 if tau < least[k]:
                     continue
                 out = self.leg(names[k], names[k + 1], tau)
-                cost = self.turn(into, out) if into is not None else 0.0
+                cost = self.turn(into, out)
                 if final:
                     best = min(best, (cost + self.stop(out, t + tau), (t + tau,)))
                 else:
@@ -171,6 +220,9 @@ class TurnSearch:
             except _Budget:
                 value = self._fallback(mask, tasks, deadline)
             self._go_memo = {}
+        if self.plain is not None:
+            value = max(value, self.plain.bound(mask, deadline))
+            self.exact = self.exact and self.plain.exact
         self._memo[key] = value
         return value
 
@@ -199,7 +251,7 @@ class TurnSearch:
                 cost = self.stop(into, t)
             else:
                 down = self.leg(last, "land", tau)
-                cost = self.stop(down, t + tau) + (self.turn(into, down) if into is not None else 0.0)
+                cost = self.stop(down, t + tau) + self.turn(into, down)
             best = min(best, cost)
         for (nxt_progress, nxt), least in after:
             rest = self.dp.to_land(nxt_progress, nxt)
@@ -208,8 +260,7 @@ class TurnSearch:
                     cost = self._go(nxt_progress, prev, nxt, tau_in, t, deadline)
                 else:
                     out = self.leg(last, nxt, tau)
-                    cost = (self.turn(into, out) if into is not None else 0.0) + \
-                        self._go(nxt_progress, last, nxt, tau, t + tau, deadline)
+                    cost = self.turn(into, out) + self._go(nxt_progress, last, nxt, tau, t + tau, deadline)
                 best = min(best, cost)
         memo[key] = best
         return best

@@ -24,22 +24,26 @@ def unit_directions(d: int) -> np.ndarray:
     return vecs
 
 
-def polytope_factor(directions: np.ndarray) -> float:
-    """Largest |v| / V over the polytope {v : v . xi <= V for all xi} (its corners' radius).
-
-    The speed constraint (2) bounds the polytope, not the sphere: a plan may fly this factor faster
-    than V_max (1.1589 for D = 8). The vertices are enumerated exactly: each solves three active
-    facet equations and satisfies all the others.
-    """
+def polytope_vertices(directions: np.ndarray) -> np.ndarray:
+    """(k, 3) corners of the polytope {v : v . xi <= 1 for all xi}, enumerated exactly: each solves
+    three active facet equations and satisfies all the others."""
     from itertools import combinations
 
-    best = 1.0
-    n = len(directions)
-    for a, b, c in combinations(range(n), 3):
+    corners = []
+    for a, b, c in combinations(range(len(directions)), 3):
         m = directions[[a, b, c]]
         if abs(np.linalg.det(m)) < 1e-9:
             continue
         v = np.linalg.solve(m, np.ones(3))
         if np.all(directions @ v <= 1.0 + 1e-9):
-            best = max(best, float(np.linalg.norm(v)))
-    return best
+            corners.append(v)
+    return np.unique(np.round(np.array(corners), 12), axis=0)
+
+
+def polytope_factor(directions: np.ndarray) -> float:
+    """Largest |v| / V over the polytope {v : v . xi <= V for all xi} (its corners' radius).
+
+    The speed constraint (2) bounds the polytope, not the sphere: a plan may fly this factor faster
+    than V_max (1.1589 for D = 8).
+    """
+    return max(1.0, float(np.linalg.norm(polytope_vertices(directions), axis=1).max()))

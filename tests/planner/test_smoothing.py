@@ -35,7 +35,8 @@ def _turn_cost(search: TurnSearch, points, steps) -> float:
     names = ["start", *points, "land"]
     times = [0, *steps]
     legs = [search.leg(a, b, t1 - t0) for a, b, t0, t1 in zip(names, names[1:], times, times[1:])]
-    return sum(search.turn(x, y) for x, y in zip(legs, legs[1:])) + search.stop(legs[-1], times[-1])
+    return search.turn(None, legs[0]) + sum(search.turn(x, y) for x, y in zip(legs, legs[1:])) + \
+        search.stop(legs[-1], times[-1])
 
 
 def test_re_timing_keeps_order_and_landing_and_turns_least(probed):

@@ -22,6 +22,23 @@ def flat_tin(grid):
     return build_tin(grid, max_error_m=1.0, max_triangles=8)
 
 
+RIDGE_X_M, RIDGE_HALF_M, RIDGE_RISE_M = 550.0, 150.0, 200.0
+
+
+def ridge_grid(width_m=2000.0, height_m=1000.0, cell_m=25.0):
+    """A tent-shaped ridge along y: GROUND_M, rising by RIDGE_RISE_M to x = RIDGE_X_M over
+    RIDGE_HALF_M either side (a TIN of 16 triangles holds it exactly)."""
+    xs = np.arange(0.0, width_m + cell_m / 2, cell_m)
+    ys = np.arange(0.0, height_m + cell_m / 2, cell_m)
+    x = np.broadcast_to(xs, (len(ys), len(xs)))
+    z = GROUND_M + RIDGE_RISE_M * np.maximum(0.0, 1.0 - np.abs(x - RIDGE_X_M) / RIDGE_HALF_M)
+    return TerrainGrid(x_m=xs, y_m=ys, z_m=z, elevation_m=z, frame=EnuFrame(60.0, 10.0))
+
+
+def ridge_height_m(x_m):
+    return GROUND_M + RIDGE_RISE_M * np.maximum(0.0, 1.0 - np.abs(np.asarray(x_m) - RIDGE_X_M) / RIDGE_HALF_M)
+
+
 def scenario(**overrides):
     base = dict(
         name="tiny", landing_m=[100.0, 100.0, 150.0],

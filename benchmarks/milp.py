@@ -10,7 +10,8 @@ or all over ``--terrain`` (a DEM file or a built-in terrain).
 Methods: plain and strategy (the default pair); no-bound-cut, no-turn-cut, constructed-start and
 no-probes are the strategy with one lever off (FormulationOptions.mission_bound_cut and turn_bound_cut,
 StrategyOptions.bound_guided_start, StrategyOptions.assignment_probes), to measure it; fix-eta fixes eta
-once it is proven (StrategyOptions.fix_proven_eta).
+once it is proven (StrategyOptions.fix_proven_eta); no-reduction holds nothing for the incumbent in
+the final solve (StrategyOptions.incumbent_reduction).
 
 Per scenario and method: binaries, continuous variables, constraints, build seconds, seconds to the
 first checked plan, seconds to a 1 % gap, final incumbent, bound, gap, mission time, the checker's
@@ -57,7 +58,7 @@ SCENARIOS = ("paper-s0", "paper-s1", "paper-s2", "three-uav", "four-uav", "two-b
 METHODS = {"plain": StrategyOptions.plain(), "strategy": StrategyOptions(),
            "no-bound-cut": StrategyOptions(), "constructed-start": StrategyOptions(bound_guided_start=False),
            "no-probes": StrategyOptions(assignment_probes=False), "no-turn-cut": StrategyOptions(),
-           "fix-eta": StrategyOptions(fix_proven_eta=True)}
+           "fix-eta": StrategyOptions(fix_proven_eta=True), "no-reduction": StrategyOptions(incumbent_reduction=False)}
 #: the plain method is the straightforward formulation: no mission-bound cut either
 FORMULATIONS = {"plain": FormulationOptions(mission_bound_cut=False), "no-bound-cut": FormulationOptions(mission_bound_cut=False),
                 "no-turn-cut": FormulationOptions(turn_bound_cut=False)}

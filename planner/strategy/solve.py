@@ -27,6 +27,7 @@ from .polish import DESCENT_S, descended, polish, retimed, unlinked
 from .construct import best_first, constructed_search
 from .bound_guided import bound_guided_plans
 from .probes import probe_missions
+from .reduction import Reduction, holding_eta, incumbent_reduction
 
 
 #: HiGHS's presolve rule "probing" (kPresolveRuleProbing = 15) as a presolve_rule_off bit
@@ -70,6 +71,9 @@ class StrategyOptions:
     fix_proven_eta : once the start's eta equals the bound on eta, solve with eta fixed (the model's
         bound then covers the acceleration cost only; gamma (eta + 1) bounds the longer missions).
         Off: seconds to the 1 % gap went 44.9 -> 71.4 (S0), 73.3 -> 49.4 (S1), 34.7 -> 47.1 (S2)
+    incumbent_reduction : the final solve holds fixed what no plan cheaper than the incumbent can use
+        (planner.strategy.reduction): eta's upper bound, the assignments and visit windows of the
+        missions short enough
     mission_probes : after the start, solve the model with the horizon N = eta - 1 for feasibility: a
         plan found there is a shorter mission (completed as the new start), a proof of infeasibility
         makes eta optimal; then the full model is solved with eta fixed (acceleration cost only left)
@@ -101,13 +105,14 @@ class StrategyOptions:
     wide_gap_steps: int = 2
     wide_gap_probe_share: float = 0.5
     fix_proven_eta: bool = False
+    incumbent_reduction: bool = True
     mission_probes: bool = False
     probe_time_limit_s: float = 30.0
 
     @classmethod
     def plain(cls) -> "StrategyOptions":
         return cls(bound_guided_start=False, constructed_start=False, compress_constructed=False,
-                   assignment_probes=False, fix_proven_eta=False, mission_probes=False)
+                   assignment_probes=False, fix_proven_eta=False, incumbent_reduction=False, mission_probes=False)
 
 
 @dataclass
@@ -360,10 +365,12 @@ def _snapshot(model) -> list:
     return [(v, v.value) for v in model.component_data_objects(pyo.Var)]
 
 
-def final_solve(built, options: SolveOptions, budget: Budget, start: str | None, floor_s: float = 0.0) -> SolveResult:
+def final_solve(built, options: SolveOptions, budget: Budget, start: str | None, floor_s: float = 0.0,
+                reduction: Reduction | None = None) -> SolveResult:
     """The final phase: the full model on the HiGHS session the completions translated (eta's bound
     synced: probes raise it), warm-started from the plan loaded in the model where ``start`` is
-    "model", for what is left of ``budget``. In deterministic mode it gets ``floor_s`` work seconds
+    "model", for what is left of ``budget``; with the incumbent's ``reduction`` held (its binaries and
+    eta's upper bound, planner.strategy.reduction). In deterministic mode it gets ``floor_s`` work seconds
     at least: there HiGHS cannot stop an earlier run inside its root node (planner.clock), and a run
     that overran must not take the final solve's share."""
     if built.data.options.turn_bound_cut and budget.left() > 2.0:  # probes raised eta's bound: the cut too
@@ -378,7 +385,10 @@ def final_solve(built, options: SolveOptions, budget: Budget, start: str | None,
     if left < 0.5:
         return SolveResult(NO_PLAN, None, None, None, 0.0, None, [], "no time left for the final solve")
     final = replace(options, time_limit_s=left, clock_offset_s=budget.elapsed())
-    return built.session().solve(final, sync=[built.model.tasks__eta], start=start)
+    if reduction is None:
+        return built.session().solve(final, sync=[built.model.tasks__eta], start=start)
+    with holding_eta(built.model, reduction):
+        return built.session().solve(final, hold=reduction.hold, sync=[built.model.tasks__eta], start=start)
 
 
 #: wall seconds the turns' bound may take where probes raised eta's bound after the bound phase
@@ -540,7 +550,12 @@ def _solve_with_strategy(data, options, strategy, built, started_at) -> Strategy
         final = options
         if data.tin.n_triangles > strategy.no_probing_above_triangles:  # HiGHS's probing: long, late to stop
             final = replace(final, highs_options={"presolve_rule_off": PROBING_RULE_BIT, **final.highs_options})
-        result = final_solve(built, final, budget, start, floor_s=reserve)
+        reduction = None
+        if strategy.incumbent_reduction and start is not None:
+            reduction = incumbent_reduction(built, start_objective)
+            if reduction is not None:
+                budget.say(reduction.describe())
+        result = final_solve(built, final, budget, start, floor_s=reserve, reduction=reduction)
     if proven:
         m.tasks__eta.unfix()
         # plans with a longer mission cost at least gamma (eta + 1): a valid bound for the full problem

@@ -11,7 +11,8 @@ Methods: plain and strategy (the default pair); no-bound-cut, no-turn-cut, const
 no-probes are the strategy with one lever off (FormulationOptions.mission_bound_cut and turn_bound_cut,
 StrategyOptions.bound_guided_start, StrategyOptions.assignment_probes), to measure it; fix-eta fixes eta
 once it is proven (StrategyOptions.fix_proven_eta); no-reduction holds nothing for the incumbent in
-the final solve (StrategyOptions.incumbent_reduction).
+the final solve (StrategyOptions.incumbent_reduction); short-starts seeks shorter starts for 0.15 of
+the limit where the first is far above the bound (StrategyOptions.wide_gap_improve_share).
 
 Per scenario and method: binaries, continuous variables, constraints, build seconds, seconds to the
 first checked plan, seconds to a 1 % gap, final incumbent, bound, gap, mission time, the checker's
@@ -58,7 +59,8 @@ SCENARIOS = ("paper-s0", "paper-s1", "paper-s2", "three-uav", "four-uav", "two-b
 METHODS = {"plain": StrategyOptions.plain(), "strategy": StrategyOptions(),
            "no-bound-cut": StrategyOptions(), "constructed-start": StrategyOptions(bound_guided_start=False),
            "no-probes": StrategyOptions(assignment_probes=False), "no-turn-cut": StrategyOptions(),
-           "fix-eta": StrategyOptions(fix_proven_eta=True), "no-reduction": StrategyOptions(incumbent_reduction=False)}
+           "fix-eta": StrategyOptions(fix_proven_eta=True), "no-reduction": StrategyOptions(incumbent_reduction=False),
+           "short-starts": StrategyOptions(wide_gap_improve_share=0.15)}
 #: the plain method is the straightforward formulation: no mission-bound cut either
 FORMULATIONS = {"plain": FormulationOptions(mission_bound_cut=False), "no-bound-cut": FormulationOptions(mission_bound_cut=False),
                 "no-turn-cut": FormulationOptions(turn_bound_cut=False)}

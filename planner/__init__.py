@@ -56,7 +56,7 @@ def plan_once(scenario: Scenario, tin, *, r_con_m=None, grid=None, solve_options
               strategy: StrategyOptions | None = None, previous: dict | None = None) -> PlanResult:
     """Build the model, solve it, extract the plan and pass it through the independent checker.
 
-    ``strategy`` defaults to :class:`planner.strategy.solve.StrategyOptions` (bound-guided or
+    ``strategy`` defaults to :class:`planner.strategy.options.StrategyOptions` (bound-guided or
     constructed start, assignment probes);
     ``StrategyOptions.plain()`` solves cold. A given MIP ``start`` takes the place of the constructed one.
     ``previous`` (the previous iteration's variable values, :meth:`PlanResult.values`) is resumed by

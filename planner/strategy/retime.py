@@ -69,7 +69,7 @@ def retime(data: PlannerData, built, previous, budget: Budget) -> SolveResult:
     planner.strategy.bound_guided restricted to it, each relay timing search given a third of
     ``budget``, from the least mission up; the first plan HiGHS completes is loaded into the model."""
     from .bound_guided import bound_guided_plans
-    from .solve import complete_candidate
+    from .completion import complete_candidate
 
     found = None
     plans = bound_guided_plans(data, budget=budget, assignments=[previous.assignment],
@@ -87,10 +87,13 @@ def retime(data: PlannerData, built, previous, budget: Budget) -> SolveResult:
 def solve_from_previous(data: PlannerData, built, values: dict, options: SolveOptions, started_at: float):
     """Keep, repair, re-plan a window of or retime the previous plan (module docstring), then solve the full model from
     it for what is left of the time limit (counted from ``started_at``) by the default strategy's final
-    phase (planner.strategy.solve.final_solve and settle: the plan found stands where the final solve
+    phase (planner.strategy.final.final_solve and settle: the plan found stands where the final solve
     finds none in its time). Returns (the SolveResult, "keep" | "repair" | "window <steps>" |
     "retime"), or None when none of them gives a plan."""
-    from .solve import StrategyOptions, complete_candidate, final_solve, probe_for_shorter, settle
+    from .completion import complete_candidate
+    from .final import final_solve, settle
+    from .options import StrategyOptions
+    from .solve import probe_for_shorter
 
     budget = Budget(options.time_limit_s, started_at)
     limit = min(STEP_MAX_S, options.time_limit_s * STEP_SHARE)

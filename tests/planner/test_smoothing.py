@@ -1,5 +1,5 @@
 """Smoothing a plan that feasibility left wherever it fell (planner.strategy.polish: re-timing by the
-turns' bound, the visit-step descent; planner.strategy.solve.smoothed): real HiGHS probe plans,
+turns' bound, the visit-step descent; planner.strategy.smoothing.smoothed): real HiGHS probe plans,
 completed by HiGHS and judged by the independent checker."""
 
 from __future__ import annotations
@@ -13,7 +13,9 @@ from planner.strategy.budget import Budget
 from planner.strategy.candidate import candidate_from_values
 from planner.strategy.polish import descended, least_turn_routes, retimed, timing_of_values
 from planner.strategy.probes import probe_assignment
-from planner.strategy.solve import StrategyOptions, complete_candidate, smoothed
+from planner.strategy.completion import complete_candidate
+from planner.strategy.options import StrategyOptions
+from planner.strategy.smoothing import smoothed
 
 from .tiny import scenario
 

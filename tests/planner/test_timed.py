@@ -9,7 +9,7 @@ from planner.mission_bound import gauge_distance_m, landing_spread, landing_step
 from planner.strategy.bound_guided import bound_guided_plans
 from planner.strategy.candidate import Candidate
 from planner.strategy.compress import compress
-from planner.strategy.solve import complete_candidate
+from planner.strategy.completion import complete_candidate
 from planner.strategy.timing import centre_m, reference_track, timed_route, timed_visits
 from planner.strategy.trajectory import plan_trajectories
 

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from planner import build_model, extract_plan, parse_scenario, verify_plan
-from planner.strategy.solve import complete_candidate
+from planner.strategy.completion import complete_candidate
 from terrain import EnuFrame, TerrainGrid, build_tin
 
 GROUND_M = 20.0

@@ -100,10 +100,9 @@ class TurnSearch:
         self.dt = s.dt_s
         self.n = data.n
         self.data = data
+        self.p = p
         self.floor = LegFloor(data, p) if terrain else None
-        # the same search with one-block legs: a terrain split can lose at the legs' ends what it
-        # gains inside (its blocks' bounds are taken one by one), so the bound is the larger of the two
-        self.plain = TurnSearch(data, p, max_states, stop_at, terrain=False) if terrain else None
+        self._plain = None  # the same search with one-block legs (``bound``), made when first needed
         self.max_states = max_states
         self.stop_at = stop_at
         self._leg: dict = {}
@@ -111,6 +110,12 @@ class TurnSearch:
         self._go_memo: dict = {}
         self._states = 0
         self.exact = True
+
+    def plain(self) -> "TurnSearch":
+        """This search with one-block legs (no terrain split)."""
+        if self._plain is None:
+            self._plain = TurnSearch(self.data, self.p, self.max_states, self.stop_at, terrain=False)
+        return self._plain
 
     def leg(self, a, b, tau: int) -> Leg:
         """The mean velocities over a leg of ``tau`` steps from a to b (A1), with its height split at
@@ -216,13 +221,14 @@ class TurnSearch:
             self._states = 0
             self._go_memo = {}
             try:
-                value = self._go(progress, None, last, 0, 0, deadline)
+                value = self._go(progress, None, last, 0, deadline)
             except _Budget:
                 value = self._fallback(mask, tasks, deadline)
             self._go_memo = {}
-        if self.plain is not None:
-            value = max(value, self.plain.bound(mask, deadline))
-            self.exact = self.exact and self.plain.exact
+        if self.floor is not None:  # a split can lose at the legs' ends what it gains inside (its
+            plain = self.plain()      # blocks' bounds are taken one by one): the larger of the two
+            value = max(value, plain.bound(mask, deadline))
+            self.exact = self.exact and plain.exact
         self._memo[key] = value
         return value
 
@@ -232,16 +238,18 @@ class TurnSearch:
         self.exact = False
         return max(self.bound(mask & ~(1 << t), deadline) for t in tasks) if len(tasks) > 1 else 0.0
 
-    def _go(self, progress, prev, last, tau_in: int, t: int, deadline: int) -> float:
-        """Least (A1) from visiting ``last`` at step t, ``tau_in`` steps after ``prev``, to the landing."""
-        key = (progress, prev, last, tau_in, t)
+    def _go(self, progress, into_key, last, t: int, deadline: int) -> float:
+        """Least (A1) from visiting ``last`` at step t, arrived by the leg ``into_key`` ((from, to,
+        steps), None at the start), to the landing. A visit merged into the one before it keeps that
+        leg: its blocks end where the leg's own do, so the partition stays one (A1) bounds."""
+        key = (progress, into_key, last, t)
         memo = self._go_memo
         if key in memo:
             return memo[key]
         self._states += 1
         if self._states > self.max_states or (self._states % 1024 == 0 and self.late()):
             raise _Budget
-        into = self.leg(prev, last, tau_in) if prev is not None else None
+        into = self.leg(*into_key) if into_key is not None else None
         best = _INF
         after = self.dp.after(progress, last)
         # every waypoint visited: a leg of tau steps into the landing cube, then v = 0 (or land now)
@@ -257,10 +265,10 @@ class TurnSearch:
             rest = self.dp.to_land(nxt_progress, nxt)
             for tau in range(least, deadline - t - rest + 1):
                 if tau == 0:  # visited at the same step: merged with ``last`` (a valid relaxation)
-                    cost = self._go(nxt_progress, prev, nxt, tau_in, t, deadline)
+                    cost = self._go(nxt_progress, into_key, nxt, t, deadline)
                 else:
                     out = self.leg(last, nxt, tau)
-                    cost = self.turn(into, out) + self._go(nxt_progress, last, nxt, tau, t + tau, deadline)
+                    cost = self.turn(into, out) + self._go(nxt_progress, (last, nxt, tau), nxt, t + tau, deadline)
                 best = min(best, cost)
         memo[key] = best
         return best

@@ -188,6 +188,17 @@ class HighsSession:
         if self._opt is not None:
             self._opt.add_constraints([constraint])
 
+    def sync(self, variables) -> None:
+        """Copy the variables' bounds (their value where fixed) from the model to HiGHS's columns
+        (nothing before the first solve translates the model: it reads the bounds then)."""
+        if self._opt is None:
+            return
+        highs = self._opt._solver_model
+        columns = self._opt._pyomo_var_to_solver_var_map
+        for var in variables:
+            lo, hi = (var.value, var.value) if var.fixed else var.bounds
+            highs.changeColBounds(columns[id(var)], -math.inf if lo is None else lo, math.inf if hi is None else hi)
+
     def solve(self, options: SolveOptions, hold=(), sync=(), start: dict | str | None = None) -> SolveResult:
         with clocks.deterministic_clock(options.deterministic):
             return self._solve(options, hold, sync, start)
@@ -202,9 +213,7 @@ class HighsSession:
                 return error
         highs = self._opt._solver_model
         columns = self._opt._pyomo_var_to_solver_var_map
-        for var in sync:
-            lo, hi = (var.value, var.value) if var.fixed else var.bounds
-            highs.changeColBounds(columns[id(var)], -math.inf if lo is None else lo, math.inf if hi is None else hi)
+        self.sync(sync)
         held = [(columns[id(var)], var) for var, _ in hold]
         for (col, var), (_, value) in zip(held, hold):
             var.set_value(value, skip_validation=True)

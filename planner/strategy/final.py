@@ -38,8 +38,11 @@ def final_solve(built, options: SolveOptions, budget: Budget, start: str | None,
     final = replace(options, time_limit_s=left, clock_offset_s=budget.elapsed())
     if reduction is None:
         return built.session().solve(final, sync=[built.model.tasks__eta], start=start)
-    with holding_eta(built.model, reduction):
-        return built.session().solve(final, hold=reduction.hold, sync=[built.model.tasks__eta], start=start)
+    try:
+        with holding_eta(built.model, reduction):
+            return built.session().solve(final, hold=reduction.hold, sync=[built.model.tasks__eta], start=start)
+    finally:  # eta's own bounds back in HiGHS too (the held columns the session restores itself)
+        built.session().sync([built.model.tasks__eta])
 
 
 #: wall seconds the turns' bound may take where probes raised eta's bound after the bound phase

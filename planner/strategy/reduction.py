@@ -19,6 +19,7 @@ incumbent's 21-step mission leaves one assignment of 243.
 
 from __future__ import annotations
 
+import time
 from contextlib import contextmanager
 from dataclasses import dataclass
 
@@ -28,7 +29,8 @@ from ..mission_bound import assignment_bounds, bounds_hold, visit_windows
 
 #: assignments past which the visit windows are not worked out (the assignment holds still apply)
 MAX_WINDOW_ASSIGNMENTS = 64
-#: wall seconds the turns' bound may take for the missions not known yet (then A = 0, still valid)
+#: wall seconds the turns' bound may take for all the missions not known yet (then its fallback,
+#: still valid)
 TURNS_S = 1.0
 
 
@@ -48,11 +50,14 @@ def longest_useful_mission(data: PlannerData, incumbent: float, least_steps: int
     """E: the largest mission of at least ``least_steps`` with gamma E + A(E) <= ``incumbent``; None
     where none has (the incumbent is below every plan's cost: a wrong input)."""
     gamma = data.scenario.gamma_finish
+    stop_at = time.perf_counter() + seconds  # for all the missions together; then only known bounds
     best = None
     for eta in range(least_steps, data.n + 1):
         if gamma * eta > incumbent:
             break
-        turns, _ = acceleration_lower_bound(data, eta, seconds=seconds) if data.options.turn_bound_cut else (0.0, True)
+        turns = 0.0  # J_acc >= 0 always
+        if data.options.turn_bound_cut:
+            turns, _ = acceleration_lower_bound(data, eta, seconds=max(stop_at - time.perf_counter(), 0.0))
         if gamma * eta + turns <= incumbent:
             best = eta
     return best

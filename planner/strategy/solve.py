@@ -33,6 +33,7 @@ __all__ = ["StrategyOptions", "StrategyResult", "solve_with_strategy"]
 #: HiGHS's presolve rule "probing" (kPresolveRuleProbing = 15) as a presolve_rule_off bit
 PROBING_RULE_BIT = 1 << 15
 
+
 @dataclass
 class StrategyResult:
     solve: SolveResult

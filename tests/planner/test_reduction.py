@@ -79,3 +79,22 @@ def test_off_where_the_formulation_has_no_turns_bound(tin):
     least = assignment_bounds(data).least_eta_steps
     gamma = data.scenario.gamma_finish
     assert longest_useful_mission(data, gamma * (least + 2) + 0.5, least) == least + 2
+
+
+def test_final_solve_holds_the_reduction_then_gives_eta_its_bounds_back(optimum):
+    """The final phase with the reduction: the optimum stands, and afterwards eta's column in HiGHS has
+    the model's own bounds again (a later solve without ``sync`` must not keep eta <= E)."""
+    from planner.strategy.budget import Budget
+    from planner.strategy.final import final_solve
+
+    data, built, result = optimum
+    reduction = incumbent_reduction(built, result.objective)
+    eta = built.model.tasks__eta
+    assert reduction.eta_max_steps < eta.ub
+    again = final_solve(built, EXACT, Budget(30.0), start="model", reduction=reduction)
+    assert again.objective == pytest.approx(result.objective, abs=1e-4)
+    session = built.session()
+    column = session._opt._pyomo_var_to_solver_var_map[id(eta)]
+    lp = session._opt._solver_model.getLp()
+    assert lp.col_upper_[column] == pytest.approx(eta.ub)
+    assert lp.col_lower_[column] == pytest.approx(eta.lb)

@@ -56,7 +56,7 @@ def longest_useful_mission(data: PlannerData, incumbent: float, least_steps: int
         if gamma * eta > incumbent:
             break
         turns = 0.0  # J_acc >= 0 always
-        if data.options.turn_bound_cut:
+        if data.options.turn_bound_cut and bounds_hold(data):  # the turns' bound is no bound elsewhere
             turns, _ = acceleration_lower_bound(data, eta, seconds=max(stop_at - time.perf_counter(), 0.0))
         if gamma * eta + turns <= incumbent:
             best = eta

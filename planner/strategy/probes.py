@@ -38,7 +38,6 @@ def probe_assignment(built, assignment, land_by: int, time_limit_s: float):
     """Feasibility of ``built``'s model with ``assignment`` fixed and every vehicle landed by step
     ``land_by``: "infeasible", "plan" (loaded into the model) or "unknown". Unfixes after."""
     m, data = built.model, built.data
-    N = data.n
     fixed = []
     found = False
 
@@ -54,17 +53,8 @@ def probe_assignment(built, assignment, land_by: int, time_limit_s: float):
                 return "infeasible"
             for t in range(len(data.scenario.tasks)):
                 fix(m.tasks__btask[p, t], 1 if t in assignment[p] else 0)
-            for w in data.waypoints:
-                lo, hi = windows.get(w.index, (N + 1, -1))
-                for i in range(1, N + 1):
-                    if not lo <= i <= hi:
-                        fix(m.tasks__bwp[p, i, w.index], 0)
-            lo, _ = windows["land"]
-            for i in range(1, N + 1):
-                if i < lo:
-                    fix(m.tasks__bland[p, i], 0)
-                elif i >= land_by:
-                    fix(m.tasks__bland[p, i], 1)
+            for var, value in window_holds(m, data, p, windows, land_by):
+                fix(var, value)
         with _feasibility_objective(m):
             result = solve_model(m, SolveOptions(time_limit_s=time_limit_s, mip_gap=1.0, progress=False,
                                                  highs_options={"mip_max_improving_sols": 1}))
@@ -77,6 +67,25 @@ def probe_assignment(built, assignment, land_by: int, time_limit_s: float):
     if result.status == "infeasible":
         return "infeasible"
     return "plan" if result.has_plan else "unknown"
+
+
+def window_holds(m, data, p: int, windows: dict, land_by: int):
+    """(binary, value) pairs no plan landing by ``land_by`` within ``windows`` (``visit_windows``'
+    form) can break: vehicle p's visits of each waypoint outside its window held at 0 (every step
+    for a waypoint without one), its landing at 0 before the earliest landing step and at 1 from
+    ``land_by`` on."""
+    N = data.n
+    for w in data.waypoints:
+        lo, hi = windows.get(w.index, (N + 1, -1))
+        for i in range(1, N + 1):
+            if not lo <= i <= hi:
+                yield m.tasks__bwp[p, i, w.index], 0
+    earliest, _ = windows["land"]
+    for i in range(1, N + 1):
+        if i < earliest:
+            yield m.tasks__bland[p, i], 0
+        elif i >= land_by:
+            yield m.tasks__bland[p, i], 1
 
 
 @contextmanager

@@ -26,6 +26,7 @@ from dataclasses import dataclass
 from ..acceleration_bound import acceleration_lower_bound
 from ..data import PlannerData
 from ..mission_bound import assignment_bounds, bounds_hold, visit_windows
+from .probes import window_holds
 
 #: assignments past which the visit windows are not worked out (the assignment holds still apply)
 MAX_WINDOW_ASSIGNMENTS = 64
@@ -51,12 +52,13 @@ def longest_useful_mission(data: PlannerData, incumbent: float, least_steps: int
     where none has (the incumbent is below every plan's cost: a wrong input)."""
     gamma = data.scenario.gamma_finish
     stop_at = time.perf_counter() + seconds  # for all the missions together; then only known bounds
+    turns_bound = data.options.turn_bound_cut and bounds_hold(data)  # the turns' bound: no bound elsewhere
     best = None
     for eta in range(least_steps, data.n + 1):
         if gamma * eta > incumbent:
             break
         turns = 0.0  # J_acc >= 0 always
-        if data.options.turn_bound_cut and bounds_hold(data):  # the turns' bound is no bound elsewhere
+        if turns_bound:
             turns, _ = acceleration_lower_bound(data, eta, seconds=max(stop_at - time.perf_counter(), 0.0))
         if gamma * eta + turns <= incumbent:
             best = eta
@@ -94,23 +96,21 @@ def incumbent_reduction(built, incumbent: float) -> Reduction | None:
             windows = [w for w in windows if w is not None]
             if not windows:
                 return None
-            for w in data.waypoints:
-                spans = [win[w.index] for win in windows if w.index in win]
-                lo = min((s[0] for s in spans), default=N + 1)
-                hi = max((s[1] for s in spans), default=-1)
-                for i in range(1, N + 1):
-                    if not lo <= i <= hi:
-                        _put(hold, m.tasks__bwp[p, i, w.index], 0)
-            earliest = min(win["land"][0] for win in windows)
-            for i in range(1, N + 1):
-                if i < earliest:
-                    _put(hold, m.tasks__bland[p, i], 0)
+            for var, value in window_holds(m, data, p, _union(windows), E):  # as a probe holds them
+                _put(hold, var, value)
         for i in range(E, N + 1):
             _put(hold, m.tasks__bland[p, i], 1)
     held = [(var, value) for var, value in hold.values() if not var.fixed]
     if not held or any(var.value is None or abs(var.value - value) > 1e-6 for var, value in held):
         return None
     return Reduction(held, E, len(masks))
+
+
+def _union(windows: list[dict]) -> dict:
+    """One window per waypoint (and "land") spanning each of ``windows``' (visit_windows' form)."""
+    keys = {k for win in windows for k in win}
+    return {k: (min(win[k][0] for win in windows if k in win), max(win[k][1] for win in windows if k in win))
+            for k in keys}
 
 
 def _put(hold: dict, var, value: int) -> None:

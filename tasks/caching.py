@@ -3,20 +3,19 @@
 Prefect's own TASK_SOURCE sees only a task's body, so the key carries a code version: the hash of
 every source file of the libraries the pipeline calls. Inputs that are stored files count by their
 sha256 (never by path or mtime). Two overlapping runs computing the same key compute it once:
-SERIALIZABLE isolation with a file lock manager.
+SERIALIZABLE isolation with stage locks that end with their process (:mod:`tasks.locks`).
 """
 
 from __future__ import annotations
 
 import hashlib
 import json
-import time
 from functools import lru_cache
 
 from prefect.cache_policies import CacheKeyFnPolicy
-from prefect.locking.filesystem import FileSystemLockManager
 
-from .settings import PROJECT_ROOT, artifacts_root
+from .locks import ProcessLockManager
+from .settings import PROJECT_ROOT, artifacts_root, settings
 from .store import ArtifactRef
 
 CODE_PACKAGES = ("terrain", "propagation", "planner", "tasks")
@@ -55,37 +54,16 @@ def _key_fn(context, parameters):
     return content_key(context.task.name, parameters)
 
 
-class SafeFileSystemLockManager(FileSystemLockManager):
-    """Prefect's file lock manager, robust to a lock file caught half-written.
-
-    Prefect creates the lock file, then writes its holder into it; a second run reading in between
-    sees an empty file and fails to parse it (seen in overlapping runs). Here such a read is retried
-    briefly, and a file still unreadable counts as held by someone else (so the reader waits).
-    """
-
-    def _get_lock_info(self, key, use_cache=True):
-        for _ in range(40):
-            try:
-                return super()._get_lock_info(key, use_cache=use_cache)
-            except ValueError:
-                time.sleep(0.05)
-        return {"holder": "<lock file being written>", "expiration": None, "path": self._lock_path_for_key(key)}
-
-    async def _aget_lock_info(self, key, use_cache=True):
-        import anyio
-
-        for _ in range(40):
-            try:
-                return await super()._aget_lock_info(key, use_cache=use_cache)
-            except ValueError:
-                await anyio.sleep(0.05)
-        return {"holder": "<lock file being written>", "expiration": None, "path": self._lock_path_for_key(key)}
+def lock_manager() -> ProcessLockManager:
+    """This process's stage locks under ``artifacts/locks`` (released by the kernel when a run dies)."""
+    config = settings()
+    return ProcessLockManager.for_directory(artifacts_root() / "locks", wait_timeout_s=config.lock_wait_timeout_s,
+                                            progress_every_s=config.lock_progress_every_s)
 
 
 def content_policy():
-    root = artifacts_root()
-    return CacheKeyFnPolicy(cache_key_fn=_key_fn).configure(
-        isolation_level="SERIALIZABLE", lock_manager=SafeFileSystemLockManager(lock_files_directory=root / "locks"))
+    return CacheKeyFnPolicy(cache_key_fn=_key_fn).configure(isolation_level="SERIALIZABLE",
+                                                            lock_manager=lock_manager())
 
 
 def result_storage():

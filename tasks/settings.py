@@ -29,6 +29,9 @@ class DtnplanSettings(BaseSettings):
     prefect_home: Path = Field(PROJECT_ROOT / ".prefect", description="PREFECT_HOME unless already set")
     prefect_startup_timeout_s: int = Field(120, gt=0, description="the temporary Prefect server's start-up timeout")
     prefect_log_batch_interval_s: float = Field(0.5, gt=0, description="how often logs go to the Prefect API")
+    lock_wait_timeout_s: float = Field(3600.0, gt=0, description="how long a run waits for a stage that a live "
+                                                                  "run of the same inputs is computing")
+    lock_progress_every_s: float = Field(30.0, gt=0, description="how often a waiting run says whom it waits for")
 
     def prefect_environment(self) -> dict[str, str]:
         """The Prefect settings, as environment variables: home, analytics off, start-up timeout, log batching."""

@@ -4,6 +4,7 @@ the R_con loop to iterate: reports, caching across runs, recomputation, overlapp
 import json
 import os
 import shutil
+import signal
 import subprocess
 import sys
 import threading
@@ -241,14 +242,37 @@ def test_schedule_builds_a_cron_deployment():
     assert deployment.schedules[0].schedule.cron == "0 5 * * *"
 
 
-def test_lock_manager_survives_a_half_written_lock_file(tmp_path):
-    from tasks.caching import SafeFileSystemLockManager
+def test_a_run_killed_holding_a_stage_lock_blocks_no_later_run(artifacts, monkeypatch):
+    """The stale-lock hang: a run SIGKILLed while its stage held the lock; the next run must not wait for it."""
+    from prefect import flow, task
 
-    manager = SafeFileSystemLockManager(lock_files_directory=tmp_path)
-    (tmp_path / "key.lock").write_bytes(b"")  # created, not yet written: what a racing reader sees
-    assert manager.is_locked("key", use_cache=False)
-    (tmp_path / "key.lock").unlink()
-    assert manager.acquire_lock("key", holder="me")
-    assert manager.is_lock_holder("key", "me")
-    manager.release_lock("key", holder="me")
-    assert not manager.is_locked("key")
+    from flows.pipeline import run_stage
+    from tasks.caching import content_key
+    from tasks.locks import StageLockTimeout
+
+    from .test_locks import hold_in_child
+
+    @task(name="lock-probe", persist_result=True)
+    def probe(x: int) -> int:
+        return 2 * x
+
+    @flow(name="lock-probe-flow")
+    def probe_flow():
+        return run_stage(probe, "lock-probe", x=21)
+
+    child = hold_in_child(artifacts / "locks", content_key("lock-probe", {"x": 21}))
+    try:  # while the holder lives, the stage waits for it, then says whom it waited for
+        monkeypatch.setenv("DTNPLAN_LOCK_WAIT_TIMEOUT_S", "2")
+        with pytest.raises(StageLockTimeout, match=f"pid {child.pid}"):
+            probe_flow()
+    finally:
+        os.kill(child.pid, signal.SIGKILL)
+        child.wait()
+    monkeypatch.delenv("DTNPLAN_LOCK_WAIT_TIMEOUT_S")
+    done = {}
+    worker = threading.Thread(target=lambda: done.setdefault("result", probe_flow()), daemon=True)
+    worker.start()
+    worker.join(120)
+    assert done.get("result") == (42, False), "the run after the killed one hung on its lock"
+    assert probe_flow() == (42, True)  # committed this time: the next run reads it from the cache
+    assert not list((artifacts / "locks").glob("*.lock"))

@@ -1,5 +1,5 @@
 """The lower bounds the strategy starts from, per scenario: the mission bound on eta
-(planner.mission_bound) and the turns' bound on J (planner.acceleration_bound), with their costs.
+(planner.bounds.mission) and the turns' bound on J (planner.bounds.turns), with their costs.
 
     python benchmarks/bounds.py [--scenario three-uav ...]
 
@@ -20,9 +20,9 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from planner import PlannerData, load_scenario  # noqa: E402
-from planner.acceleration_bound import objective_lower_bound  # noqa: E402
-from planner.mission_bound import mission_lower_bound  # noqa: E402
-from planner.terrain_setup import scenario_dem, scenario_terrain  # noqa: E402
+from planner.bounds.mission import mission_lower_bound  # noqa: E402
+from planner.bounds.turns import objective_lower_bound  # noqa: E402
+from planner.scenario.terrain_setup import scenario_dem, scenario_terrain  # noqa: E402
 
 SCENARIOS = ("paper-s0", "paper-s1", "paper-s2", "three-uav", "mixed-fleet", "four-uav", "two-bases", "no-fly",
              "long-horizon", "ridge-valley", "geo-powerline")

@@ -56,8 +56,8 @@ def scratch_solve(name: str | Path, r_con_m: np.ndarray, time_limit_s: float, di
     """The default strategy on the final R_con, from scratch, over the same terrain and TIN, to
     ``mip_gap`` (default 0: the whole time limit unless HiGHS proves the plan optimal sooner)."""
     from planner import PlannerData, SolveOptions, build_model, extract_plan, load_scenario, verify_plan
-    from planner.strategy.solve import solve_with_strategy
-    from planner.terrain_setup import scenario_dem, scenario_terrain
+    from planner.scenario.terrain_setup import scenario_dem, scenario_terrain
+    from planner.strategy.phases import solve_with_strategy
 
     sc = load_scenario(name)
     grid, tin = scenario_terrain(sc, *scenario_dem(sc, directory))

@@ -23,7 +23,7 @@ scenario and method follows, with the keys scenario, method, binaries, continuou
 build_s, first_feasible_s, gap_1pct_s, incumbent, bound, gap, mission_s, checker_ok, total_s,
 limit_share, phases (null where there is no plan), and deterministic, work_s and plan_sha256 (the first 16
 hex digits of the trajectory's Parquet bytes) for ``--deterministic``, in which the time limit counts
-work seconds (planner.clock) and total_s stays wall seconds. The incumbent and bound
+work seconds (planner.model.clock) and total_s stays wall seconds. The incumbent and bound
 over time are written to DIR/milp_trace.parquet and DIR/milp_trace.png.
 """
 
@@ -47,10 +47,19 @@ import pandas as pd  # noqa: E402
 import pyarrow as pa  # noqa: E402
 import pyarrow.parquet as pq  # noqa: E402
 
-from planner import FormulationOptions, PlannerData, SolveOptions, StrategyOptions, build_model, extract_plan, load_scenario, verify_plan  # noqa: E402
-from planner.clock import deterministic_clock, now  # noqa: E402
-from planner.strategy.solve import solve_with_strategy  # noqa: E402
-from planner.terrain_setup import scenario_dem, scenario_terrain  # noqa: E402
+from planner import (  # noqa: E402
+    FormulationOptions,
+    PlannerData,
+    SolveOptions,
+    StrategyOptions,
+    build_model,
+    extract_plan,
+    load_scenario,
+    verify_plan,
+)
+from planner.model.clock import deterministic_clock, now  # noqa: E402
+from planner.scenario.terrain_setup import scenario_dem, scenario_terrain  # noqa: E402
+from planner.strategy.phases import solve_with_strategy  # noqa: E402
 from terrain.atomic import atomic_path  # noqa: E402
 
 SCENARIOS = ("paper-s0", "paper-s1", "paper-s2", "three-uav", "four-uav", "two-bases", "no-fly", "mixed-fleet",
@@ -143,7 +152,7 @@ def main() -> None:
     parser.add_argument("--threads", type=int, default=1)
     parser.add_argument("--quiet", action="store_true", help="no progress lines while solving")
     parser.add_argument("--deterministic", action="store_true",
-                        help="work limits, not wall seconds (planner.clock): the times shown are work seconds, "
+                        help="work limits, not wall seconds (planner.model.clock): the times shown are work seconds, "
                              "total_s stays wall seconds; work_s and the plan's sha256 are reported")
     parser.add_argument("--terrain", help="a DEM file or built-in terrain (builtin:headland) instead of each scenario's")
     parser.add_argument("--out", type=Path, default=Path("artifacts/benchmarks"))

@@ -20,7 +20,7 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from planner import PlannerData, SolveOptions, build_model, load_scenario, solve_model  # noqa: E402
-from planner.terrain_setup import scenario_dem, scenario_terrain  # noqa: E402
+from planner.scenario.terrain_setup import scenario_dem, scenario_terrain  # noqa: E402
 
 
 def main() -> None:

@@ -26,9 +26,9 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def _naming_the_scenario_file(args):
-    """Scenario errors of a command that takes a scenario name the scenario's file (planner.scenario.in_file)."""
-    from planner.scenario import in_file
-    from planner.scenario_files import find_scenario
+    """Scenario errors of a command that takes a scenario name the scenario's file (planner.scenario.schema.in_file)."""
+    from planner.scenario.files import find_scenario
+    from planner.scenario.schema import in_file
 
     name = getattr(args, "scenario", None)
     return in_file(find_scenario(name)) if isinstance(name, str) else nullcontext()

@@ -1,8 +1,8 @@
 """The ``plan`` flow: ingest -> TIN -> loop { build -> solve -> link analysis -> R_con tightening }.
 
 It only composes: each stage is a task of :mod:`tasks.stages`, the loop's stop rules are
-:func:`planner.loop_rules.loop_status`, the manifest is a :class:`planner.run_manifest.RunManifest`
-and the reports are written by planner.reports. Each iteration starts from the previous iteration's
+:func:`planner.loop.stopping.loop_status`, the manifest is a :class:`planner.reporting.manifest.RunManifest`
+and the reports are written by planner.reporting.tables. Each iteration starts from the previous iteration's
 plan. Every iteration's inputs, parameters, code version and outputs (by sha256) go to the run's
 ``manifest.json``; the reports and figures go to ``artifacts/runs/<run_id>/``.
 """
@@ -16,22 +16,30 @@ import shutil
 import uuid
 
 import numpy as np
-
 from prefect import flow
 from prefect.artifacts import create_markdown_artifact, create_table_artifact
 
 import terrain as terrain_lib
 from planner import load_scenario
-from planner.checks import require_communication
-from planner.exports.contacts import node_numbers
-from planner.loop_rules import loop_status, no_plan_status
-from planner.run_manifest import RunManifest, iteration_markdown, iteration_row, versions, write_json
-from planner.terrain_setup import scenario_dem
-from planner.tin_budget import scenario_tin
+from planner.loop.stopping import loop_status, no_plan_status
+from planner.reporting.exports.contacts import node_numbers
+from planner.reporting.manifest import RunManifest, iteration_markdown, iteration_row, versions, write_json
+from planner.scenario.checks import require_communication
+from planner.scenario.terrain_setup import scenario_dem
+from planner.scenario.tin_budget import scenario_tin
 from tasks.caching import code_version
 from tasks.settings import artifacts_root
-from tasks.stages import (analyse_plan_links, build_milp, build_tin_stage, diagnose_milp, ingest_dem, save_array,
-                          solve_milp, tighten_rcon, write_run_reports)
+from tasks.stages import (
+    analyse_plan_links,
+    build_milp,
+    build_tin_stage,
+    diagnose_milp,
+    ingest_dem,
+    save_array,
+    solve_milp,
+    tighten_rcon,
+    write_run_reports,
+)
 from tasks.store import ArtifactRef, store_file
 from terrain.tin_io import load_tin
 
@@ -51,7 +59,7 @@ def plan_flow(scenario: str = "paper-s2", terrain: str | None = None, origin: li
               deterministic: bool = False, run_id: str | None = None) -> dict:
     """Plan a scenario (name or file) over a DEM (default: the built-in terrain); returns the summary.
     ``deterministic`` (or the scenario's ``solver.deterministic``) counts every time limit in work
-    (planner.clock): the same inputs give the same plans, and ``dtnplan audit --resolve`` checks it."""
+    (planner.model.clock): the same inputs give the same plans, and ``dtnplan audit --resolve`` checks it."""
     sc = load_scenario(scenario)
     require_communication(sc, scenario)
     run_id = run_id or f"{dt.datetime.now(dt.timezone.utc):%Y%m%dT%H%M%SZ}-{uuid.uuid4().hex[:6]}"

@@ -1,10 +1,10 @@
 """What-if sweeps as one Prefect flow whose members run in parallel on Dask.
 
-``sweep_flow`` composes: it validates every member first (planner.sweep), writes each member's scenario
+``sweep_flow`` composes: it validates every member first (planner.scenario.variants), writes each member's scenario
 into the sweep's folder, submits one ``plan-member`` task per member (each the whole plan flow, so its
 stages keep their own cache: the shared ingest and TIN are computed once and hit in every other
 member) through prefect-dask's DaskTaskRunner, then collects the members' manifests into
-``sweep.parquet`` and figures (planner.sweep_report). The runner is a local ``distributed.LocalCluster``
+``sweep.parquet`` and figures (planner.reporting.sweep). The runner is a local ``distributed.LocalCluster``
 (``workers`` processes, one thread each) or, given ``dask_address``, an existing Dask scheduler: any
 cluster Dask deploys on (Kubernetes, Slurm, cloud), as long as its workers share the artefacts folder.
 """
@@ -22,10 +22,10 @@ from prefect import flow, task
 from prefect.cache_policies import NO_CACHE
 
 from planner import load_scenario
-from planner.checks import require_communication
-from planner.scenario_files import write_scenario
-from planner.sweep import members, parse_setting
-from planner.sweep_report import member_row, write_sweep_report
+from planner.reporting.sweep import member_row, write_sweep_report
+from planner.scenario.checks import require_communication
+from planner.scenario.files import write_scenario
+from planner.scenario.variants import members, parse_setting
 from tasks.settings import artifacts_root
 from terrain.atomic import atomic_path
 

@@ -1,106 +1,27 @@
 """The MILP planner of Section 3 in [GJ]: scenarios, constraint groups, solve, plan tables, checker.
 
-A plain library: it knows nothing of Prefect.
+A plain library: it knows nothing of Prefect. Its subjects, one package each: ``scenario/`` (input
+and checks), ``model/`` (the MILP and its HiGHS session), ``bounds/`` (relaxations), ``strategy/``
+(how plans are found within the time limit), ``loop/`` (the radio loop's policy), ``reporting/``
+(tables, figures, manifest, exports); ``verify`` is the independent checker, ``planning`` one
+build-and-solve. This module lists the public API.
 
 >>> from planner import load_scenario, plan_once
 >>> result = plan_once(load_scenario("paper-s0"), tin)  # doctest: +SKIP
 """
 
-from __future__ import annotations
+from planner.errors import DtnplanError, ExportError, SolverError
+from planner.model.build import BuiltModel, build_model, model_size
+from planner.model.data import FormulationOptions, PlannerData
+from planner.model.highs import SolveOptions, SolveResult, solve_model, write_mps
+from planner.model.solution import Plan, extract_plan
+from planner.planning import PlanResult, plan_once
+from planner.scenario.files import load_scenario
+from planner.scenario.schema import Scenario, ScenarioError, parse_scenario
+from planner.strategy.options import StrategyOptions
+from planner.verify import verify_plan
 
-import time
-from dataclasses import dataclass, replace
-
-import pandas as pd
-import pyomo.environ as pyo
-
-from .clock import deterministic_clock, now
-from .build import BuiltModel, build_model, model_size
-from .clearance import check_ground
-from .data import FormulationOptions, PlannerData
-from .errors import DtnplanError, ExportError, SolverError
-from .scenario import Scenario, ScenarioError, parse_scenario
-from .scenario_files import load_scenario
-from .solution import Plan, extract_plan
-from .solve import SolveOptions, SolveResult, solve_model, write_mps
-from .strategy.retime import solve_from_previous
-from .strategy.solve import StrategyOptions, solve_with_strategy
-from .verify import verify_plan
-
-__all__ = ["BuiltModel", "DtnplanError", "ExportError", "FormulationOptions", "Plan", "PlannerData", "PlanResult", "Scenario", "ScenarioError",
-           "SolveOptions", "SolveResult", "SolverError", "StrategyOptions", "build_model", "extract_plan", "load_scenario", "model_size",
-           "parse_scenario", "plan_once", "solve_model", "verify_plan", "write_mps"]
-
-
-@dataclass
-class PlanResult:
-    """One build-and-solve: the solver's result, the plan's tables (if any) and the checker's verdict."""
-
-    solve: SolveResult
-    plan: Plan | None
-    violations: pd.DataFrame | None
-    built: BuiltModel
-    started_from: str = "afresh"  # how the solve started: afresh, or how the previous plan was resumed
-
-    @property
-    def checker_ok(self) -> bool | None:
-        return None if self.violations is None else self.violations.empty
-
-    def values(self) -> dict:
-        """The solved model's variable values by name (a plan to resume from in the next iteration)."""
-        return {v.name: v.value for v in self.built.model.component_data_objects(pyo.Var) if v.value is not None}
-
-
-def plan_once(scenario: Scenario, tin, *, r_con_m=None, grid=None, solve_options: SolveOptions | None = None,
-              formulation: FormulationOptions | None = None, start: dict | None = None,
-              strategy: StrategyOptions | None = None, previous: dict | None = None) -> PlanResult:
-    """Build the model, solve it, extract the plan and pass it through the independent checker.
-
-    ``strategy`` defaults to :class:`planner.strategy.options.StrategyOptions` (bound-guided or
-    constructed start, assignment probes);
-    ``StrategyOptions.plain()`` solves cold. A given MIP ``start`` takes the place of the constructed one.
-    ``previous`` (the previous iteration's variable values, :meth:`PlanResult.values`) is resumed by
-    planner.strategy.retime.solve_from_previous (keep, repair, window, retime) within the time limit,
-    and the solve starts afresh only where none of those works; ``started_from`` says which.
-
-    With ``solve_options.deterministic`` (or the scenario's ``solver.deterministic``) every phase
-    counts work, not wall seconds (planner.clock), on one thread: the same inputs give the same plan.
-    """
-    options = solve_options or SolveOptions(time_limit_s=scenario.solver.time_limit_s, mip_gap=scenario.solver.mip_gap,
-                                            threads=scenario.solver.threads, seed=scenario.solver.seed,
-                                            deterministic=scenario.solver.deterministic)
-    if options.deterministic:
-        options = replace(options, threads=1)  # one thread: the same search on every run
-    wall_started = time.perf_counter()
-    with deterministic_clock(options.deterministic) as clock:
-        result = _plan_once(scenario, tin, r_con_m, grid, options, formulation, start, strategy, previous)
-    result.solve.wall_s = time.perf_counter() - wall_started
-    result.solve.deterministic = options.deterministic and clock.broken is None
-    if clock.broken is not None:
-        result.solve.message += f"; not deterministic: {clock.broken}"
-    return result
-
-
-def _plan_once(scenario, tin, r_con_m, grid, options, formulation, start, strategy, previous) -> PlanResult:
-    started = now()  # the time limit covers the build too
-    if grid is not None:
-        check_ground(scenario, grid)
-    data = PlannerData(scenario, tin, r_con_m=r_con_m, options=formulation or FormulationOptions())
-    built = build_model(data)
-    strategy = strategy or StrategyOptions()
-    resumed = None
-    if previous is not None:
-        resumed = solve_from_previous(data, built, previous, options, started)
-    if resumed is not None:
-        result, how = resumed
-    elif start is not None or strategy == StrategyOptions.plain():
-        result, how = solve_model(built.model, options, start=start), "mip start" if start is not None else "plain"
-    else:
-        if previous is not None:  # the previous plan could not be resumed: a fresh model, afresh
-            built = build_model(data)
-        result, how = solve_with_strategy(data, options, strategy, built=built, started_at=started).solve, "afresh"
-    if not result.has_plan:
-        return PlanResult(result, None, None, built, how)
-    plan = extract_plan(built)
-    violations = verify_plan(scenario, plan, tin=tin, grid=grid, r_con_m=data.r_con_m)
-    return PlanResult(result, plan, violations, built, how)
+__all__ = ["BuiltModel", "DtnplanError", "ExportError", "FormulationOptions", "Plan", "PlannerData", "PlanResult",
+           "Scenario", "ScenarioError", "SolveOptions", "SolveResult", "SolverError", "StrategyOptions", "build_model",
+           "extract_plan", "load_scenario", "model_size", "parse_scenario", "plan_once", "solve_model", "verify_plan",
+           "write_mps"]

@@ -1,6 +1,6 @@
 """The planner's errors under the project's one base, :class:`terrain.errors.DtnplanError`.
 
-:class:`planner.scenario.ScenarioError` (bad scenario input, naming file, field and value) lives with
+:class:`planner.scenario.schema.ScenarioError` (bad scenario input, naming file, field and value) lives with
 the scenario schema; the solver's and the exports' errors are here.
 """
 
@@ -11,7 +11,7 @@ from terrain.errors import DtnplanError
 
 class SolverError(DtnplanError, RuntimeError):
     """HiGHS failed on one of the strategy's own programmes (the MILP's failures are a status, see
-    planner.solve)."""
+    planner.model.highs)."""
 
 
 class ExportError(DtnplanError, ValueError):

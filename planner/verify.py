@@ -13,9 +13,9 @@ from collections import defaultdict
 import numpy as np
 import pandas as pd
 
-from .directions import unit_directions
-from .scenario import Scenario
-from .solution import vehicle_positions
+from planner.model.directions import unit_directions
+from planner.model.solution import vehicle_positions
+from planner.scenario.schema import Scenario
 
 COLUMNS = ["group", "check", "subject", "step", "value", "limit", "detail"]
 
@@ -187,7 +187,7 @@ def _check_terrain(rep, s, pos, tin, grid, tol):
 
 
 def _check_nofly(rep, zone, pos, tol):
-    from .constraints.nofly import zone_faces
+    from planner.model.constraints.nofly import zone_faces
 
     faces = zone_faces(zone)
     for name, p in pos.items():

@@ -17,11 +17,11 @@ from prefect import task
 from prefect.cache_policies import NO_CACHE
 
 from planner import PlannerData, SolveOptions, build_model, plan_once, write_mps
-from planner.diagnose import diagnose_infeasibility, explain
-from planner.plan_links import analyse_plan, tighten_plan_links
-from planner.reports import IterationOutputs, write_reports
-from planner.scenario import Scenario
-from planner.solution import Plan
+from planner.loop.plan_links import analyse_plan, tighten_plan_links
+from planner.model.diagnose import diagnose_infeasibility, explain
+from planner.model.solution import Plan
+from planner.reporting.tables import IterationOutputs, write_reports
+from planner.scenario.schema import Scenario
 from terrain import EnuFrame, build_tin, load_terrain, read_grid_geotiff, write_grid_geotiff
 from terrain.frame import Box
 from terrain.tin_io import load_tin, save_tin
@@ -124,7 +124,7 @@ def solve_milp(scenario_json: str, tin: ArtifactRef, grid: ArtifactRef, r_con: A
 @task(name="diagnose-milp", persist_result=True)
 def diagnose_milp(scenario_json: str, tin: ArtifactRef, r_con: ArtifactRef | None, time_limit_s: float) -> dict:
     """Which constraint group makes an infeasible model so, and the scenario's inputs behind it
-    (planner.diagnose): the table's rows and the lines that explain them."""
+    (planner.model.diagnose): the table's rows and the lines that explain them."""
     scenario = scenario_of(scenario_json)
     data = PlannerData(scenario, load_tin(tin.path), r_con_m=None if r_con is None else load_array(r_con))
     table = diagnose_infeasibility(data, time_limit_s=time_limit_s)
@@ -134,7 +134,7 @@ def diagnose_milp(scenario_json: str, tin: ArtifactRef, r_con: ArtifactRef | Non
 @task(name="analyse-links", persist_result=True)
 def analyse_plan_links(scenario_json: str, plan: ArtifactRef, grid: ArtifactRef, r_con: ArtifactRef) -> ArtifactRef:
     """ITM over the terrain for every ordered pair and step, merged with the plan's flows and R_con
-    (planner.plan_links.analyse_plan)."""
+    (planner.loop.plan_links.analyse_plan)."""
     table = analyse_plan(scenario_of(scenario_json), load_plan(plan), read_grid_geotiff(grid.path), load_array(r_con))
     return save_table(table, "links")
 
@@ -143,7 +143,7 @@ def analyse_plan_links(scenario_json: str, plan: ArtifactRef, grid: ArtifactRef,
 def tighten_rcon(scenario_json: str, links: ArtifactRef, r_con: ArtifactRef, plan: ArtifactRef | None = None,
                  grid: ArtifactRef | None = None) -> dict:
     """Shrink R_con where a data-carrying link exceeds L_max (Section 4.1), by the scenario's rule
-    (planner.plan_links.tighten_plan_links: the paper's step, or where the link's ITM loss meets L_max)."""
+    (planner.loop.plan_links.tighten_plan_links: the paper's step, or where the link's ITM loss meets L_max)."""
     new, changes = tighten_plan_links(scenario_of(scenario_json), pd.read_parquet(links.path), load_array(r_con),
                                       plan=None if plan is None else load_plan(plan),
                                       grid=None if grid is None else read_grid_geotiff(grid.path))
@@ -153,7 +153,7 @@ def tighten_rcon(scenario_json: str, links: ArtifactRef, r_con: ArtifactRef, pla
 @task(name="write-reports", cache_policy=NO_CACHE)  # cheap, and its outputs are the run folder's own
 def write_run_reports(run_dir: str, scenario_json: str, results: list[dict], grid: ArtifactRef,
                       manifest: dict | None = None) -> dict:
-    """The run's tables, figures and, given the ``manifest``, report.html (planner.reports.write_reports)
+    """The run's tables, figures and, given the ``manifest``, report.html (planner.reporting.tables.write_reports)
     from every iteration's stored outputs: ``results`` holds per iteration its number, the solve
     stage's output, the link table and the R_con changes. Returns each report file's sha256."""
     iterations = []

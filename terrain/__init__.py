@@ -4,8 +4,17 @@ A plain library: it knows nothing of Prefect or of the planner.
 """
 
 from .builtin import BUILTIN_BOX, BUILTIN_FRAME, BUILTIN_SEED, builtin_dem_path, write_builtin_dem
-from .errors import (DemCoverageError, DemCrsError, DemNodataError, DemReadError, DtnplanError, TerrainError,
-                     TerrainInputError, TerrainQueryError, VoidFilledWarning)
+from .errors import (
+                     DemCoverageError,
+                     DemCrsError,
+                     DemNodataError,
+                     DemReadError,
+                     DtnplanError,
+                     TerrainError,
+                     TerrainInputError,
+                     TerrainQueryError,
+                     VoidFilledWarning,
+)
 from .frame import Box, EnuFrame
 from .geotiff import read_grid_geotiff, write_grid_geotiff
 from .grid import DemSource, TerrainGrid

@@ -2,10 +2,21 @@
 
 from pathlib import Path
 
-from planner.geographic import GeoLimits, GeoPoint
-from planner.gis_tasks import TasksFrom
-from planner.scenario import (BaseStation, Communication, Limits, NoFlyZone, Radio, Scenario, SolverOptions, Task,
-                              TerrainSource, TinOptions, Vehicle)
+from planner.scenario.geographic import GeoLimits, GeoPoint
+from planner.scenario.gis_import import TasksFrom
+from planner.scenario.schema import (
+    BaseStation,
+    Communication,
+    Limits,
+    NoFlyZone,
+    Radio,
+    Scenario,
+    SolverOptions,
+    Task,
+    TerrainSource,
+    TinOptions,
+    Vehicle,
+)
 
 README = Path(__file__).resolve().parents[1] / "README.md"
 

@@ -26,7 +26,7 @@ def rerun_iteration(m: dict, k: int, resolve: bool) -> list[dict]:
 
     it = next(i for i in m["iterations"] if i["iteration"] == k)
     scenario_json = (m["_dir"] / "scenario.json").read_text()
-    from planner.scenario import Scenario
+    from planner.scenario.schema import Scenario
 
     scenario_json = Scenario.model_validate_json(scenario_json).model_dump_json()
     tin, grid = ref(m["stages"]["build-tin"]["output"]), ref(m["stages"]["ingest-dem"]["output"])

@@ -24,16 +24,16 @@ def add_run_options(p) -> None:
 
 def add_deterministic(p) -> None:
     p.add_argument("--deterministic", action="store_true",
-                   help="count the time limit in work, not wall seconds (planner.clock), on one thread: the same "
+                   help="count the time limit in work, not wall seconds (planner.model.clock), on one thread: the same "
                         "inputs give the same plan, and `dtnplan audit --resolve` reproduces it (default: the "
                         "scenario's solver.deterministic)")
 
 
 def checked_scenario(args):
-    """The scenario of ``args`` after every check short of a solve (planner.checks), before Prefect is
+    """The scenario of ``args`` after every check short of a solve (planner.scenario.checks), before Prefect is
     imported: one with no radio loop to run, or that cannot run over its terrain, is refused in seconds."""
     from planner import load_scenario
-    from planner.checks import check_scenario, require_communication
+    from planner.scenario.checks import check_scenario, require_communication
     from tasks.settings import artifacts_root
 
     scenario = load_scenario(args.scenario)

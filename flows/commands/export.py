@@ -13,7 +13,7 @@ FORMATS = ("qgc", "wpl", "kml", "geojson", "ion", "hdtn")
 
 
 def add_parser(sub) -> None:
-    from planner.exports.missions import ENDINGS, FIRMWARE_TYPES
+    from planner.reporting.exports.missions import ENDINGS, FIRMWARE_TYPES
 
     p = sub.add_parser("export", help="export a run's plan: QGC .plan, Mission Planner WPL, KML, GeoJSON, ION, HDTN")
     p.add_argument("run", help="run id (under artifacts/runs) or run folder")
@@ -62,10 +62,10 @@ def write_text(path: Path, text: str) -> Path:
 def export_run(run: str, formats, iteration=None, relative_alt=False, start=None, out=None, *, home=None,
                firmware="ardupilot", takeoff=False, end="none", hdtn_time="relative") -> list[Path]:
     from flows.runs import load_manifest
-    from planner.exports import contacts, missions, tracks
-    from planner.exports.geo import ground_msl_m, home_point
-    from planner.reports import read_table
-    from planner.scenario import Scenario, ScenarioError
+    from planner.reporting.exports import contacts, missions, tracks
+    from planner.reporting.exports.geo import ground_msl_m, home_point
+    from planner.reporting.tables import read_table
+    from planner.scenario.schema import Scenario, ScenarioError
     from terrain import read_grid_geotiff
     from terrain.ingest import frame_with_geoid
 

@@ -10,12 +10,11 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 
 from planner import SolveOptions, StrategyOptions, load_scenario, plan_once, write_mps
-from planner.diagnose import diagnose_infeasibility, explain
-from planner.solve import INFEASIBLE
-from planner.terrain_setup import scenario_dem, scenario_terrain
-from terrain.atomic import atomic_path
-
+from planner.model.diagnose import diagnose_infeasibility, explain
+from planner.model.highs import INFEASIBLE
+from planner.scenario.terrain_setup import scenario_dem, scenario_terrain
 from tasks.settings import artifacts_root
+from terrain.atomic import atomic_path
 
 from .common import add_deterministic, add_scenario_and_terrain
 

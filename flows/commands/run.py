@@ -22,8 +22,8 @@ def add_parser(sub) -> None:
 def run(args: argparse.Namespace) -> int:
     checked_scenario(args)  # bad input fails here, before Prefect starts
     from flows.plan_flow import plan_flow
-    from planner.loop_rules import WITH_PLAN
-    from planner.reports import read_table
+    from planner.loop.stopping import WITH_PLAN
+    from planner.reporting.tables import read_table
 
     result = plan_flow(scenario=args.scenario, terrain=args.terrain, origin=args.origin,
                        local_metric=args.local_metric, max_iterations=args.max_iterations,

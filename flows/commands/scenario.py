@@ -49,7 +49,7 @@ def scenario_positions(scenario) -> list[tuple[str, tuple[float, float, float]]]
 
 def run_show(args: argparse.Namespace) -> int:
     from planner import load_scenario
-    from planner.terrain_setup import scenario_dem
+    from planner.scenario.terrain_setup import scenario_dem
 
     scenario = load_scenario(args.scenario)
     dem, frame = scenario_dem(scenario, artifacts_root() / "builtin", args.terrain, args.origin)
@@ -73,7 +73,7 @@ def run_show(args: argparse.Namespace) -> int:
 
 def run_check(args: argparse.Namespace) -> int:
     from planner import load_scenario
-    from planner.checks import check_scenario
+    from planner.scenario.checks import check_scenario
 
     scenario = load_scenario(args.scenario)
     found = check_scenario(scenario, artifacts_root() / "builtin", args.terrain, args.origin,
@@ -96,7 +96,7 @@ def run_check(args: argparse.Namespace) -> int:
 
 def run_convert(args: argparse.Namespace) -> int:
     from planner import load_scenario
-    from planner.scenario_files import write_scenario
+    from planner.scenario.files import write_scenario
 
     scenario = load_scenario(args.scenario, dem_directory=artifacts_root() / "builtin")
     path = write_scenario(scenario, args.output)
@@ -106,7 +106,7 @@ def run_convert(args: argparse.Namespace) -> int:
 
 def run_list(args: argparse.Namespace) -> int:
     from planner import load_scenario
-    from planner.scenario_files import known_scenarios
+    from planner.scenario.files import known_scenarios
 
     for name, path in sorted(known_scenarios().items()):
         s = load_scenario(path)

@@ -32,7 +32,7 @@ def deployment_parameters(scenario: str, terrain: str | None = None, origin=None
                           deterministic: bool = False) -> dict:
     """The plan flow's parameters for a scheduled run: what ``dtnplan run`` would pass, with the
     scenario (a name, or a file made absolute) and the DEM file as absolute paths."""
-    from planner.scenario_files import find_scenario
+    from planner.scenario.files import find_scenario
     from terrain.builtin import RELIEFS
 
     path = Path(scenario)

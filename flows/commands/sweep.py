@@ -26,7 +26,7 @@ def add_parser(sub) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from planner.sweep import members, parse_setting
+    from planner.scenario.variants import members, parse_setting
 
     scenario = checked_scenario(args)
     variants = members(scenario, [parse_setting(s) for s in args.settings])  # every member valid, before Dask starts

@@ -8,8 +8,8 @@ import time
 from pathlib import Path
 
 import terrain
-from terrain.builtin import RELIEFS
 from tasks.settings import artifacts_root
+from terrain.builtin import RELIEFS
 
 from ..errors import CommandError
 

@@ -19,16 +19,16 @@ import itertools
 
 import numpy as np
 
-from ..clock import now
-from ..data import PlannerData
-from ..mission_bound import landing_steps
-from .budget import Budget
-from .candidate import Candidate
-from .pair_relays import pair_relays
-from .link_search import with_links
-from .routing import ranked_assignments
-from .timing import timed_reference, timed_route, timed_visits, vehicle_route
-from .trajectory import plan_trajectories
+from planner.bounds.mission import landing_steps
+from planner.model.clock import now
+from planner.model.data import PlannerData
+from planner.strategy.budget import Budget
+from planner.strategy.candidate import Candidate
+from planner.strategy.link_search import with_links
+from planner.strategy.pair_relays import pair_relays
+from planner.strategy.routing import ranked_assignments
+from planner.strategy.timing import timed_reference, timed_route, timed_visits, vehicle_route
+from planner.strategy.trajectory import plan_trajectories
 
 #: assignments tried at most, least mission first
 RANKED_LIMIT = 2000

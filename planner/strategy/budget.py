@@ -11,11 +11,11 @@ from __future__ import annotations
 import sys
 from contextlib import contextmanager
 
-from ..clock import now
+from planner.model.clock import now
 
 
 class Budget:
-    """Seconds left of a time limit that started at ``started_at`` (planner.clock.now(): wall
+    """Seconds left of a time limit that started at ``started_at`` (planner.model.clock.now(): wall
     seconds, or work seconds in deterministic mode)."""
 
     def __init__(self, time_limit_s: float, started_at: float | None = None, progress: bool = False,

@@ -6,7 +6,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..data import PlannerData
+from planner.model.data import PlannerData
 
 
 @dataclass

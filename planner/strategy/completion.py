@@ -7,9 +7,9 @@ from dataclasses import replace
 
 import pyomo.environ as pyo
 
-from ..build import build_model
-from ..data import PlannerData
-from ..solve import SolveOptions, SolveResult, solve_model
+from planner.model.build import build_model
+from planner.model.data import PlannerData
+from planner.model.highs import SolveOptions, SolveResult, solve_model
 
 
 def complete_candidate(built, candidate, time_limit_s: float, options: SolveOptions | None = None,

@@ -3,11 +3,11 @@ finds positions for it."""
 
 from __future__ import annotations
 
-from ..data import PlannerData
-from .budget import Budget
-from .candidate import Candidate
-from .timing import candidate_timing
-from .trajectory import Link, TimedRoute, Visit, plan_trajectories
+from planner.model.data import PlannerData
+from planner.strategy.budget import Budget
+from planner.strategy.candidate import Candidate
+from planner.strategy.timing import candidate_timing
+from planner.strategy.trajectory import Link, TimedRoute, Visit, plan_trajectories
 
 
 def drop_step(data: PlannerData, routes, links, k: int, only: int | None = None):

@@ -19,15 +19,15 @@ import math
 
 import numpy as np
 
-from ..data import PlannerData
-from .budget import Budget
-from .candidate import Candidate
-from .geometry import box_bounds, polytope_range
-from .margins import SIMULATION_RANGE_MARGIN_M
-from .ferry import ferry_deliverable
-from .relays import relay_deliverable
-from .routing import ranked_assignments
-from .timing import vehicle_route
+from planner.model.data import PlannerData
+from planner.strategy.budget import Budget
+from planner.strategy.candidate import Candidate
+from planner.strategy.ferry import ferry_deliverable
+from planner.strategy.geometry import box_bounds, polytope_range
+from planner.strategy.margins import SIMULATION_RANGE_MARGIN_M
+from planner.strategy.relays import relay_deliverable
+from planner.strategy.routing import ranked_assignments
+from planner.strategy.timing import vehicle_route
 
 SPEED_FRACTION = 0.99     # of the speed polytope (2) on transit legs
 TERRAIN_MARGIN_M = 5.0    # above TIN + d_TIN

@@ -5,10 +5,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..data import PlannerData
-from .geometry import base_in_range, link_need_m
-from .margins import SIMULATION_RANGE_MARGIN_M
-from .trajectory import Link
+from planner.model.data import PlannerData
+from planner.strategy.geometry import base_in_range, link_need_m
+from planner.strategy.margins import SIMULATION_RANGE_MARGIN_M
+from planner.strategy.trajectory import Link
 
 
 def ferry_schedule(data: PlannerData, pos: np.ndarray, p: int, sensing: list[int],

@@ -6,14 +6,14 @@ from __future__ import annotations
 import math
 from dataclasses import replace
 
-from ..acceleration_bound import objective_lower_bound
-from ..clock import clock
-from ..constraints.acceleration import raise_turn_bound
-from ..data import PlannerData
-from ..mission_bound import assignment_bounds, bounds_hold
-from ..solve import FEASIBLE, NO_PLAN, SolveOptions, SolveResult, relative_gap
-from .budget import Budget
-from .reduction import Reduction, holding_eta
+from planner.bounds.mission import assignment_bounds, bounds_hold
+from planner.bounds.turns import objective_lower_bound
+from planner.model.clock import clock
+from planner.model.constraints.acceleration import raise_turn_bound
+from planner.model.data import PlannerData
+from planner.model.highs import FEASIBLE, NO_PLAN, SolveOptions, SolveResult, relative_gap
+from planner.strategy.budget import Budget
+from planner.strategy.reduction import Reduction, holding_eta
 
 
 def final_solve(built, options: SolveOptions, budget: Budget, start: str | None, floor_s: float = 0.0,
@@ -22,7 +22,7 @@ def final_solve(built, options: SolveOptions, budget: Budget, start: str | None,
     synced: probes raise it), warm-started from the plan loaded in the model where ``start`` is
     "model", for what is left of ``budget``; with the incumbent's ``reduction`` held (its binaries and
     eta's upper bound, planner.strategy.reduction). In deterministic mode it gets ``floor_s`` work seconds
-    at least: there HiGHS cannot stop an earlier run inside its root node (planner.clock), and a run
+    at least: there HiGHS cannot stop an earlier run inside its root node (planner.model.clock), and a run
     that overran must not take the final solve's share."""
     if built.data.options.turn_bound_cut and budget.left() > 2.0:  # probes raised eta's bound: the cut too
         raised = raise_turn_bound(built.model, built.data, seconds=min(1.0, 0.1 * budget.left()))
@@ -51,7 +51,7 @@ RAISED_FLOOR_S = 1.0
 
 def objective_floor(data: PlannerData, least_eta_steps: float, seconds: float = RAISED_FLOOR_S) -> float:
     """A valid lower bound on J where eta >= ``least_eta_steps`` holds: gamma times it, raised by the
-    turns' bound where the formulation has it (planner.acceleration_bound; computed once per data and
+    turns' bound where the formulation has it (planner.bounds.turns; computed once per data and
     least eta, within about ``seconds`` where not computed yet)."""
     least = float(least_eta_steps)
     floor = data.scenario.gamma_finish * least
@@ -63,7 +63,7 @@ def objective_floor(data: PlannerData, least_eta_steps: float, seconds: float = 
 def settle(result: SolveResult, data: PlannerData, built, budget: Budget, start_s: float | None,
            start_objective: float | None, events=None) -> SolveResult:
     """The final solve's result as the whole solve's: the bound at least that of the turns every plan
-    makes (planner.acceleration_bound, for missions no shorter than eta's valid lower bound) and gamma
+    makes (planner.bounds.turns, for missions no shorter than eta's valid lower bound) and gamma
     lb(eta); the trace's bounds at least the floor known since the bound phase; the start plan (still
     loaded in the model) where the final solve found none; the plans found before the final solve
     (``events``: (seconds, objective); the start alone by default) put in the trace at their times;

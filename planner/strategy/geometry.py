@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..data import PlannerData
-from .margins import IN_RANGE_MARGIN_M, TRUST_SQUARE_M
+from planner.model.data import PlannerData
+from planner.strategy.margins import IN_RANGE_MARGIN_M, TRUST_SQUARE_M
 
 
 def polytope_range(chi: np.ndarray, directions: np.ndarray) -> np.ndarray:

@@ -18,14 +18,14 @@ import itertools
 
 import numpy as np
 
-from ..data import PlannerData
-from .budget import Budget
-from .ferry import ferry_plan, ferry_point, ferry_schedule
-from .geometry import link_need_m, nearest_base, pair_r_con_m
-from .margins import RELAY_POINT_MARGIN_M, SIMULATION_RANGE_MARGIN_M
-from .relays import chain_points, relay_route, split_links, toward_base
-from .timing import MAX_CHAIN, centre_m, reference_track, runs, sensing_steps, timed_visits
-from .trajectory import Link, plan_trajectories
+from planner.model.data import PlannerData
+from planner.strategy.budget import Budget
+from planner.strategy.ferry import ferry_plan, ferry_point, ferry_schedule
+from planner.strategy.geometry import link_need_m, nearest_base, pair_r_con_m
+from planner.strategy.margins import RELAY_POINT_MARGIN_M, SIMULATION_RANGE_MARGIN_M
+from planner.strategy.relays import chain_points, relay_route, split_links, toward_base
+from planner.strategy.timing import MAX_CHAIN, centre_m, reference_track, runs, sensing_steps, timed_visits
+from planner.strategy.trajectory import Link, plan_trajectories
 
 #: runs of steps relayed in one plan at most
 MAX_PLACEMENTS = 40

@@ -1,5 +1,5 @@
 """The solve strategy's options: each lever named, to switch off and measure
-(planner.strategy.solve runs them)."""
+(planner.strategy.phases runs them)."""
 
 from __future__ import annotations
 

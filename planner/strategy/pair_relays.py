@@ -8,15 +8,23 @@ import itertools
 import numpy as np
 from scipy.optimize import linprog
 
-from ..data import PlannerData
-from ..mission_bound import Legs
-from .budget import Budget
-from .geometry import box_bounds, floor_near_m, nearest_base, pair_r_con_m
-from .margins import RELAY_POINT_MARGIN_M, TRUST_SQUARE_M
-from .relays import split_links
-from .timing import (centre_m, reference_track, runs, safe_legs, task_route, timed_reference, timed_route,
-                     timed_visits)
-from .trajectory import Link, plan_trajectories
+from planner.bounds.mission import Legs
+from planner.model.data import PlannerData
+from planner.strategy.budget import Budget
+from planner.strategy.geometry import box_bounds, floor_near_m, nearest_base, pair_r_con_m
+from planner.strategy.margins import RELAY_POINT_MARGIN_M, TRUST_SQUARE_M
+from planner.strategy.relays import split_links
+from planner.strategy.timing import (
+    centre_m,
+    reference_track,
+    runs,
+    safe_legs,
+    task_route,
+    timed_reference,
+    timed_route,
+    timed_visits,
+)
+from planner.strategy.trajectory import Link, plan_trajectories
 
 
 def _compositions(total: int, parts: int):

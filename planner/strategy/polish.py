@@ -15,12 +15,12 @@ import itertools
 
 import numpy as np
 
-from ..acceleration_bound import TurnSearch
-from ..clock import now
-from ..data import PlannerData
-from .candidate import Candidate, candidate_from_values
-from .margins import EXACT_LP
-from .trajectory import Link, TimedRoute, Visit, plan_trajectories
+from planner.bounds.turns import TurnSearch
+from planner.model.clock import now
+from planner.model.data import PlannerData
+from planner.strategy.candidate import Candidate, candidate_from_values
+from planner.strategy.margins import EXACT_LP
+from planner.strategy.trajectory import Link, TimedRoute, Visit, plan_trajectories
 
 #: re-linearisations of the trajectory LP at most (each a few hundredths of a second)
 POLISH_PASSES = 10
@@ -73,7 +73,7 @@ def polish(data: PlannerData, values: dict, hold_links: bool = True) -> Candidat
 
 def least_turn_routes(data: PlannerData, routes: list[TimedRoute]) -> list[TimedRoute] | None:
     """The same visits in the same order and the same landing steps, at the visit steps that turn
-    least by the turns' bound (planner.acceleration_bound.TurnSearch.timing); None where a vehicle's
+    least by the turns' bound (planner.bounds.turns.TurnSearch.timing); None where a vehicle's
     visits cannot be re-timed so (e.g. two at one step with no room for a step between)."""
     index = {tuple(w.position_m): w.index for w in data.waypoints}
     out = []

@@ -1,7 +1,7 @@
 """Assignment probes: prove that no plan lands by step E, one task assignment at a time.
 
 Every plan with eta <= E serves the tasks under some assignment (41)-(42), and under it each visit
-lies in the window the relaxation of planner.mission_bound allows (``visit_windows``). So for each
+lies in the window the relaxation of planner.bounds.mission allows (``visit_windows``). So for each
 assignment whose least mission is at most E, the model is solved for feasibility with that assignment
 fixed, the visit binaries outside their windows fixed to 0 and every vehicle landed from step E on.
 If every such probe is infeasible, eta >= E + 1 is a valid inequality; a probe that finds a plan has
@@ -21,9 +21,9 @@ from dataclasses import dataclass
 
 import pyomo.environ as pyo
 
-from ..clock import now
-from ..mission_bound import assignment_bounds, bounds_hold, visit_windows
-from ..solve import SolveOptions, solve_model
+from planner.bounds.mission import assignment_bounds, bounds_hold, visit_windows
+from planner.model.clock import now
+from planner.model.highs import SolveOptions, solve_model
 
 
 @dataclass

@@ -2,9 +2,9 @@
 solve (an optimality cut: it removes only plans that cost at least the incumbent's J).
 
 A plan of mission eta costs J >= gamma eta + A(eta), A the turns' bound on J_acc
-(planner.acceleration_bound; 0 where it is not known yet). So a plan cheaper than the incumbent J*
+(planner.bounds.turns; 0 where it is not known yet). So a plan cheaper than the incumbent J*
 has eta <= E, the largest mission with gamma E + A(E) <= J*. Its tasks are then served under an
-assignment whose least mission (planner.mission_bound) is at most E, and under that assignment each
+assignment whose least mission (planner.bounds.mission) is at most E, and under that assignment each
 visit lies in its window (``visit_windows``, as the assignment probes use them). Held fixed in the
 final solve:
 
@@ -23,10 +23,10 @@ import time
 from contextlib import contextmanager
 from dataclasses import dataclass
 
-from ..acceleration_bound import acceleration_lower_bound
-from ..data import PlannerData
-from ..mission_bound import assignment_bounds, bounds_hold, visit_windows
-from .probes import window_holds
+from planner.bounds.mission import assignment_bounds, bounds_hold, visit_windows
+from planner.bounds.turns import acceleration_lower_bound
+from planner.model.data import PlannerData
+from planner.strategy.probes import window_holds
 
 #: assignments past which the visit windows are not worked out (the assignment holds still apply)
 MAX_WINDOW_ASSIGNMENTS = 64

@@ -10,10 +10,10 @@ import itertools
 
 import numpy as np
 
-from ..data import PlannerData
-from .geometry import bases_in_range, link_need_m, nearest_base
-from .timing import MAX_CHAIN, path_home, runs, safe_legs, sensing_steps, spread, vehicle_route
-from .trajectory import Link
+from planner.model.data import PlannerData
+from planner.strategy.geometry import bases_in_range, link_need_m, nearest_base
+from planner.strategy.timing import MAX_CHAIN, path_home, runs, safe_legs, sensing_steps, spread, vehicle_route
+from planner.strategy.trajectory import Link
 
 
 def split_links(data: PlannerData, p: int, timed, positions_m, r_con_m=None) -> tuple[list[Link], list[int]]:

@@ -4,13 +4,13 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..data import PlannerData
-from ..mission_bound import Legs
-from .candidate import Candidate
-from .geometry import base_in_range
-from .pair_relays import relay_points
-from .timing import candidate_timing, runs
-from .trajectory import Link, TimedRoute, plan_trajectories
+from planner.bounds.mission import Legs
+from planner.model.data import PlannerData
+from planner.strategy.candidate import Candidate
+from planner.strategy.geometry import base_in_range
+from planner.strategy.pair_relays import relay_points
+from planner.strategy.timing import candidate_timing, runs
+from planner.strategy.trajectory import Link, TimedRoute, plan_trajectories
 
 
 def repair(data: PlannerData, candidate: Candidate, previous_r_con_m=None) -> Candidate | None:

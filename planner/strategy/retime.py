@@ -23,12 +23,12 @@ from __future__ import annotations
 
 from dataclasses import replace
 
-from ..data import PlannerData
-from ..solve import NO_PLAN, SolveOptions, SolveResult
-from .budget import Budget
-from .candidate import candidate_from_values
-from .geometry import link_need_m
-from .repair import repair
+from planner.model.data import PlannerData
+from planner.model.highs import NO_PLAN, SolveOptions, SolveResult
+from planner.strategy.budget import Budget
+from planner.strategy.candidate import candidate_from_values
+from planner.strategy.geometry import link_need_m
+from planner.strategy.repair import repair
 
 #: steps around a broken link within which its vehicles' positions are set free, tried in turn
 WINDOWS_STEPS = (3, 6)
@@ -68,8 +68,8 @@ def retime(data: PlannerData, built, previous, budget: Budget) -> SolveResult:
     """The previous plan's assignment planned again on the new R_con (module docstring, step 4):
     planner.strategy.bound_guided restricted to it, each relay timing search given a third of
     ``budget``, from the least mission up; the first plan HiGHS completes is loaded into the model."""
-    from .bound_guided import bound_guided_plans
-    from .completion import complete_candidate
+    from planner.strategy.bound_guided import bound_guided_plans
+    from planner.strategy.completion import complete_candidate
 
     found = None
     plans = bound_guided_plans(data, budget=budget, assignments=[previous.assignment],
@@ -90,10 +90,10 @@ def solve_from_previous(data: PlannerData, built, values: dict, options: SolveOp
     phase (planner.strategy.final.final_solve and settle: the plan found stands where the final solve
     finds none in its time). Returns (the SolveResult, "keep" | "repair" | "window <steps>" |
     "retime"), or None when none of them gives a plan."""
-    from .completion import complete_candidate
-    from .final import final_solve, settle
-    from .options import StrategyOptions
-    from .solve import probe_for_shorter
+    from planner.strategy.completion import complete_candidate
+    from planner.strategy.final import final_solve, settle
+    from planner.strategy.options import StrategyOptions
+    from planner.strategy.phases import probe_for_shorter
 
     budget = Budget(options.time_limit_s, started_at)
     limit = min(STEP_MAX_S, options.time_limit_s * STEP_SHARE)

@@ -1,6 +1,6 @@
 """Which vehicle serves which task, in which order: assignments for the starts to try.
 
-Up to planner.mission_bound.MAX_ASSIGNMENTS every assignment is ranked by its least mission (the
+Up to planner.bounds.mission.MAX_ASSIGNMENTS every assignment is ranked by its least mission (the
 relaxation's, vectorised over all of them). Past that, a local search over assignments gives them:
 from the greedy assignment (each task, longest first, to the vehicle whose least landing grows least),
 moves of one task to another vehicle and swaps of two tasks, each accepted when it lowers the
@@ -12,9 +12,9 @@ from __future__ import annotations
 
 import itertools
 
-from ..data import PlannerData
-from ..mission_bound import MissionBound, assignment_bounds, landing_spread
-from .budget import Budget
+from planner.bounds.mission import MissionBound, assignment_bounds, landing_spread
+from planner.model.data import PlannerData
+from planner.strategy.budget import Budget
 
 
 def ranked_assignments(data: PlannerData, budget: Budget | None = None, limit: int | None = None):

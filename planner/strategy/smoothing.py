@@ -5,15 +5,14 @@ from __future__ import annotations
 
 from dataclasses import replace
 
-from ..data import PlannerData
-from ..solve import SolveOptions, relative_gap
-from .budget import Budget
-from .candidate import candidate_from_values
-from .completion import complete_candidate, snapshot
-from .final import objective_floor
-from .options import StrategyOptions
-from .polish import DESCENT_S, descended, polish, retimed, unlinked
-
+from planner.model.data import PlannerData
+from planner.model.highs import SolveOptions, relative_gap
+from planner.strategy.budget import Budget
+from planner.strategy.candidate import candidate_from_values
+from planner.strategy.completion import complete_candidate, snapshot
+from planner.strategy.final import objective_floor
+from planner.strategy.options import StrategyOptions
+from planner.strategy.polish import DESCENT_S, descended, polish, retimed, unlinked
 
 SMOOTHINGS = ("retimed", "descended", "descended with its links", "unlinked", "polished")
 

@@ -7,12 +7,12 @@ import itertools
 
 import numpy as np
 
-from ..data import PlannerData
-from ..mission_bound import EXACT_STATES, Legs, best_route, progress_states
-from .candidate import Candidate
-from .geometry import base_in_range, detour_xy, link_need_m, pair_r_con_m
-from .margins import DETOUR_MARGIN_M, IN_RANGE_MARGIN_M, LP_CUBE_MARGIN_M, LP_SPEED_MARGIN
-from .trajectory import Link, TimedRoute, Visit
+from planner.bounds.mission import EXACT_STATES, Legs, best_route, progress_states
+from planner.model.data import PlannerData
+from planner.strategy.candidate import Candidate
+from planner.strategy.geometry import base_in_range, detour_xy, link_need_m, pair_r_con_m
+from planner.strategy.margins import DETOUR_MARGIN_M, IN_RANGE_MARGIN_M, LP_CUBE_MARGIN_M, LP_SPEED_MARGIN
+from planner.strategy.trajectory import Link, TimedRoute, Visit
 
 
 def spread(steps: list[int], need: list[float], extra: int, movable: list[bool]) -> list[int] | None:
@@ -156,7 +156,7 @@ def vehicle_route(data: PlannerData, p: int, tasks: tuple[int, ...]) -> tuple[in
     """Vehicle p's route for ``tasks``: (least landing step, [(point, least steps of the leg)]), the
     steps those the trajectory LP needs (:class:`SafeLegs`), memoised per ``data``.
 
-    Without communication, the least route over every interleaving (planner.mission_bound) where its
+    Without communication, the least route over every interleaving (planner.bounds.mission) where its
     DP is small enough. With communication, or where the DP is too large, the tasks one after the
     other (every order up to ALL_ORDERS_UP_TO tasks, else nearest next): a vehicle senses from a
     task's first waypoint to its last (44), so an interleaved route senses, and needs a way home for

@@ -16,7 +16,7 @@ HiGHS then completes with the positions fixed):
   position kept inside the square, implies clearance over the TIN (a restriction; where it leaves no
   room, narrower squares are tried);
 - collision (13)-(16): separation along one axis and side chosen from the reference;
-- no-fly zones (unions of convex sets, planner.constraints.nofly): outside the face of each zone that
+- no-fly zones (unions of convex sets, planner.model.constraints.nofly): outside the face of each zone that
   the reference position is farthest outside of (a restriction);
 - connectivity (57) where a route asks for a link: |chi . xi| <= R_con for every direction.
 
@@ -32,11 +32,11 @@ import highspy
 import numpy as np
 from scipy.sparse import coo_matrix
 
-from ..clock import clock, highs_work_s
-from ..constraints.nofly import zone_faces
-from ..data import PlannerData
-from .geometry import box_bounds, pair_r_con_m, triangles_meeting_square
-from .margins import LP_MARGINS, NARROW_TRUST_SQUARES_M, TRUST_SQUARE_M, LpMargins
+from planner.model.clock import clock, highs_work_s
+from planner.model.constraints.nofly import zone_faces
+from planner.model.data import PlannerData
+from planner.strategy.geometry import box_bounds, pair_r_con_m, triangles_meeting_square
+from planner.strategy.margins import LP_MARGINS, NARROW_TRUST_SQUARES_M, TRUST_SQUARE_M, LpMargins
 
 
 @dataclass(frozen=True)

@@ -13,6 +13,7 @@ import numpy as np
 
 from .batch import ProfileBatch
 
+
 @dataclass(frozen=True, eq=False)
 class PathGeometry:
     """Per link: distance d [m], horizon angles [rad] and distances [m], effective heights [m],

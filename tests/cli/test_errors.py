@@ -8,11 +8,20 @@ import pytest
 import flows.cli as cli
 from flows.errors import CommandError, RunNotFoundError
 from planner import DtnplanError, ExportError, ScenarioError, SolverError, load_scenario
-from planner.exports.missions import MissionOptions
+from planner.reporting.exports.missions import MissionOptions
 from propagation.itm import ItmInputError
 from propagation.links import LinkInputError
-from terrain import (Box, DemCoverageError, DemCrsError, DemNodataError, DemReadError, EnuFrame, TerrainError,
-                     TerrainInputError, TerrainQueryError)
+from terrain import (
+    Box,
+    DemCoverageError,
+    DemCrsError,
+    DemNodataError,
+    DemReadError,
+    EnuFrame,
+    TerrainError,
+    TerrainInputError,
+    TerrainQueryError,
+)
 from terrain.geoid import GeoidModelError
 
 

@@ -4,7 +4,7 @@ import json
 import time
 
 from flows.cli import main
-from planner.scenario_files import find_scenario
+from planner.scenario.files import find_scenario
 
 
 def four_uav_with(tmp_path, old, new):

@@ -11,11 +11,11 @@ import pytest
 
 from flows.commands.export import export_run
 from planner import SolveOptions, plan_once
-from planner.exports import contacts, missions, tracks
-from planner.exports.geo import to_enu, to_geodetic
-from planner.rcon import link_report
-from planner.solution import vehicle_positions
-from planner.reports import trajectory_with_ground, write_table
+from planner.loop.tightening import link_report
+from planner.model.solution import vehicle_positions
+from planner.reporting.exports import contacts, missions, tracks
+from planner.reporting.exports.geo import to_enu, to_geodetic
+from planner.reporting.tables import trajectory_with_ground, write_table
 from propagation import RadioConfig, analyse_links
 from terrain import EnuFrame, TerrainGrid, build_tin, write_grid_geotiff
 from terrain.geoid import geoid_undulation_m

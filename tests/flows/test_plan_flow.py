@@ -13,7 +13,7 @@ from pathlib import Path
 import pytest
 from prefect.testing.utilities import prefect_test_harness
 
-from planner.reports import SCHEMAS, read_table
+from planner.reporting.tables import SCHEMAS, read_table
 from tasks.store import sha256_file
 
 from .pipeline_inputs import ORIGIN, write_inputs

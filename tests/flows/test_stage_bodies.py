@@ -9,9 +9,20 @@ import pandas as pd
 import pytest
 
 from planner import PlannerData, build_model
-from tasks.stages import (analyse_plan_links, build_milp, build_tin_stage, diagnose_milp, ingest_dem, load_array,
-                          load_plan, save_array, solve_milp, tighten_rcon, write_run_reports)
-from planner.reports import read_table
+from planner.reporting.tables import read_table
+from tasks.stages import (
+    analyse_plan_links,
+    build_milp,
+    build_tin_stage,
+    diagnose_milp,
+    ingest_dem,
+    load_array,
+    load_plan,
+    save_array,
+    solve_milp,
+    tighten_rcon,
+    write_run_reports,
+)
 from tasks.store import sha256_file, store_file
 from terrain import EnuFrame, load_terrain, read_grid_geotiff
 from terrain.frame import Box

@@ -1,4 +1,4 @@
-"""What-if sweeps: members from settings (planner.sweep), and ``dtnplan sweep`` on a real 2-worker Dask
+"""What-if sweeps: members from settings (planner.scenario.variants), and ``dtnplan sweep`` on a real 2-worker Dask
 LocalCluster, its table and figures read back, the shared stages computed once."""
 
 import json
@@ -9,7 +9,7 @@ import pandas as pd
 import pytest
 
 from planner import ScenarioError, load_scenario
-from planner.sweep import members, parse_setting
+from planner.scenario.variants import members, parse_setting
 
 from .pipeline_inputs import ORIGIN, write_inputs
 

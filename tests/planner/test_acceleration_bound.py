@@ -1,4 +1,4 @@
-"""The turns' lower bound on J (planner.acceleration_bound): checked by hand on a straight out-and-back
+"""The turns' lower bound on J (planner.bounds.turns): checked by hand on a straight out-and-back
 flight, against HiGHS's proven optimum of the model without it, and as the strategy's reported bound."""
 
 from __future__ import annotations
@@ -8,8 +8,8 @@ import math
 import pytest
 
 from planner import FormulationOptions, PlannerData, SolveOptions, build_model
-from planner.acceleration_bound import TurnSearch, acceleration_lower_bound, objective_lower_bound
-from planner.strategy.solve import StrategyOptions, solve_with_strategy
+from planner.bounds.turns import TurnSearch, acceleration_lower_bound, objective_lower_bound
+from planner.strategy.phases import StrategyOptions, solve_with_strategy
 
 from .tiny import scenario
 
@@ -111,7 +111,7 @@ def test_a_waypoint_at_the_landing_site_turns_the_itinerary_bounds_off(tin):
     two waypoints at the landing site the model lands at step 14 and visits B's second waypoint at a
     later step, while every itinerary of the bounds visits before landing (15 steps). The model then
     gets neither bound, and the proven optimum stands."""
-    from planner.mission_bound import bounds_hold, mission_lower_bound
+    from planner.bounds.mission import bounds_hold, mission_lower_bound
 
     sc = scenario(horizon_s=80.0, tasks=[dict(name="A", waypoints_m=[[1000.0, 100.0, 150.0]]),
                                          dict(name="B", waypoints_m=[[100.0, 100.0, 150.0], [105.0, 100.0, 150.0]])])
@@ -128,7 +128,7 @@ def test_a_waypoint_at_the_landing_site_turns_the_itinerary_bounds_off(tin):
 
 def test_the_cut_is_raised_with_eta_bound(tin):
     """Once probes raise eta's bound, the same cut for the new E joins the model (and HiGHS's copy)."""
-    from planner.constraints.acceleration import raise_turn_bound
+    from planner.model.constraints.acceleration import raise_turn_bound
 
     sc = scenario(horizon_s=100.0, tasks=[dict(name="A", waypoints_m=[[1000.0, 100.0, 150.0], [1000.0, 600.0, 150.0]])])
     data = PlannerData(sc, tin)

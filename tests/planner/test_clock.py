@@ -1,4 +1,4 @@
-"""Deterministic mode (planner.clock): work, not wall seconds, and the same plan on every run."""
+"""Deterministic mode (planner.model.clock): work, not wall seconds, and the same plan on every run."""
 
 from __future__ import annotations
 
@@ -13,7 +13,7 @@ import pyomo.environ as pyo
 import pytest
 
 from planner import SolveOptions, plan_once, solve_model
-from planner import clock as clocks
+from planner.model import clock as clocks
 from planner.strategy.budget import Budget
 
 from .tiny import flat_grid, flat_tin, relay_scenario

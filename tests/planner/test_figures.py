@@ -5,7 +5,7 @@ from types import SimpleNamespace
 import numpy as np
 import pandas as pd
 
-from planner.figures import VEHICLE_COLOURS, top_view
+from planner.reporting.figures import VEHICLE_COLOURS, top_view
 
 from .tiny import scenario
 

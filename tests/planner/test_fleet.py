@@ -9,8 +9,8 @@ import numpy as np
 import pytest
 
 from planner import PlannerData, SolveOptions, plan_once
-from planner import mission_bound as mb
-from planner.constraints.nofly import zone_faces
+from planner.bounds import mission as mb
+from planner.model.constraints.nofly import zone_faces
 from planner.strategy.bound_guided import bound_guided_plans
 from planner.strategy.budget import Budget
 from planner.strategy.geometry import base_in_range, detour_xy, segment_meets_polygon

@@ -15,8 +15,8 @@ from scipy.interpolate import RegularGridInterpolator
 
 import flows.cli as cli
 from planner import ScenarioError, SolveOptions, load_scenario, plan_once
-from planner.gis_tasks import line_waypoints
-from planner.terrain_setup import scenario_dem, scenario_terrain
+from planner.scenario.gis_import import line_waypoints
+from planner.scenario.terrain_setup import scenario_dem, scenario_terrain
 from terrain.geoid import geoid_undulation_m
 from terrain.samples import jacksboro_dem_path
 

@@ -1,4 +1,4 @@
-"""The terrain floor under a leg (planner.leg_floor), checked against bounds worked out independently
+"""The terrain floor under a leg (planner.bounds.leg_floor), checked against bounds worked out independently
 of its polygon clipping, and the turns' bound with legs split by it, below HiGHS's proven optimum."""
 
 from __future__ import annotations
@@ -7,9 +7,9 @@ import numpy as np
 import pytest
 
 from planner import FormulationOptions, PlannerData, SolveOptions, build_model
-from planner.acceleration_bound import TurnSearch, objective_lower_bound
-from planner.leg_floor import LegFloor
-from planner.mission_bound import route_dp
+from planner.bounds.leg_floor import LegFloor
+from planner.bounds.mission import route_dp
+from planner.bounds.turns import TurnSearch, objective_lower_bound
 from terrain import build_tin
 
 from .tiny import GROUND_M, ridge_grid, ridge_height_m, scenario

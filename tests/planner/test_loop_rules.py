@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import json
 
-from planner.loop_rules import STATUSES, loop_status, no_plan_status
-from planner.run_manifest import RunManifest, iteration_markdown, versions
+from planner.loop.stopping import STATUSES, loop_status, no_plan_status
+from planner.reporting.manifest import RunManifest, iteration_markdown, versions
 
 
 def change(a, b, step, exhausted=False):

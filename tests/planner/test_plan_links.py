@@ -1,4 +1,4 @@
-"""A plan's links over the terrain and the tightening rule they are given (planner.plan_links)."""
+"""A plan's links over the terrain and the tightening rule they are given (planner.loop.plan_links)."""
 
 from __future__ import annotations
 
@@ -7,7 +7,7 @@ import pandas as pd
 import pytest
 
 from planner import SolveOptions, plan_once
-from planner.plan_links import analyse_plan, node_positions, tighten_plan_links
+from planner.loop.plan_links import analyse_plan, node_positions, tighten_plan_links
 
 from .tiny import relay_scenario
 

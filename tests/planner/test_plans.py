@@ -4,9 +4,9 @@ import highspy
 import pytest
 
 from planner import FormulationOptions, PlannerData, SolveOptions, build_model, plan_once, write_mps
-from planner.diagnose import diagnose_infeasibility
-from planner.scenario import ScenarioError
-from planner.solve import INFEASIBLE
+from planner.model.diagnose import diagnose_infeasibility
+from planner.model.highs import INFEASIBLE
+from planner.scenario.schema import ScenarioError
 
 from .tiny import relay_scenario, scenario
 

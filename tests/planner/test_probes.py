@@ -1,7 +1,7 @@
 """Visit windows of the relaxation and the assignment probes that raise the bound on eta."""
 
 from planner import PlannerData, build_model, extract_plan, verify_plan
-from planner.mission_bound import mission_lower_bound, visit_windows
+from planner.bounds.mission import mission_lower_bound, visit_windows
 from planner.strategy.probes import probe_assignment, probe_missions
 
 from .tiny import relay_scenario, scenario

@@ -4,8 +4,8 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from planner.directions import polytope_factor, unit_directions
-from planner.rcon import reintroduced_violations, tighten_r_con
+from planner.loop.tightening import reintroduced_violations, tighten_r_con
+from planner.model.directions import polytope_factor, unit_directions
 
 from .tiny import relay_scenario
 

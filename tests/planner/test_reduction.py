@@ -6,8 +6,8 @@ from __future__ import annotations
 import pytest
 
 from planner import FormulationOptions, PlannerData, SolveOptions, build_model
-from planner.acceleration_bound import acceleration_lower_bound
-from planner.mission_bound import assignment_bounds
+from planner.bounds.mission import assignment_bounds
+from planner.bounds.turns import acceleration_lower_bound
 from planner.strategy.reduction import holding_eta, incumbent_reduction, longest_useful_mission
 
 from .tiny import scenario

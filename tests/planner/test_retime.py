@@ -9,9 +9,9 @@ import pyomo.environ as pyo
 import pytest
 
 from planner import PlannerData, SolveOptions, build_model, extract_plan, plan_once, verify_plan
-from planner.strategy.completion import probe_mission
 from planner.strategy.budget import Budget
 from planner.strategy.candidate import candidate_from_values
+from planner.strategy.completion import probe_mission
 from planner.strategy.retime import broken_links, retime, solve_from_previous
 
 from .tiny import relay_scenario
@@ -87,9 +87,9 @@ def test_retime_keeps_the_previous_assignment(first, grid, tin):
 def test_the_plan_found_stands_when_the_final_solve_finds_none(first, tin):
     """The final phase shared with the default strategy (planner.strategy.final.settle): a final solve
     that found nothing in its time leaves the start plan, with a bound of gamma lb(eta) raised by the
-    turns' bound (planner.acceleration_bound), its time counted from the solve's start."""
-    from planner.solve import FEASIBLE, NO_PLAN, SolveResult
-    from planner.acceleration_bound import objective_lower_bound
+    turns' bound (planner.bounds.turns), its time counted from the solve's start."""
+    from planner.bounds.turns import objective_lower_bound
+    from planner.model.highs import FEASIBLE, NO_PLAN, SolveResult
     from planner.strategy.final import settle
 
     sc, values, plan, relayed = first

@@ -3,7 +3,7 @@
 import pytest
 
 from planner import ScenarioError, load_scenario
-from planner.scenario import parse_scenario
+from planner.scenario.schema import parse_scenario
 
 from .tiny import scenario
 
@@ -86,7 +86,7 @@ def test_example_scenarios_load_over_their_own_terrain(name, tmp_path):
     # reaches that clearance within one step's climb (the terrain rows (24) hold from step 1)
     import numpy as np
 
-    from planner.terrain_setup import scenario_dem, scenario_terrain
+    from planner.scenario.terrain_setup import scenario_dem, scenario_terrain
 
     s = load_scenario(name)
     grid, tin = scenario_terrain(s, *scenario_dem(s, tmp_path))
@@ -99,7 +99,7 @@ def test_example_scenarios_load_over_their_own_terrain(name, tmp_path):
 def test_ridge_valley_is_planned_over_the_real_sample_dem(tmp_path):
     import rasterio
 
-    from planner.terrain_setup import scenario_dem, scenario_terrain
+    from planner.scenario.terrain_setup import scenario_dem, scenario_terrain
 
     s = load_scenario("ridge-valley")
     path, frame = scenario_dem(s, tmp_path)
@@ -120,7 +120,7 @@ def test_a_dem_file_without_an_origin_is_refused(tmp_path):
 
 
 def test_the_headland_terrain_by_name_in_the_scenario_or_on_the_command_line(tmp_path):
-    from planner.terrain_setup import scenario_dem
+    from planner.scenario.terrain_setup import scenario_dem
 
     s = load_scenario("paper-s2")
     named = scenario(terrain=dict(dem="builtin:headland"))
@@ -136,7 +136,7 @@ def test_a_dem_path_is_relative_to_the_scenario_file(tmp_path):
     import tomllib
 
     src = tmp_path / "s.toml"
-    from planner.scenario_files import find_scenario
+    from planner.scenario.files import find_scenario
 
     text = find_scenario("paper-s0").read_text()
     src.write_text(text + '\n[terrain]\ndem = "dems/my.tif"\norigin_lat_deg = 63.4\norigin_lon_deg = 10.4\n')
@@ -195,7 +195,7 @@ def test_a_model_too_large_is_refused_at_once_and_a_raised_limit_lets_it_through
     import time
 
     from planner import PlannerData, build_model
-    from planner.build import estimated_binaries
+    from planner.model.build import estimated_binaries
 
     from .tiny import flat_grid, flat_tin
 
@@ -215,7 +215,7 @@ BASE = [{"name": "base", "position_m": [100.0, 100.0, 20.0]}]
 
 
 def test_a_path_loss_limit_below_free_space_at_any_separation_is_refused():
-    from planner.scenario import free_space_range_m
+    from planner.scenario.schema import free_space_range_m
     from propagation.itm import free_space_loss_db
 
     assert float(free_space_loss_db(free_space_range_m(98.0, 2400.0), 2400.0)) == pytest.approx(98.0, abs=1e-9)

@@ -8,13 +8,13 @@ import pyomo.environ as pyo
 import pytest
 
 from planner import PlannerData, SolveOptions, build_model, extract_plan, verify_plan
-from planner.acceleration_bound import TurnSearch, objective_lower_bound
+from planner.bounds.turns import TurnSearch, objective_lower_bound
 from planner.strategy.budget import Budget
 from planner.strategy.candidate import candidate_from_values
-from planner.strategy.polish import descended, least_turn_routes, retimed, timing_of_values
-from planner.strategy.probes import probe_assignment
 from planner.strategy.completion import complete_candidate
 from planner.strategy.options import StrategyOptions
+from planner.strategy.polish import descended, least_turn_routes, retimed, timing_of_values
+from planner.strategy.probes import probe_assignment
 from planner.strategy.smoothing import smoothed
 
 from .tiny import scenario

@@ -5,10 +5,10 @@ terrain where each is the only way the data reach the base station in time (52).
 import numpy as np
 
 from planner import PlannerData
-from planner.mission_bound import landing_steps
+from planner.bounds.mission import landing_steps
+from planner.strategy.candidate import Candidate
 from planner.strategy.geometry import link_need_m
 from planner.strategy.link_search import with_links
-from planner.strategy.candidate import Candidate
 from planner.strategy.timing import timed_reference, timed_route, timed_visits, vehicle_route
 from planner.strategy.trajectory import plan_trajectories
 

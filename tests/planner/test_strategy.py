@@ -4,10 +4,10 @@ import numpy as np
 import pytest
 
 from planner import FormulationOptions, PlannerData, SolveOptions, StrategyOptions, load_scenario, plan_once
-from planner.directions import unit_directions
-from planner.mission_bound import mission_lower_bound
+from planner.bounds.mission import mission_lower_bound
+from planner.model.directions import unit_directions
 from planner.strategy.construct import constructed_plans
-from planner.strategy.solve import solve_with_strategy
+from planner.strategy.phases import solve_with_strategy
 from terrain import BUILTIN_BOX, BUILTIN_FRAME, build_tin, builtin_dem_path, load_terrain
 
 from .tiny import relay_scenario, scenario
@@ -120,7 +120,7 @@ def test_relay_check_rejects_a_plan_whose_relay_is_out_of_place(tin):
 def test_without_a_plan_the_first_constructed_plan_comes_at_once():
     from planner.strategy.budget import Budget
     from planner.strategy.candidate import Candidate
-    from planner.strategy.solve import _constructed, _Goal
+    from planner.strategy.phases import _constructed, _Goal
 
     found = []
 

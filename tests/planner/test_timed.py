@@ -4,12 +4,12 @@ import numpy as np
 import pytest
 
 from planner import PlannerData, build_model
-from planner.directions import unit_directions
-from planner.mission_bound import gauge_distance_m, landing_spread, landing_steps, mission_lower_bound
+from planner.bounds.mission import gauge_distance_m, landing_spread, landing_steps, mission_lower_bound
+from planner.model.directions import unit_directions
 from planner.strategy.bound_guided import bound_guided_plans
 from planner.strategy.candidate import Candidate
-from planner.strategy.compress import compress
 from planner.strategy.completion import complete_candidate
+from planner.strategy.compress import compress
 from planner.strategy.timing import centre_m, reference_track, timed_route, timed_visits
 from planner.strategy.trajectory import plan_trajectories
 
@@ -183,7 +183,7 @@ def test_a_waypoint_on_a_plateau_edge_gets_a_narrower_trust_square():
 
 
 def test_pair_relays_keep_their_share_of_the_whole_search_when_its_first_part_is_short():
-    from planner import clock as clocks
+    from planner.model import clock as clocks
     from planner.strategy.bound_guided import pair_relays_allowance
     from planner.strategy.budget import Budget
     with clocks.deterministic_clock():

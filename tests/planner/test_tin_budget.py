@@ -1,13 +1,13 @@
-"""The TIN budget a scenario needs (planner.tin_budget): "auto" picks the smallest budget every start,
+"""The TIN budget a scenario needs (planner.scenario.tin_budget): "auto" picks the smallest budget every start,
 waypoint and landing clears; a budget too small is refused naming one that would do."""
 
 import pytest
 
 from planner import ScenarioError, load_scenario
-from planner.clearance import check_clearance
-from planner.data import PlannerData
-from planner.terrain_setup import scenario_dem, scenario_terrain
-from planner.tin_budget import TIN_BUDGETS
+from planner.model.data import PlannerData
+from planner.scenario.clearance import check_clearance
+from planner.scenario.terrain_setup import scenario_dem, scenario_terrain
+from planner.scenario.tin_budget import TIN_BUDGETS
 
 from .tiny import scenario
 

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from planner import SolveOptions, plan_once, verify_plan
-from planner.scenario import NoFlyZone
+from planner.scenario.schema import NoFlyZone
 
 from .tiny import flat_grid, flat_tin, relay_scenario
 

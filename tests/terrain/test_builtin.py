@@ -6,8 +6,7 @@ import rasterio
 
 from propagation import RadioConfig, analyse_links
 from propagation.itm import free_space_loss_db
-from terrain import (BUILTIN_BOX, BUILTIN_FRAME, build_tin, builtin_dem_path, load_terrain,
-                     write_builtin_dem)
+from terrain import BUILTIN_BOX, BUILTIN_FRAME, build_tin, builtin_dem_path, load_terrain, write_builtin_dem
 from terrain.builtin import RELIEFS
 from terrain.spectral import SpectralNoise
 

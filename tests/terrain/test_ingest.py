@@ -5,12 +5,22 @@ import warnings
 import numpy as np
 import pytest
 import rasterio
-from tests.conftest import north_up as from_origin
 from scipy.interpolate import RegularGridInterpolator
 
-from terrain import (Box, DemCoverageError, DemCrsError, DemNodataError, DemReadError, EnuFrame,
-                     VoidFilledWarning, load_terrain, read_grid_geotiff, write_grid_geotiff)
+from terrain import (
+    Box,
+    DemCoverageError,
+    DemCrsError,
+    DemNodataError,
+    DemReadError,
+    EnuFrame,
+    VoidFilledWarning,
+    load_terrain,
+    read_grid_geotiff,
+    write_grid_geotiff,
+)
 from terrain.geotiff import write_geotiff
+from tests.conftest import north_up as from_origin
 
 from . import reference_geodesy as ref
 

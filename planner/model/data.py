@@ -1,0 +1,211 @@
+"""Everything the MILP needs besides the scenario: TIN, R_con, index sets, bounds and big-M values.
+
+Big-M values are computed from variable bounds (Remark 1 in [GJ]), never literals: each has a
+named function here, and the bounds are the box (10)-(12), tightened per vehicle and step by the
+reachable sets when ``FormulationOptions.reachable_bounds`` is on.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from functools import cached_property
+
+import numpy as np
+
+from planner.model.directions import polytope_factor, unit_directions
+from planner.scenario.schema import Scenario
+from terrain.tin import Tin
+
+
+@dataclass(frozen=True)
+class FormulationOptions:
+    """Named, switchable choices of the formulation (each exact, or stricter than the paper's).
+
+    reachable_bounds : bound each position by what the vehicle can reach from its start and still
+        reach the landing cube by the horizon (|v_d| <= V_max per axis)
+    fix_unreachable_visits : fix waypoint binaries to 0 where the cube is out of reach at that step
+    inscribed_speed : scale V_max by 1 / (polytope factor) so the true speed never exceeds V_max
+    mission_bound_cut : eta >= the least mission of a relaxation (planner.bounds.mission): speed (2)
+        between the waypoint cubes, every assignment and interleaving, landings t_separation apart; a
+        valid inequality. On the paper's scenarios it lifts the bound from ~20 steps to 25
+    travel_time_cuts : valid inequalities from the speed limit between waypoints, from the start and to
+        the landing site (planner.model.constraints.cuts). Off by default: on paper-s0 with the constructed
+        start the bound after 60 s was 1915 with them against 1985 without (one run each).
+    turn_bound_cut : J_acc >= what the turns of every plan cost, for missions as short as the least
+        eta (planner.bounds.turns; planner.model.constraints.acceleration.add_turn_bound): a valid
+        inequality. Without it HiGHS's bound on J_acc stays near 0
+    """
+
+    reachable_bounds: bool = True
+    fix_unreachable_visits: bool = True
+    inscribed_speed: bool = False
+    mission_bound_cut: bool = True
+    travel_time_cuts: bool = False
+    turn_bound_cut: bool = True
+
+
+@dataclass(frozen=True)
+class Waypoint:
+    index: int
+    task: int
+    order: int
+    position_m: tuple[float, float, float]
+
+
+@dataclass
+class PlannerData:
+    """Scenario, TIN and R_con, with the derived index sets and bounds."""
+
+    scenario: Scenario
+    tin: Tin
+    r_con_m: np.ndarray | None = None  # (nodes, nodes, N + 1) [m]
+    options: FormulationOptions = field(default_factory=FormulationOptions)
+    #: results other modules derive from these data once (the mission bound's ranking, leg lengths);
+    #: kept here so that this module imports none of them
+    derived: dict = field(default_factory=dict, repr=False, compare=False)
+
+    def __post_init__(self) -> None:
+        s = self.scenario
+        n_nodes = len(s.node_names)
+        if s.communication is not None:
+            if self.r_con_m is None:
+                self.r_con_m = np.full((n_nodes, n_nodes, self.n + 1), s.communication.r_con_initial_m)
+            expected = (n_nodes, n_nodes, self.n + 1)
+            if self.r_con_m.shape != expected:
+                raise ValueError(f"r_con_m has shape {self.r_con_m.shape}, expected {expected} (nodes, nodes, N + 1)")
+        xy = self.tin.vertices_m[:, :2]
+        lim = s.limits
+        if (xy[:, 0].min() > lim.x_min_m + 1e-6 or xy[:, 0].max() < lim.x_max_m - 1e-6
+                or xy[:, 1].min() > lim.y_min_m + 1e-6 or xy[:, 1].max() < lim.y_max_m - 1e-6):
+            raise ValueError("the TIN does not cover the scenario's box (10)-(11): build it over the box")
+
+    # --- index sets -------------------------------------------------------------------------
+    @property
+    def n(self) -> int:
+        return self.scenario.n_steps
+
+    @property
+    def vehicles(self) -> range:
+        return range(len(self.scenario.vehicles))
+
+    @property
+    def nodes(self) -> range:
+        return range(len(self.scenario.node_names))
+
+    @property
+    def bases(self) -> range:
+        return range(len(self.scenario.vehicles), len(self.scenario.node_names))
+
+    def is_vehicle(self, k: int) -> bool:
+        return k < len(self.scenario.vehicles)
+
+    @cached_property
+    def waypoints(self) -> list[Waypoint]:
+        out = []
+        for t, task in enumerate(self.scenario.tasks):
+            for o, wp in enumerate(task.waypoints_m):
+                out.append(Waypoint(len(out), t, o, tuple(wp)))
+        return out
+
+    def task_waypoints(self, t: int) -> list[Waypoint]:
+        return [w for w in self.waypoints if w.task == t]
+
+    @cached_property
+    def speed_directions(self) -> np.ndarray:
+        return unit_directions(self.scenario.d_vel)
+
+    @cached_property
+    def con_directions(self) -> np.ndarray:
+        return unit_directions(self.scenario.communication.d_con)
+
+    @cached_property
+    def speed_factor(self) -> float:
+        """How much faster than V_max the polytope (2) lets a vehicle fly."""
+        return polytope_factor(self.speed_directions)
+
+    def v_max(self, p: int) -> float:
+        v = self.scenario.vehicles[p].v_max_mps
+        return v / self.speed_factor if self.options.inscribed_speed else v
+
+    def v_min(self, p: int) -> float:
+        return self.scenario.vehicles[p].v_min_mps
+
+    def base_position(self, k: int) -> np.ndarray:
+        return np.array(self.scenario.base_stations[k - len(self.scenario.vehicles)].position_m)
+
+    # --- bounds -----------------------------------------------------------------------------
+    @cached_property
+    def position_bounds(self) -> np.ndarray:
+        """(vehicles, N + 1, 3, 2) lower and upper bounds of each position [m]."""
+        s = self.scenario
+        lim = s.limits
+        box_lo = np.array([lim.x_min_m, lim.y_min_m, lim.z_min_m])
+        box_hi = np.array([lim.x_max_m, lim.y_max_m, lim.z_max_m])
+        out = np.empty((len(self.vehicles), self.n + 1, 3, 2))
+        landing = np.array(s.landing_m)
+        for p in self.vehicles:
+            start = np.array(s.vehicles[p].initial_position_m)
+            for i in range(self.n + 1):
+                lo, hi = box_lo.copy(), box_hi.copy()
+                if self.options.reachable_bounds:
+                    reach = i * s.dt_s * self.v_max(p)
+                    back = (self.n - i) * s.dt_s * self.v_max(p) + s.waypoint_tolerance_m
+                    lo = np.maximum.reduce([lo, start - reach, landing - back])
+                    hi = np.minimum.reduce([hi, start + reach, landing + back])
+                out[p, i, :, 0], out[p, i, :, 1] = lo, hi
+            out[p, 0, :, 0] = out[p, 0, :, 1] = start
+        return out
+
+    def visit_possible(self, p: int, i: int, position) -> bool:
+        """Whether vehicle p can be in the cube around ``position`` at step i (bounds)."""
+        b = self.position_bounds[p, i]
+        d = self.scenario.waypoint_tolerance_m
+        return bool(np.all(b[:, 0] <= np.asarray(position) + d) and np.all(b[:, 1] >= np.asarray(position) - d))
+
+    # --- big-M values (Remark 1) ---------------------------------------------------------------
+    def bigm_velocity(self, p: int) -> float:
+        """(3): V - alpha v.xi <= V_max + alpha V_max, since |v . xi| <= V <= V_max by (2)."""
+        return (1.0 + self.scenario.alpha_vel) * self.v_max(p)
+
+    def bigm_waypoint(self, p: int, i: int, position) -> np.ndarray:
+        """(25)-(30): the largest violation of each cube face over the bounds of p at step i, (3, 2)
+        for (axis, upper face / lower face)."""
+        b = self.position_bounds[p, i]
+        d = self.scenario.waypoint_tolerance_m
+        pos = np.asarray(position)
+        upper = np.maximum(b[:, 1] - pos - d, 0.0)
+        lower = np.maximum(pos - b[:, 0] - d, 0.0)
+        return np.stack([upper, lower], axis=1)
+
+    def bigm_collision(self, p: int, q: int, i: int) -> np.ndarray:
+        """(13)-(15): (3, 2) for (axis, lower side / upper side) of x_p - x_q."""
+        bp, bq = self.position_bounds[p, i], self.position_bounds[q, i]
+        dist = np.asarray(self.scenario.safety_distance_m)
+        lo = bp[:, 0] - bq[:, 1]
+        hi = bp[:, 1] - bq[:, 0]
+        return np.stack([np.maximum(dist - lo, 0.0), np.maximum(hi + dist, 0.0)], axis=1)
+
+    def bigm_finish(self) -> float:
+        """(36): theta_finish <= N."""
+        return float(self.n)
+
+    def bigm_landing_order(self) -> float:
+        """(40) with a free order: theta_p - theta_q >= 1 - N."""
+        return float(self.n - 1 + self.scenario.t_separation_steps)
+
+    def bigm_connectivity(self, p: int, q: int, i: int, xi: np.ndarray) -> float:
+        """(57): the largest chi_pqi . xi over the bounds, minus R_con (0 if never binding)."""
+        bp = self.position_bounds[p, i]
+        if self.is_vehicle(q):
+            bq = self.position_bounds[q, i]
+        else:
+            pos = self.base_position(q)
+            bq = np.stack([pos, pos], axis=1)
+        lo = bp[:, 0] - bq[:, 1]
+        hi = bp[:, 1] - bq[:, 0]
+        top = float(np.sum(np.where(xi >= 0, xi * hi, xi * lo)))
+        return max(top - float(self.r_con_m[p, q, i]), 0.0)
+
+    def bigm_message(self) -> float:
+        """(51): the largest message, dt * c_sensor [Mbit]."""
+        return self.scenario.dt_s * self.scenario.communication.sensing_rate_mbps

@@ -1,0 +1,360 @@
+"""Solve the MILP with HiGHS (highspy, through Pyomo's persistent interface).
+
+Time limit, relative gap (default 1 %, as the paper's CPLEX run), threads and seed are options. At
+the time limit the best plan comes back with its bound and gap, marked as not proven optimal; no plan
+at all is a status, not an exception. A MIP start (values for the model's variables, e.g. a previous
+plan) is accepted. Progress lines show the elapsed time, incumbent, bound and gap while solving, and
+the incumbent and bound over time are kept as a trace.
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import highspy
+import pyomo.environ as pyo
+from pyomo.common.timing import HierarchicalTimer
+from pyomo.contrib.appsi.base import TerminationCondition
+from pyomo.contrib.appsi.solvers.highs import Highs
+
+from planner.model import clock as clocks
+from terrain.atomic import atomic_path
+
+#: statuses of a solve
+OPTIMAL = "optimal"              # proven within the requested gap
+FEASIBLE = "feasible"            # a plan, not proven (time limit, interrupted)
+INFEASIBLE = "infeasible"        # proven: no plan exists
+NO_PLAN = "no_plan"              # stopped before any plan was found
+ERROR = "error"
+
+
+#: seconds of a time limit kept back from HiGHS for the late stop of its presolve
+PRESOLVE_LAG_S = 4.0
+
+
+@dataclass(frozen=True)
+class SolveOptions:
+    time_limit_s: float = 120.0
+    mip_gap: float = 0.01
+    threads: int = 1
+    seed: int = 0
+    progress: bool = True
+    progress_every_s: float = 5.0
+    progress_label: str = "solve"     # the first word of each progress line
+    clock_offset_s: float = 0.0       # added to the seconds shown (the time since a strategy began)
+    highs_options: dict = field(default_factory=dict)
+    #: every time limit counted in work, not wall seconds (planner.model.clock): the same plan on every run
+    deterministic: bool = False
+
+
+@dataclass
+class SolveResult:
+    status: str
+    objective: float | None
+    bound: float | None
+    gap: float | None
+    solve_s: float
+    first_plan_s: float | None
+    trace: list[tuple[float, float | None, float | None]]
+    message: str = ""
+    wall_s: float | None = None   # wall seconds of the whole solve (solve_s is work in deterministic mode)
+    deterministic: bool = False   # counted in work (planner.model.clock) from start to end: reproducible
+
+    @property
+    def has_plan(self) -> bool:
+        return self.status in (OPTIMAL, FEASIBLE)
+
+    @property
+    def proven_optimal(self) -> bool:
+        return self.status == OPTIMAL
+
+    def summary(self) -> dict:
+        return {"status": self.status, "objective": self.objective, "bound": self.bound, "gap": self.gap,
+                "solve_s": self.solve_s, "first_plan_s": self.first_plan_s, "message": self.message,
+                "wall_s": self.wall_s, "deterministic": self.deterministic}
+
+
+def relative_gap(objective: float | None, bound: float | None) -> float | None:
+    if objective is None or bound is None or not math.isfinite(objective) or not math.isfinite(bound):
+        return None
+    return abs(objective - bound) / max(abs(objective), 1e-9)
+
+
+class _Progress:
+    """Collects the incumbent/bound trace from HiGHS callbacks and prints a line now and then."""
+
+    def __init__(self, options: SolveOptions, out=sys.stdout):
+        self.options = options
+        self.out = out
+        self.trace: list[tuple[float, float | None, float | None]] = []
+        self.first_plan_s: float | None = None
+        self.incumbent: float | None = None
+        self.bound: float | None = None
+        self._last_print = -1e9
+        self.t0 = time.perf_counter()
+        self.work = clocks.clock().deterministic  # times from the run's work, not the wall clock
+        self.nonzeros = 1  # the model's nonzeros, set by the run (the work of a node)
+
+    def _elapsed(self, event=None) -> float:
+        if self.work:  # the node count: the only measure of work HiGHS's MIP callbacks give
+            nodes = 0 if event is None else max(int(event.data_out.mip_node_count), 0)
+            return nodes * self.nonzeros / clocks.NONZERO_NODES_PER_S
+        return time.perf_counter() - self.t0
+
+    def on_solution(self, event) -> None:
+        value = float(event.data_out.objective_function_value)
+        if self.first_plan_s is None:
+            self.first_plan_s = self._elapsed(event)
+        if self.incumbent is None or value < self.incumbent:
+            self.incumbent = value
+        self._record(event, force=True)
+
+    def on_interrupt(self, event) -> None:
+        self._record(event, force=False)
+
+    def _record(self, event, force: bool) -> None:
+        bound = float(event.data_out.mip_dual_bound)
+        if math.isfinite(bound):
+            self.bound = bound
+        now = self._elapsed(event)
+        if force or not self.trace or now - self.trace[-1][0] > 0.5:
+            self.trace.append((now, self.incumbent, self.bound))
+        if self.options.progress and (force or now - self._last_print >= self.options.progress_every_s):
+            self._last_print = now
+            gap = relative_gap(self.incumbent, self.bound)
+            inc = "none" if self.incumbent is None else f"{self.incumbent:.2f}"
+            bnd = "-inf" if self.bound is None else f"{self.bound:.2f}"
+            print(f"  {now + self.options.clock_offset_s:7.1f} s  {self.options.progress_label}: incumbent {inc:>10}  "
+                  f"bound {bnd:>10}  gap "
+                  f"{'-' if gap is None else f'{100 * gap:.2f} %'}", file=self.out, flush=True)
+
+
+def apply_start(model, start: dict) -> int:
+    """Set variable values from ``start`` (component name -> value); returns how many were set."""
+    count = 0
+    for var in model.component_data_objects(pyo.Var):
+        name = var.name
+        if name in start and not var.fixed:
+            var.set_value(start[name], skip_validation=True)
+            count += 1
+    return count
+
+
+def _quiet_pyomo_on_interrupt() -> None:
+    """Pyomo's HiGHS interface logs a warning for HiGHS's interrupt status, which solve_model handles."""
+    import logging
+
+    class _Skip(logging.Filter):
+        def filter(self, record):
+            return "kInterrupt" not in record.getMessage()
+    log = logging.getLogger("pyomo.contrib.appsi.solvers.highs")
+    if not any(isinstance(f, _Skip) for f in log.filters):
+        log.addFilter(_Skip())
+
+
+def solve_model(model, options: SolveOptions = SolveOptions(), start: dict | str | None = None) -> SolveResult:
+    """Solve a Pyomo model with HiGHS; variable values are loaded into the model if a plan exists.
+
+    ``start`` is a MIP start: a mapping of variable names to values, or ``"model"`` for the values
+    the model's variables hold now.
+    """
+    with clocks.deterministic_clock(options.deterministic):
+        t0 = clocks.now()
+        warm = _use_start(model, start)
+        opt, error = _translate(model, t0)
+        if error is not None:
+            return error
+        return _run(opt, options, t0, warm)
+
+
+class HighsSession:
+    """One translation of a Pyomo model into HiGHS, solved again and again: with some variables held
+    at given values (their column bounds changed in HiGHS for that run, the Pyomo model untouched),
+    and with the bounds of ``sync`` variables copied from the model first (e.g. a raised bound on
+    eta). Re-translating a model of 20 000 binaries costs seconds; Pyomo's own persistent update
+    took minutes after fixing its positions."""
+
+    def __init__(self, model):
+        self.model = model
+        self._opt = None
+
+    def add(self, constraint) -> None:
+        """A constraint added to the model after the translation, added to HiGHS as well (one row)."""
+        if self._opt is not None:
+            self._opt.add_constraints([constraint])
+
+    def sync(self, variables) -> None:
+        """Copy the variables' bounds (their value where fixed) from the model to HiGHS's columns
+        (nothing before the first solve translates the model: it reads the bounds then)."""
+        if self._opt is None:
+            return
+        highs = self._opt._solver_model
+        columns = self._opt._pyomo_var_to_solver_var_map
+        for var in variables:
+            lo, hi = (var.value, var.value) if var.fixed else var.bounds
+            highs.changeColBounds(columns[id(var)], -math.inf if lo is None else lo, math.inf if hi is None else hi)
+
+    def solve(self, options: SolveOptions, hold=(), sync=(), start: dict | str | None = None) -> SolveResult:
+        with clocks.deterministic_clock(options.deterministic):
+            return self._solve(options, hold, sync, start)
+
+    def _solve(self, options: SolveOptions, hold, sync, start) -> SolveResult:
+        t0 = clocks.now()
+        warm = _use_start(self.model, start)
+        if self._opt is None:
+            self._opt, error = _translate(self.model, t0)
+            if error is not None:
+                self._opt = None
+                return error
+        highs = self._opt._solver_model
+        columns = self._opt._pyomo_var_to_solver_var_map
+        self.sync(sync)
+        held = [(columns[id(var)], var) for var, _ in hold]
+        for (col, var), (_, value) in zip(held, hold):
+            var.set_value(value, skip_validation=True)
+            highs.changeColBounds(col, float(value), float(value))
+        try:
+            return _run(self._opt, options, t0, warm)
+        finally:
+            for col, var in held:
+                lo, hi = var.bounds
+                highs.changeColBounds(col, -math.inf if lo is None else lo, math.inf if hi is None else hi)
+
+
+def _use_start(model, start) -> bool:
+    if isinstance(start, str) and start == "model":
+        return True  # the model's current variable values (e.g. a completed constructed plan)
+    return bool(start) and apply_start(model, start) > 0
+
+
+def _translate(model, t0: float):
+    """Pyomo's HiGHS interface with the model translated: (interface, None), or (None, an error result)."""
+    opt = Highs()
+    opt.config.load_solution = False
+    opt.config.stream_solver = False
+    try:
+        opt.set_instance(model)
+    except Exception as exc:  # a model HiGHS cannot take is reported, not raised
+        return None, SolveResult(ERROR, None, None, None, clocks.now() - t0, None, [], f"model rejected: {exc}")
+    return opt, None
+
+
+def _run(opt, options: SolveOptions, t0: float, warm: bool) -> SolveResult:
+    """Run HiGHS on a translated model under ``options`` (the time limit counted from ``t0``)."""
+    progress = _Progress(options)
+    # Pyomo's interface translated the model; HiGHS is run here directly (Pyomo's own run would
+    # capture the progress lines into its logger)
+    highs = opt._solver_model
+    opt.config.time_limit = options.time_limit_s
+    opt.config.mip_gap = options.mip_gap
+    opt.config.warmstart = warm
+    highs.setOptionValue("output_flag", False)
+    # the time limit covers the translation of the model too (seconds for a large one); HiGHS is
+    # given a little less, because inside presolve it notices its limit late (seen: 2-7 s on a model
+    # with a 127-triangle TIN), and the callbacks below stop it at the limit itself anywhere else
+    clock = clocks.clock()
+    left_s = max(float(options.time_limit_s) - (clocks.now() - t0), 0.0)
+    nonzeros = highs.getNumNz()
+    progress.nonzeros = nonzeros
+    meter = None
+    if clock.deterministic:
+        # work, not time: the meter stops the run at a limit check; the wall clock only as a safety net
+        wall_limit_s = clocks.safety_limit_s(left_s)
+        meter = clocks.WorkMeter(nonzeros, left_s)
+        highs.setOptionValue("time_limit", wall_limit_s)
+    else:
+        lag = min(PRESOLVE_LAG_S, 0.1 * float(options.time_limit_s))
+        wall_limit_s = left_s
+        highs.setOptionValue("time_limit", max(left_s - lag, 0.1))
+    highs.setOptionValue("mip_rel_gap", float(options.mip_gap))
+    defaults = {"threads": 1, "random_seed": 0, "mip_max_improving_sols": highspy.kHighsIInf,
+                "presolve_rule_off": 0}  # a session's earlier run may have set them
+    for key, value in {**defaults, "threads": options.threads, "random_seed": options.seed,
+                       **options.highs_options}.items():
+        highs.setOptionValue(key, value)
+    _quiet_pyomo_on_interrupt()
+    if warm:
+        opt._warm_start()
+    # HiGHS checks its time limit only now and then (seen: 10 s late inside a large root LP); the
+    # LP and MIP callbacks stop it at the wall-clock deadline
+    deadline = time.perf_counter() + wall_limit_s
+
+    def stop_at_deadline(event) -> None:
+        if time.perf_counter() > deadline:
+            if clock.deterministic:
+                clock.break_determinism(f"a HiGHS run hit the wall-clock safety limit of {wall_limit_s:.0f} s")
+            event.interrupt()
+
+    def stop_on_work(event) -> None:
+        out = event.data_out
+        if meter.over(out.mip_node_count, math.isfinite(out.mip_primal_bound)):
+            event.interrupt()
+    def clear_interrupt(event) -> None:
+        # HiGHS keeps the interrupt flag of its callback input from one run to the next: a session's
+        # run after an interrupted one stopped at its first check (seen: a final solve after a
+        # completion stopped at its limit); each check starts uninterrupted
+        event.interrupt(False)
+    subscriptions = [(highs.cbMipInterrupt, clear_interrupt), (highs.cbSimplexInterrupt, clear_interrupt),
+                     (highs.cbMipImprovingSolution, progress.on_solution), (highs.cbMipInterrupt, progress.on_interrupt),
+                     (highs.cbSimplexInterrupt, stop_at_deadline), (highs.cbMipInterrupt, stop_at_deadline)]
+    if meter is not None:
+        subscriptions.append((highs.cbMipInterrupt, stop_on_work))
+    for callback, fn in subscriptions:
+        callback.subscribe(fn)
+    progress.t0 = time.perf_counter()
+    try:
+        # HiGHS keeps one thread pool per process, sized by the first run; another HiGHS run in the
+        # process (an LP of the strategy) may have sized it differently, and a run asking for other
+        # ``threads`` then fails, so the pool is rebuilt for this run
+        highspy.Highs.resetGlobalScheduler(True)
+        highs.run()
+        res = opt._postsolve(HierarchicalTimer())
+    except Exception as exc:
+        return SolveResult(ERROR, None, None, None, clocks.now() - t0, None, progress.trace, str(exc))
+    finally:
+        for callback, fn in subscriptions:
+            callback.unsubscribe(fn)
+    if clock.deterministic:
+        info = highs.getInfo()
+        # the run's work, its seconds in deterministic mode: the meter's estimate, or its presolve
+        # and iterations where more (a run that ended before the meter stopped it)
+        elapsed = max(meter.work_s(), clocks.highs_work_s(nonzeros, info.simplex_iteration_count))
+        clock.charge(elapsed)
+    else:
+        elapsed = time.perf_counter() - progress.t0
+    tc = res.termination_condition
+    if highs.getModelStatus() == highspy.HighsModelStatus.kInterrupt:  # stopped at the deadline (callback)
+        tc = TerminationCondition.maxTimeLimit
+        info = highs.getInfo()
+        if opt._sol is not None and opt._sol.value_valid:  # Pyomo does not read an interrupted run's plan
+            res.best_feasible_objective = info.objective_function_value
+        res.best_objective_bound = info.mip_dual_bound if info.mip_node_count >= 0 else None
+    objective = res.best_feasible_objective
+    bound = res.best_objective_bound
+    objective = None if objective is None or not math.isfinite(objective) else float(objective)
+    bound = None if bound is None or not math.isfinite(bound) else float(bound)
+    if objective is not None:
+        res.solution_loader.load_vars()
+    if tc == TerminationCondition.optimal and objective is not None:
+        status, message = OPTIMAL, f"proven within the {100 * options.mip_gap:g} % gap"
+    elif tc == TerminationCondition.infeasible:
+        status, message = INFEASIBLE, "HiGHS proved that no plan satisfies the constraints"
+    elif objective is not None:
+        status, message = FEASIBLE, f"stopped ({tc.name}) with a plan that is not proven optimal"
+    else:
+        status, message = NO_PLAN, f"stopped ({tc.name}) before any plan was found"
+    first = progress.first_plan_s if progress.first_plan_s is not None else (elapsed if objective is not None else None)
+    progress.trace.append((elapsed, objective, bound))
+    return SolveResult(status, objective, bound, relative_gap(objective, bound), elapsed, first, progress.trace, message)
+
+
+def write_mps(model, path: str | Path) -> Path:
+    """Write the model as a (free) MPS file with readable names, so any solver can be tried on it."""
+    path = Path(path)
+    with atomic_path(path, suffix=".mps") as tmp:
+        model.write(str(tmp), format="mps", io_options={"symbolic_solver_labels": True})
+    return path

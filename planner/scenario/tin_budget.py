@@ -1,0 +1,58 @@
+"""The TIN's triangle budget a scenario needs: every start, waypoint and landing must clear the
+conservative TIN by d_TIN (24) (planner.scenario.clearance), and the TIN lies the closer to the ground the more
+triangles it has, at the MILP's cost of one binary per vehicle, step and triangle (22).
+
+``tin.max_triangles = "auto"`` takes the smallest budget of :data:`TIN_BUDGETS` whose TIN every such
+point clears; a fixed budget whose TIN fails the check is refused with the smallest budget that
+would do (or with the check's reason alone where none would).
+"""
+
+from __future__ import annotations
+
+from typing import Callable
+
+from planner.model.data import PlannerData
+from planner.scenario.clearance import check_clearance
+from planner.scenario.schema import Scenario, ScenarioError
+from terrain.tin import Tin
+
+#: the budgets "auto" tries, in order (the binaries grow with them; 256 triangles x 2 UAVs x 32 steps
+#: are 16 384 terrain binaries)
+TIN_BUDGETS = (32, 48, 64, 96, 128, 192, 256)
+
+
+def clearance_problem(scenario: Scenario, tin: Tin) -> ScenarioError | None:
+    """The clearance check's error for this TIN, or None where every point clears it."""
+    try:
+        check_clearance(PlannerData(scenario, tin))
+    except ScenarioError as exc:
+        return exc
+    return None
+
+
+def scenario_tin(scenario: Scenario, build: Callable[[int], Tin]) -> Tin:
+    """The scenario's TIN, ``build(budget)`` making one of ``budget`` triangles at most (its error
+    target the scenario's): the scenario's own budget, or the smallest of TIN_BUDGETS that clears
+    ("auto"). A TIN that fails the clearance check is returned as it is (the model build refuses it
+    with the check's reason), unless a larger budget clears: then ScenarioError names that budget."""
+    wanted = scenario.tin.max_triangles
+    if wanted == "auto":
+        tin = None
+        for budget in TIN_BUDGETS:
+            tin = build(budget)
+            if clearance_problem(scenario, tin) is None or tin.stop_reason != "max_triangles":
+                return tin  # clears, or more triangles would not change it
+        return tin
+    tin = build(wanted)
+    problem = clearance_problem(scenario, tin)
+    if problem is None or tin.stop_reason != "max_triangles":
+        return tin
+    for budget in (b for b in TIN_BUDGETS if b > wanted):
+        larger = build(budget)
+        if clearance_problem(scenario, larger) is None:
+            raise ScenarioError(f"{problem.message}. A TIN of {larger.n_triangles} triangles (lift up to "
+                                f"{larger.max_lift_m:.0f} m) clears every point: set tin.max_triangles = {budget}, "
+                                f"or \"auto\"", field=problem.field, value=problem.value)
+        if larger.stop_reason != "max_triangles":
+            break
+    return tin

@@ -1,0 +1,296 @@
+"""The default solve strategy: a constructed, communication-aware start completed by HiGHS with the
+positions fixed, then the full model warm-started from it, every phase inside one time budget.
+
+Each lever is a named option of :class:`StrategyOptions` and can be switched off to measure it;
+``StrategyOptions.plain()`` is the straightforward cold solve.
+"""
+
+from __future__ import annotations
+
+import itertools
+from dataclasses import dataclass, field, replace
+
+from planner.bounds.mission import assignment_bounds
+from planner.bounds.turns import SEARCH_S
+from planner.model.build import build_model
+from planner.model.clock import deterministic_clock, now
+from planner.model.data import PlannerData
+from planner.model.highs import FEASIBLE, OPTIMAL, SolveOptions, SolveResult, relative_gap
+from planner.strategy.bound_guided import bound_guided_plans
+from planner.strategy.budget import Budget
+from planner.strategy.candidate import Candidate
+from planner.strategy.completion import complete_candidate, probe_mission, snapshot
+from planner.strategy.compress import compress
+from planner.strategy.construct import best_first, constructed_search
+from planner.strategy.final import final_solve, objective_floor, settle
+from planner.strategy.options import StrategyOptions
+from planner.strategy.probes import probe_missions
+from planner.strategy.reduction import incumbent_reduction
+from planner.strategy.smoothing import settle_probe_plan, smoothed
+
+__all__ = ["StrategyOptions", "StrategyResult", "solve_with_strategy"]
+
+#: HiGHS's presolve rule "probing" (kPresolveRuleProbing = 15) as a presolve_rule_off bit
+PROBING_RULE_BIT = 1 << 15
+
+
+@dataclass
+class StrategyResult:
+    solve: SolveResult
+    start_s: float | None          # seconds to the completed constructed plan (None if none)
+    start_objective: float | None
+    candidates_tried: int
+    built: object
+    mission_proven: bool = False   # the start's mission time eta is proven optimal (bound or probes)
+    probes: list = None            # (horizon steps, outcome, seconds)
+    phases: dict = field(default_factory=dict)  # seconds per phase (build, bound, starts, probes, final)
+
+
+class _Goal:
+    """What a start must beat: once a plan is completed, only shorter missions are worth trying,
+    and only until ``until_s`` seconds into the solve."""
+
+    def __init__(self, budget: Budget):
+        self.budget = budget
+        self.shorter_than: int | None = None
+        self.until_s: float | None = None
+
+    def accepts(self, candidate: Candidate) -> bool:
+        return self.shorter_than is None or candidate.mission_steps < self.shorter_than
+
+    def over(self) -> bool:
+        return self.until_s is not None and self.budget.elapsed() >= self.until_s
+
+    def allow(self, wanted_s: float, reserve_s: float) -> float:
+        """Seconds for a part of the starts: ``wanted_s`` at most, within the budget and the goal's time."""
+        limit = min(wanted_s, self.budget.left() - reserve_s)
+        if self.until_s is not None:
+            limit = min(limit, self.until_s - self.budget.elapsed())
+        return max(limit, 0.0)
+
+
+def _starts(data: PlannerData, strategy: StrategyOptions, budget: Budget, reserve_s: float, goal: _Goal):
+    """Candidate plans, best kind first, each kind within its share of the budget; once ``goal`` is
+    set, only plans shorter than it. The bound-guided search gets ``bound_guided_first_s`` first;
+    with a plan it goes on (for shorter ones, while the goal leaves time), without one the simulated
+    plans come next and then the rest of its time, from where it paused."""
+    guided = None
+    if strategy.bound_guided_start:
+        first_s = min(strategy.bound_guided_time_s, strategy.bound_guided_first_s)
+        sub = budget.sub(goal.allow(first_s, reserve_s))
+        guided = bound_guided_plans(data, budget=sub, goal=goal, planned_s=strategy.bound_guided_time_s)
+        yield from _offer(guided, strategy.candidates, goal)
+        if goal.until_s is not None:  # it gave a plan: it goes on for shorter ones
+            if not goal.over():
+                sub.extend(goal.allow(float("inf"), reserve_s))
+                yield from _offer(guided, strategy.candidates, goal)
+            guided = None
+    if strategy.constructed_start and not goal.over():
+        sub = budget.sub(goal.allow(strategy.constructed_time_s, reserve_s))
+        search = constructed_search(data, sub)
+
+        def resume(used_s: float) -> None:  # the search's time left after the first plan, from now
+            sub.extend(goal.allow(strategy.constructed_time_s - used_s, reserve_s))
+        for candidate in _constructed(search, strategy.candidates, goal, resume):
+            if goal.over():
+                return
+            if strategy.compress_constructed:
+                shorter = compress(data, candidate, budget.sub(goal.allow(strategy.compress_time_s, reserve_s)))
+                if shorter is not None and goal.accepts(shorter):
+                    yield shorter
+            if goal.accepts(candidate):
+                yield candidate
+    if guided is not None and not goal.over():
+        rest_s = float("inf") if goal.until_s is not None else strategy.bound_guided_time_s - first_s
+        sub.extend(goal.allow(rest_s, reserve_s))
+        yield from _offer(guided, strategy.candidates, goal)
+
+
+def _constructed(search, limit: int, goal: _Goal, resume=None):
+    """Up to ``limit`` plans of the constructed search: without any plan yet, the first one found at
+    once; the search then goes on (``resume`` is called with the seconds the first took, to give the
+    search what is left of its time from now: the caller spent its own on completing it), and the
+    others come shortest mission first."""
+    taken = 0
+    if goal.until_s is None:
+        t0 = now()
+        first = next(search, None)
+        if first is None:
+            return
+        used_s = now() - t0
+        taken = 1
+        yield first
+        if resume is not None:
+            resume(used_s)
+    yield from best_first(itertools.islice(search, max(limit - taken, 0)))
+
+
+def _offer(guided, limit: int, goal: _Goal):
+    """Up to ``limit`` plans from the bound-guided generator that the goal accepts, until it pauses."""
+    offered = 0
+    for candidate in guided:
+        if candidate is None or offered >= limit or goal.over():
+            return
+        if goal.accepts(candidate):
+            offered += 1
+            yield candidate
+
+
+def probe_for_shorter(built, budget: Budget, reserve: float, strategy: StrategyOptions, options: SolveOptions):
+    """The assignment probes after a start (planner.strategy.probes), from the model's bound on eta up
+    to the start's eta (loaded in the model), within half of what ``budget`` has left before
+    ``reserve``; where the start is ``wide_gap_steps`` or more above the bound, the first probe gets up
+    to ``wide_gap_probe_share`` of the time limit. Returns (outcomes, the objective of a shorter plan
+    the probes left in the model, smoothed and completed, or None)."""
+    m = built.model
+    eta = int(round(m.tasks__eta.value))
+    left = budget.allow(budget.left(), reserve_s=reserve)
+    allowed = min(strategy.assignment_probes_budget_s, 0.5 * left)
+    first_s = None
+    if eta - max(int(m.tasks__eta.lb), assignment_bounds(built.data).least_eta_steps) >= strategy.wide_gap_steps:
+        first_s = min(strategy.wide_gap_probe_share * options.time_limit_s, left)
+        allowed = max(allowed, first_s)
+    outcomes = probe_missions(built, eta, allowed, strategy.assignment_probe_time_s, say=budget.say,
+                              first_probe_s=first_s)
+    if outcomes and outcomes[-1].outcome == "plan":
+        return outcomes, settle_probe_plan(built, budget, reserve, strategy, options)
+    return outcomes, None
+
+
+def solve_with_strategy(data: PlannerData, options: SolveOptions, strategy: StrategyOptions = StrategyOptions(),
+                        built=None, started_at: float | None = None) -> StrategyResult:
+    """Solve ``data``'s model within ``options.time_limit_s`` in all, counted from ``started_at``
+    (now(); now by default): the build where it is done here, the mission bound, the
+    starts and their completions, the probes and the final solve. At the limit the best plan found so
+    far comes back (status feasible, with its bound), or status no_plan. With
+    ``options.deterministic`` the seconds are work seconds (planner.model.clock)."""
+    with deterministic_clock(options.deterministic):
+        return _solve_with_strategy(data, options, strategy, built, started_at)
+
+
+def _solve_with_strategy(data, options, strategy, built, started_at) -> StrategyResult:
+    budget = Budget(options.time_limit_s, started_at, progress=options.progress)
+    s = data.scenario
+    budget.say(f"{s.name}: {len(s.vehicles)} UAVs, {len(s.tasks)} tasks, N = {data.n}; "
+               f"time limit {options.time_limit_s:g} s")
+    if built is None:
+        with budget.phase("build"):
+            built = build_model(data)
+        budget.say(f"model built ({built.build_s:.1f} s)")
+    with budget.phase("bound"):
+        ranking = assignment_bounds(data)
+        floor = objective_floor(data, ranking.least_eta_steps, seconds=min(SEARCH_S, 0.05 * options.time_limit_s))
+    budget.say(f"mission bound {ranking.least_eta_steps} steps over "
+               f"{len(ranking) if ranking.exhaustive else 'too many to list'} assignments; J >= {floor:.2f}")
+    reserve = strategy.final_share * options.time_limit_s
+    m = built.model
+    quiet = replace(options, progress_every_s=max(options.progress_every_s, budget.every_s))
+    start = None
+    start_s = start_objective = None
+    tried = 0
+    goal = _Goal(budget)
+    best = None  # (objective, mission steps, snapshot of the model's values)
+    events = []  # (seconds, objective) of each better plan before the final solve
+    with budget.phase("starts"):
+        for candidate in _starts(data, strategy, budget, reserve, goal):
+            if best is not None and budget.elapsed() > goal.until_s:
+                break
+            tried += 1
+            limit = budget.allow(strategy.completion_time_limit_s, reserve_s=reserve)
+            if limit < 1.0:
+                break
+            budget.say(f"start: completing plan {tried} ({candidate.mission_steps} steps)")
+            done = complete_candidate(built, candidate, limit,
+                                      replace(quiet, progress_label="completion", clock_offset_s=budget.elapsed()))
+            if done.has_plan and (best is None or done.objective < best[0]):
+                start = "model"
+                start_s = budget.elapsed() if start_s is None else start_s
+                start_objective = done.objective
+                events.append((budget.elapsed(), done.objective))
+                best = (done.objective, candidate.mission_steps, snapshot(m))
+                goal.shorter_than = candidate.mission_steps
+                wide = candidate.mission_steps - ranking.least_eta_steps >= strategy.wide_gap_steps
+                share = strategy.wide_gap_improve_share if wide and strategy.wide_gap_improve_share is not None \
+                    else strategy.improve_share
+                goal.until_s = share * options.time_limit_s
+                budget.best = f"objective {done.objective:.2f} ({candidate.mission_steps} steps)"
+                budget.say(f"start: plan {tried} completed, {budget.best}")
+                if candidate.mission_steps - ranking.least_eta_steps <= strategy.improve_above_bound_steps:
+                    break  # near the bound: the final solve settles the rest
+                if not goal.over():
+                    budget.say(f"start: looking for a shorter mission until {goal.until_s:.0f} s")
+        if start is None:
+            budget.say(f"start: none of {tried} plans completed; HiGHS from scratch")
+        else:
+            for var, value in best[2]:  # the best completed plan, whatever came after it
+                if not var.fixed:
+                    var.set_value(value, skip_validation=True)
+            if best[1] - ranking.least_eta_steps < strategy.wide_gap_steps:  # else the wide-gap probe's turn
+                start_objective = smoothed(built, start_objective, budget, reserve, strategy, quiet, events)
+    probes = []
+    proven = False
+    if strategy.assignment_probes and start is not None:
+        with budget.phase("probes"):
+            outcomes, shorter = probe_for_shorter(built, budget, reserve, strategy, quiet)
+            probes += [(o.mission_steps, o.outcome, o.seconds) for o in outcomes]
+            if shorter is not None:
+                start_objective = shorter
+                events.append((budget.elapsed(), shorter))
+    eta_proven = False  # by the mission bound or the assignment probes: the model's bound on eta
+    if start is not None:
+        eta_proven = int(m.tasks__eta.lb) >= int(round(m.tasks__eta.value))
+        if eta_proven and strategy.fix_proven_eta and not strategy.mission_probes:
+            # plans with a longer mission cost at least gamma (eta + 1) (J_acc >= 0); fixing eta leaves
+            # the acceleration cost, and the bound below accounts for the longer missions
+            eta = int(round(m.tasks__eta.value))
+            m.tasks__eta.fix(eta)
+            proven = True
+    if strategy.mission_probes and start is not None:
+        with budget.phase("probes"):
+            eta = int(round(m.tasks__eta.value))
+            while eta > 1:
+                allowed = min(strategy.probe_time_limit_s, 0.5 * budget.allow(budget.left(), reserve_s=reserve))
+                if allowed < 2.0:
+                    break
+                tp = now()
+                outcome, pos = probe_mission(data, eta - 1, allowed)
+                probes.append((eta - 1, outcome, now() - tp))
+                budget.say(f"probe: horizon {eta - 1} steps -> {outcome} ({now() - tp:.1f} s)")
+                if outcome == "infeasible":
+                    proven = True
+                    break
+                if outcome != "plan":
+                    break
+                done = complete_candidate(built, Candidate(pos, [], eta - 1, ()),
+                                          budget.allow(strategy.completion_time_limit_s))
+                if not done.has_plan:
+                    break
+                start_objective = done.objective
+                events.append((budget.elapsed(), done.objective))
+                eta = int(round(m.tasks__eta.value))
+            if proven:
+                m.tasks__eta.fix(eta)
+    with budget.phase("final"):
+        final = options
+        if data.tin.n_triangles > strategy.no_probing_above_triangles:  # HiGHS's probing: long, late to stop
+            final = replace(final, highs_options={"presolve_rule_off": PROBING_RULE_BIT, **final.highs_options})
+        reduction = None
+        if strategy.incumbent_reduction and start is not None:
+            reduction = incumbent_reduction(built, start_objective)
+            if reduction is not None:
+                budget.say(reduction.describe())
+        result = final_solve(built, final, budget, start, floor_s=reserve, reduction=reduction)
+    if proven:
+        m.tasks__eta.unfix()
+        # plans with a longer mission cost at least gamma (eta + 1): a valid bound for the full problem
+        longer = s.gamma_finish * (eta + 1)
+        result.trace = [(t, inc, None if bnd is None else min(bnd, longer)) for t, inc, bnd in result.trace]
+        if result.bound is not None:
+            result.bound = min(result.bound, longer)
+            result.gap = relative_gap(result.objective, result.bound)
+            if result.status == OPTIMAL and result.gap is not None and result.gap > options.mip_gap:
+                result.status = FEASIBLE
+    result = settle(result, data, built, budget, start_s, start_objective, events)
+    budget.say(f"done: {result.status}" + (f", objective {result.objective:.2f}" if result.objective is not None else ""))
+    return StrategyResult(result, start_s, start_objective, tried, built, proven or eta_proven, probes,
+                          dict(budget.phases))

@@ -57,6 +57,7 @@ from planner import (  # noqa: E402
     load_scenario,
     verify_plan,
 )
+from planner.model.build import estimated_binaries  # noqa: E402
 from planner.model.clock import deterministic_clock, now  # noqa: E402
 from planner.scenario.terrain_setup import scenario_dem, scenario_terrain  # noqa: E402
 from planner.strategy.phases import solve_with_strategy  # noqa: E402
@@ -76,7 +77,7 @@ FORMULATIONS = {"plain": FormulationOptions(mission_bound_cut=False), "no-bound-
 DEFAULT_METHODS = ("plain", "strategy")
 KEYS = ("scenario", "method", "binaries", "continuous", "constraints", "build_s", "first_feasible_s", "gap_1pct_s",
         "incumbent", "bound", "gap", "mission_s", "checker_ok", "total_s", "limit_share", "phases", "deterministic",
-        "work_s", "plan_sha256")
+        "work_s", "plan_sha256", "status", "found_by")
 
 
 def gap_time(trace, target=0.01):
@@ -115,7 +116,9 @@ def run(name, method, time_limit_s, threads, progress, directory, deterministic=
            "checker_ok": checker_ok, "total_s": round(total_s, 2), "limit_share": round(total_s / time_limit_s, 3),
            "phases": {k: round(v / time_limit_s, 3) for k, v in phases.items()},
            "deterministic": deterministic and clock.broken is None, "work_s": None if work_s is None else round(work_s, 2),
-           "plan_sha256": plan_sha256}
+           "plan_sha256": plan_sha256, "status": result.status, "found_by": strategy.found_by,
+           "estimated_binaries": estimated_binaries(data), "n_steps": data.n, "vehicles": len(scenario.vehicles),
+           "tasks": len(scenario.tasks)}
     if result.status == "optimal" and row["gap_1pct_s"] is None:
         row["gap_1pct_s"] = result.solve_s
     trace = pd.DataFrame(result.trace, columns=["t_s", "incumbent", "bound"]).assign(scenario=scenario.name, method=method)

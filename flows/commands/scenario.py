@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import argparse
 import json
+from pathlib import Path
 
 from tasks.settings import artifacts_root
 
@@ -31,6 +32,14 @@ def add_parser(sub) -> None:
     convert.add_argument("scenario", help="scenario name or file")
     convert.add_argument("-o", "--output", required=True, help="the file to write (.toml, .yaml or .yml)")
     convert.set_defaults(handler=run_convert)
+    gen = actions.add_parser("generate", help="seeded scenario files of a family (planner.scenario.generator), each "
+                                              "kept only where it passes every check")
+    gen.add_argument("family", help="the family: " + ", ".join(f"{k} ({v.description})" for k, v in _families().items()))
+    gen.add_argument("--seeds", default="0-9", help="seeds: N, A-B or a comma list (default 0-9)")
+    gen.add_argument("-o", "--output", default=None, help="the folder to write (default artifacts/scenarios/FAMILY)")
+    gen.add_argument("--terrain", choices=("builtin", "sample:jacksboro"), default=None,
+                     help="every scenario over this terrain (default: the family's draw of it)")
+    gen.set_defaults(handler=run_generate)
     listing = actions.add_parser("list", help="the shipped scenarios, one line each")
     listing.set_defaults(handler=run_list)
     sub.add_parser("scenarios", help="the shipped scenarios, one line each (as `dtnplan scenario list`)"
@@ -102,6 +111,52 @@ def run_convert(args: argparse.Namespace) -> int:
     path = write_scenario(scenario, args.output)
     print(f"{scenario.name}: ENU form written to {path}" + (" (geographic positions converted)" if scenario.geographic else ""))
     return 0
+
+
+def _families() -> dict:
+    from planner.scenario.generator import FAMILIES
+
+    return FAMILIES
+
+
+def parse_seeds(text: str) -> list[int]:
+    """``7``, ``0-29`` or ``1,4,9`` as a list of seeds (CommandError naming --seeds otherwise)."""
+    from flows.errors import CommandError
+
+    seeds = []
+    try:
+        for part in text.split(","):
+            lo, _, hi = part.strip().partition("-")
+            seeds += list(range(int(lo), int(hi or lo) + 1))
+    except ValueError:
+        raise CommandError(f"--seeds {text!r}: give a seed, a range A-B or a comma list of them") from None
+    if not seeds or min(seeds) < 0:
+        raise CommandError(f"--seeds {text!r}: no seed, or a negative one")
+    return seeds
+
+
+def run_generate(args: argparse.Namespace) -> int:
+    from flows.errors import CommandError
+    from planner.scenario.generator import GenerationError, generate
+
+    if args.family not in _families():
+        raise CommandError(f"unknown family {args.family!r}; known: {', '.join(_families())}")
+    seeds = parse_seeds(args.seeds)
+    out = Path(args.output) if args.output else artifacts_root() / "scenarios" / args.family
+    failed = 0
+    for seed in seeds:
+        try:
+            made = generate(args.family, seed, out, dem_directory=artifacts_root() / "builtin", terrain=args.terrain)
+        except GenerationError as exc:
+            print(f"seed {seed}: {exc}")
+            failed += 1
+            continue
+        c = made.checks
+        print(f"{made.path}: {c['vehicles']} UAVs, {c['tasks']} tasks, {c['base_stations']} base station(s), "
+              f"N = {c['steps']}, about {c['estimated_binaries']:,} binaries, over {Path(c['dem']).name} "
+              f"(draw {made.attempts}; every check passed)")
+    print(f"{len(seeds) - failed} of {len(seeds)} scenario(s) written to {out}")
+    return 0 if failed == 0 else 2
 
 
 def run_list(args: argparse.Namespace) -> int:

@@ -44,6 +44,9 @@ class StrategyResult:
     mission_proven: bool = False   # the start's mission time eta is proven optimal (bound or probes)
     probes: list = None            # (horizon steps, outcome, seconds)
     phases: dict = field(default_factory=dict)  # seconds per phase (build, bound, starts, probes, final)
+    #: the phase whose plan came back: "start" (a completed start), "smoothing", "probes" or "final"
+    #: (HiGHS's own search); None without a plan
+    found_by: str | None = None
 
 
 class _Goal:
@@ -190,6 +193,7 @@ def _solve_with_strategy(data, options, strategy, built, started_at) -> Strategy
     tried = 0
     goal = _Goal(budget)
     best = None  # (objective, mission steps, snapshot of the model's values)
+    found_by = None
     events = []  # (seconds, objective) of each better plan before the final solve
     with budget.phase("starts"):
         for candidate in _starts(data, strategy, budget, reserve, goal):
@@ -205,7 +209,7 @@ def _solve_with_strategy(data, options, strategy, built, started_at) -> Strategy
             if done.has_plan and (best is None or done.objective < best[0]):
                 start = "model"
                 start_s = budget.elapsed() if start_s is None else start_s
-                start_objective = done.objective
+                start_objective, found_by = done.objective, "start"
                 events.append((budget.elapsed(), done.objective))
                 best = (done.objective, candidate.mission_steps, snapshot(m))
                 goal.shorter_than = candidate.mission_steps
@@ -226,7 +230,9 @@ def _solve_with_strategy(data, options, strategy, built, started_at) -> Strategy
                 if not var.fixed:
                     var.set_value(value, skip_validation=True)
             if best[1] - ranking.least_eta_steps < strategy.wide_gap_steps:  # else the wide-gap probe's turn
+                before = start_objective
                 start_objective = smoothed(built, start_objective, budget, reserve, strategy, quiet, events)
+                found_by = "smoothing" if start_objective < before else found_by
     probes = []
     proven = False
     if strategy.assignment_probes and start is not None:
@@ -234,7 +240,7 @@ def _solve_with_strategy(data, options, strategy, built, started_at) -> Strategy
             outcomes, shorter = probe_for_shorter(built, budget, reserve, strategy, quiet)
             probes += [(o.mission_steps, o.outcome, o.seconds) for o in outcomes]
             if shorter is not None:
-                start_objective = shorter
+                start_objective, found_by = shorter, "probes"
                 events.append((budget.elapsed(), shorter))
     eta_proven = False  # by the mission bound or the assignment probes: the model's bound on eta
     if start is not None:
@@ -265,7 +271,7 @@ def _solve_with_strategy(data, options, strategy, built, started_at) -> Strategy
                                           budget.allow(strategy.completion_time_limit_s))
                 if not done.has_plan:
                     break
-                start_objective = done.objective
+                start_objective, found_by = done.objective, "probes"
                 events.append((budget.elapsed(), done.objective))
                 eta = int(round(m.tasks__eta.value))
             if proven:
@@ -290,7 +296,9 @@ def _solve_with_strategy(data, options, strategy, built, started_at) -> Strategy
             result.gap = relative_gap(result.objective, result.bound)
             if result.status == OPTIMAL and result.gap is not None and result.gap > options.mip_gap:
                 result.status = FEASIBLE
+    final_found = result.has_plan and (start_objective is None or result.objective < start_objective - 1e-6)
     result = settle(result, data, built, budget, start_s, start_objective, events)
+    found_by = None if not result.has_plan else ("final" if final_found else found_by)
     budget.say(f"done: {result.status}" + (f", objective {result.objective:.2f}" if result.objective is not None else ""))
     return StrategyResult(result, start_s, start_objective, tried, built, proven or eta_proven, probes,
-                          dict(budget.phases))
+                          dict(budget.phases), found_by)

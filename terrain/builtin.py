@@ -13,8 +13,7 @@ walls. Why so: flights between W2 and the eastern tasks must climb over or go ro
 base station (175 m, Table 3's position) stands on a mast of 65-80 m above its headland and sees
 over most of the rough ground, but the knoll shadows the links from the start area's side of the
 fjord at the UAVs' cruise altitudes, where the paper's Scenario 1 relays the data sensed at W2: the
-R_con loop (Section 4.1) has links to tighten, as over the real terrain of the paper (README,
-measured: 3 iterations). Tables 1-2 stay feasible over the 32-triangle conservative TIN (every
+R_con loop (Section 4.1) has links to tighten, as over the real terrain of the paper. Tables 1-2 stay feasible over the 32-triangle conservative TIN (every
 waypoint at least d_TIN = 100 m above it; tested), and so do the example scenarios in ``scenarios/``.
 
 Version 2 (``builtin:v2``, :data:`RELIEFS`) had the knoll 140 m further west and 60 m further north,

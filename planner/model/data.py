@@ -29,8 +29,8 @@ class FormulationOptions:
         between the waypoint cubes, every assignment and interleaving, landings t_separation apart; a
         valid inequality. On the paper's scenarios it lifts the bound from ~20 steps to 25
     travel_time_cuts : valid inequalities from the speed limit between waypoints, from the start and to
-        the landing site (planner.model.constraints.cuts). Off by default: on paper-s0 with the constructed
-        start the bound after 60 s was 1915 with them against 1985 without (one run each).
+        the landing site (planner.model.constraints.cuts). Off by default: they weakened HiGHS's bound
+        on paper-s0 (docs/results.md)
     turn_bound_cut : J_acc >= what the turns of every plan cost, for missions as short as the least
         eta (planner.bounds.turns; planner.model.constraints.acceleration.add_turn_bound): a valid
         inequality. Without it HiGHS's bound on J_acc stays near 0

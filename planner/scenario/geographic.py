@@ -55,11 +55,15 @@ class GeoPoint(BaseModel):
     """A position by latitude, longitude [deg, WGS 84] and one height [m]: above mean sea level or
     above the DEM's ground there."""
 
-    model_config = ConfigDict(extra="forbid", frozen=True)
+    model_config = ConfigDict(extra="forbid", frozen=True, use_attribute_docstrings=True)
     lat_deg: float = Field(ge=-90, le=90)
+    """latitude, WGS 84"""
     lon_deg: float = Field(ge=-180, le=360)
+    """longitude, WGS 84"""
     alt_amsl_m: float | None = None
+    """height above mean sea level (the DEM's datum)"""
     alt_agl_m: float | None = None
+    """height above the DEM's ground there"""
 
     @model_validator(mode="after")
     def _one_height(self):
@@ -69,19 +73,27 @@ class GeoPoint(BaseModel):
 
 
 class GeoVertex(BaseModel):
-    model_config = ConfigDict(extra="forbid", frozen=True)
+    model_config = ConfigDict(extra="forbid", frozen=True, use_attribute_docstrings=True)
     lat_deg: float = Field(ge=-90, le=90)
+    """latitude, WGS 84"""
     lon_deg: float = Field(ge=-180, le=360)
+    """longitude, WGS 84"""
 
 
 class GeoLimits(BaseModel):
-    model_config = ConfigDict(extra="forbid", frozen=True)
+    model_config = ConfigDict(extra="forbid", frozen=True, use_attribute_docstrings=True)
     south_deg: float = Field(ge=-90, le=90)
+    """the box's southern latitude"""
     north_deg: float = Field(ge=-90, le=90)
+    """northern latitude"""
     west_deg: float = Field(ge=-180, le=360)
+    """western longitude"""
     east_deg: float = Field(ge=-180, le=360)
+    """eastern longitude"""
     alt_min_amsl_m: float
+    """lowest height above mean sea level"""
     alt_max_amsl_m: float
+    """highest height above mean sea level"""
 
     @model_validator(mode="after")
     def _ordered(self):

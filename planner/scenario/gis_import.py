@@ -47,13 +47,19 @@ class TasksFrom(BaseModel):
     name_field, task_field : the attribute naming a task, and the one grouping points into tasks
     """
 
-    model_config = ConfigDict(extra="forbid", frozen=True)
+    model_config = ConfigDict(extra="forbid", frozen=True, use_attribute_docstrings=True)
     file: str
+    """the GIS file (KML, GeoJSON, CSV, GeoPackage, ...), relative to the scenario file"""
     standoff_agl_m: float = Field(gt=0)
+    """every waypoint's height above the DEM's ground"""
     spacing_m: float = Field(100.0, gt=0)
+    """the largest distance between two waypoints along a line"""
     layer: str | None = None
+    """the file's layer (default: its first)"""
     name_field: str = "name"
+    """the attribute naming a task"""
     task_field: str = "task"
+    """the attribute grouping points into one task"""
 
 
 def line_waypoints(xy_m: np.ndarray, spacing_m: float) -> np.ndarray:

@@ -46,18 +46,24 @@ def in_file(path: str | Path):
 
 
 class _Strict(BaseModel):
-    model_config = ConfigDict(extra="forbid", frozen=True)
+    model_config = ConfigDict(extra="forbid", frozen=True, use_attribute_docstrings=True)
 
 
 class Vehicle(_Strict):
     """A UAV: its initial state, speed limits [m/s], buffer [Mbit] and acceleration weights r_p (7)."""
 
     name: str
+    """unique among vehicles, base stations and tasks"""
     initial_position_m: Vec3
+    """the start (step 0)"""
     v_min_mps: float = Field(6.0, ge=0)
+    """least speed (2)-(6)"""
     v_max_mps: float = Field(28.0, gt=0)
+    """greatest speed (2)-(6)"""
     buffer_mbit: float = Field(100.0, ge=0)
+    """on-board storage B_p (50)"""
     acceleration_weights: Vec3 = (0.1, 0.1, 0.2)
+    """r_p per axis in J_acc (7)"""
 
     @model_validator(mode="after")
     def _speeds(self):
@@ -70,25 +76,35 @@ class Vehicle(_Strict):
 
 class BaseStation(_Strict):
     name: str = "base"
+    """unique among vehicles, base stations and tasks"""
     position_m: Vec3
+    """the station's antenna: a data sink"""
 
 
 class Task(_Strict):
     """A task: its ordered waypoints (ENU [m]); served by one vehicle, sensing from first to last."""
 
     name: str
+    """unique among vehicles, base stations and tasks"""
     waypoints_m: list[Vec3] = Field(min_length=1)
+    """ordered waypoints, sensed from first to last by one vehicle"""
 
 
 class Limits(_Strict):
     """The flight box (10)-(12) [m]."""
 
     x_min_m: float
+    """the flight box (10)-(12): west edge"""
     x_max_m: float
+    """east edge"""
     y_min_m: float
+    """south edge"""
     y_max_m: float
+    """north edge"""
     z_min_m: float
+    """lowest height"""
     z_max_m: float
+    """highest height"""
 
     @model_validator(mode="after")
     def _ordered(self):
@@ -108,26 +124,40 @@ class NoFlyZone(_Strict):
     """A vertical prism over a convex polygon (counter-clockwise x, y [m]) between two heights [m]."""
 
     name: str
+    """the zone's name"""
     polygon_m: list[tuple[float, float]] = Field(min_length=3)
+    """a convex polygon (counter-clockwise x, y), at least 3 vertices"""
     z_min_m: float = -1e4
+    """the prism's lowest height"""
     z_max_m: float = 1e4
+    """the prism's highest height"""
 
 
 class Communication(_Strict):
     """Data gathering and the delay-tolerant network (Sections 3.9-3.11)."""
 
     sensing_rate_mbps: float = Field(2.0, gt=0)
+    """data rate while sensing (43)-(45)"""
     c_max_mbps: float = Field(4.0, gt=0)
+    """link capacity (46)"""
     c_max_out_mbps: float = Field(4.0, gt=0)
+    """capacity out of a node (47)"""
     c_max_in_mbps: float = Field(4.0, gt=0)
+    """capacity into a node (48)"""
     t_delay_s: float = Field(0.0, ge=0)
+    """longest a message may stay on board before it reaches a base (52)"""
     d_con: int = Field(8, ge=4)
+    """connectivity polytope's discretisation (57), even"""
     r_con_initial_m: float = Field(750.0, gt=0)
+    """connectivity radius R_con at the start of the radio loop"""
     r_con_step_m: float = Field(150.0, gt=0)
+    """the paper's tightening step (Section 4.1)"""
     #: how R_con shrinks at a violated link: "paper" by r_con_step_m (Section 4.1), "itm" to the
     #: distance along the link at which its ITM loss meets L_max (planner.loop.tightening.tighten_r_con)
     tightening: Literal["paper", "itm"] = "paper"
+    """"paper" (by r_con_step_m) or "itm" (to where the link meets L_max)"""
     l_max_db: float = 98.0
+    """path-loss limit L_max of a data-carrying link"""
 
     @field_validator("d_con")
     @classmethod
@@ -144,16 +174,27 @@ class Radio(_Strict):
     mdvar 0-3 plus 10 or 20, the three percentages strictly between 0 and 100."""
 
     f_mhz: float = Field(2400.0, ge=20.0, le=20000.0)
+    """ITM frequency, 20-20 000"""
     polarization: Literal[0, 1] = 0
+    """0 horizontal, 1 vertical"""
     epsilon: float = Field(15.0, gt=1.0)
+    """ground relative permittivity (> 1)"""
     sigma_s_per_m: float = Field(0.005, gt=0.0)
+    """ground conductivity (> 0)"""
     n0: float = Field(301.0, ge=250.0, le=400.0)
+    """surface refractivity [N-units], 250-400"""
     climate: int = Field(6, ge=1, le=7)
+    """ITM radio climate 1-7"""
     mdvar: int = 12
+    """ITM mode of variability: 0-3, plus 10 or 20"""
     time_pct: float = Field(50.0, gt=0.0, lt=100.0)
+    """ITM time reliability, in (0, 100)"""
     location_pct: float = Field(50.0, gt=0.0, lt=100.0)
+    """ITM location reliability, in (0, 100)"""
     situation_pct: float = Field(50.0, gt=0.0, lt=100.0)
+    """ITM confidence, in (0, 100)"""
     profile_spacing_m: float = Field(10.0, gt=0.0)
+    """largest spacing of the terrain profiles"""
 
     @field_validator("mdvar")
     @classmethod
@@ -181,9 +222,13 @@ class TerrainSource(_Strict):
     """
 
     dem: str = "builtin"
+    """"builtin" (version 3), "builtin:v2", "builtin:headland", "sample:jacksboro" or a DEM file (relative to the scenario file)"""
     origin_lat_deg: float | None = Field(None, ge=-90, le=90)
+    """the ENU origin's latitude (a DEM file needs it; else per DEM)"""
     origin_lon_deg: float | None = Field(None, ge=-180, le=180)
+    """the ENU origin's longitude"""
     origin_h_m: float = 0.0
+    """the ENU origin's height in the DEM's datum"""
 
     @model_validator(mode="after")
     def _origin(self):
@@ -204,8 +249,11 @@ class TinOptions(_Strict):
     [m] and the ENU grid's cell [m]."""
 
     max_triangles: int | Literal["auto"] = 32
+    """the TIN's triangle budget (>= 2), or "auto" (the smallest that every point clears)"""
     max_error_m: float = Field(1.0, gt=0)
+    """the TIN's error target"""
     cell_m: float = Field(10.0, gt=0)
+    """the ENU grid's cell"""
 
     @field_validator("max_triangles")
     @classmethod
@@ -221,44 +269,74 @@ class SolverOptions(_Strict):
     refused at once, naming its size (raise the limit to build it anyway)."""
 
     time_limit_s: float = Field(120.0, gt=0)
+    """every phase of a solve fits in it"""
     mip_gap: float = Field(0.01, ge=0)
+    """relative gap to stop at"""
     threads: int = Field(1, ge=1)
+    """HiGHS threads"""
     seed: int = 0
+    """HiGHS random seed"""
     max_binaries: int = Field(200_000, gt=0)
+    """the largest model (estimated binaries) built at all"""
     #: count every time limit in work, not wall seconds (planner.model.clock), on one thread: a re-solve of
     #: the same inputs gives the same plan (``dtnplan audit --resolve`` checks it)
     deterministic: bool = False
+    """count the time limit in work, not wall seconds, on one thread: reproducible plans"""
 
 
 class Scenario(_Strict):
     """A planning problem: Section 3 of the paper, with the parameters of its Tables 1-4."""
 
     name: str
+    """the scenario's name"""
     description: str = ""
+    """one line for listings"""
     vehicles: list[Vehicle] = Field(min_length=1)
+    """the UAVs ([[vehicles]])"""
     base_stations: list[BaseStation] = Field(default_factory=list)
+    """the data sinks ([[base_stations]]; communication needs one)"""
     tasks: list[Task] = Field(default_factory=list)
+    """the tasks ([[tasks]])"""
     landing_m: Vec3
+    """the landing waypoint every vehicle ends at (32)"""
     limits: Limits
+    """the flight box ([limits])"""
     horizon_s: float = Field(160.0, gt=0)
+    """planning horizon T; a whole number of dt_s (N = T / dt steps)"""
     dt_s: float = Field(5.0, gt=0)
+    """sample time"""
     safety_distance_m: Vec3 = (50.0, 50.0, 50.0)
+    """anti-collision box per axis (13)-(16)"""
     waypoint_tolerance_m: float = Field(10.0, gt=0)
+    """half side of a waypoint's cube (25)-(30)"""
     terrain_clearance_m: float = Field(100.0, ge=0)
+    """d_TIN above the TIN (24)"""
     t_separation_s: float = Field(5.0, ge=0)
+    """landing separation (40)"""
     landing_order: Literal["any", "fixed"] = "any"
+    """"any" (free order) or "fixed" (the paper's, by vehicle order)"""
     d_vel: int = Field(8, ge=4)
+    """speed polytope's discretisation (even, >= 4) (2)"""
     alpha_vel: float = Field(1.05, ge=1.0)
+    """speed polytope's scaling of V_min (3)-(5)"""
     gamma_finish: float = Field(100.0, gt=0)
+    """weight of the mission time in the objective (58)-(60)"""
     communication: Communication | None = None
+    """Sections 3.9-3.11; without it no data constraints (Scenario 0)"""
     radio: Radio = Radio()
+    """the link analysis's radio (Table 4)"""
     tin: TinOptions = TinOptions()
+    """the TIN of (17)-(24)"""
     solver: SolverOptions = SolverOptions()
+    """the solve's options"""
     terrain: TerrainSource = TerrainSource()
+    """the DEM planned over and the ENU origin"""
     no_fly_zones: list[NoFlyZone] = Field(default_factory=list)
+    """vertical prisms no vehicle may enter ([[no_fly_zones]])"""
     #: the record of positions given in geographic form (planner.scenario.geographic): the frame and DEM they
     #: were converted with and each field's entry as written; empty for an ENU scenario
     geographic: dict = Field(default_factory=dict)
+    """written by the loader: the record of positions given in geographic form (never in a file)"""
 
     # derived, in steps
     @property

@@ -25,8 +25,7 @@ class StrategyOptions:
         starts, completions and probes stop when only that is left
     no_probing_above_triangles : the final solve switches HiGHS's presolve probing off (presolve_rule_off
         2^15) over a TIN of more triangles: it probes every terrain binary (vehicles x steps x triangles)
-        and notices its time limit late. Measured (120 s): ridge-valley, 127 triangles, presolve > 50 s
-        with probing, 0.4 s without; paper-s0, 31 triangles, 1 % gap after 43 s with it, 51 s without
+        and notices its time limit late (docs/results.md, 2026-12-16)
     improve_share, improve_above_bound_steps : after the first completed start, shorter plans are
         still built and completed until this share of the time limit, unless the start's mission is
         within ``improve_above_bound_steps`` of the mission bound
@@ -38,30 +37,24 @@ class StrategyOptions:
     wide_gap_steps, wide_gap_probe_share : where the best start's mission is at least
         ``wide_gap_steps`` above the model's bound on eta, the first probe (the least mission's
         assignment at the bound, for a plan there) gets up to this share of the time limit, within
-        what is left before the final solve's share. Measured (120 s, 1 thread): three-uav from a
-        27-step start to a 24-step plan (the bound), mixed-fleet from 26 to 21 steps
+        what is left before the final solve's share (docs/results.md, 2026-12-17)
     wide_gap_improve_share : where the first completed start is that far above the bound, shorter
         starts are sought only until this share of the time limit (None: ``improve_share``), to give
-        the probe at the bound more time. Off, as a trade: measured at 0.15 against 0.35 (120 s, one
-        run, benchmarks/milp.py --method short-starts): three-uav 1 % at 65.0 s against 87.8 s,
-        mixed-fleet 87.9 s against 99.1 s, but long-horizon 228 s of mission (28.1 %) against 216 s
-        (24.2 %): its constructed search finds the 54-step plan at 38 s, and its probe finds none
+        the probe at the bound more time. Off: it helps some scenarios and costs others a longer
+        mission (benchmarks/milp.py --method short-starts; docs/results.md, 2026-12-17)
     fix_proven_eta : once the start's eta equals the bound on eta, solve with eta fixed (the model's
         bound then covers the acceleration cost only; gamma (eta + 1) bounds the longer missions).
-        Off: seconds to the 1 % gap went 44.9 -> 71.4 (S0), 73.3 -> 49.4 (S1), 34.7 -> 47.1 (S2)
+        Off: it slowed two of the paper's three scenarios (benchmarks/milp.py --method fix-eta)
     incumbent_reduction : the final solve holds fixed what no plan cheaper than the incumbent can use
         (planner.strategy.reduction): eta's upper bound, the assignments and visit windows of the
         missions short enough
     mission_probes : after the start, solve the model with the horizon N = eta - 1 for feasibility: a
         plan found there is a shorter mission (completed as the new start), a proof of infeasibility
         makes eta optimal; then the full model is solved with eta fixed (acceleration cost only left)
-    probe_time_limit_s : time for each probe
+    probe_time_limit_s : time for each probe; the horizon-cut probe is off: it found neither a plan
+        nor a proof in its time on the paper's scenarios
 
-    Measured on the paper's scenarios (benchmarks/milp.py, 120 s, 1 thread): the bound-guided start
-    gives checked plans in 1.0-2.8 s with the optimal mission (25, 26, 25 steps: the mission bound,
-    and for Scenario 1 the bound raised by the probes, which prove 25 steps infeasible in ~2 s); the
-    1 % gap follows in 35-75 s. The horizon-cut probe (mission_probes) found neither a plan nor a proof
-    in 30 s, so it is off.
+    What each option was measured to do is in docs/results.md, with dates.
     """
 
     bound_guided_start: bool = True

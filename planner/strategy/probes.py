@@ -9,9 +9,7 @@ found a mission of at most E steps (the values stay in the model as the next sta
 constraints stay in, so the probes see what the relaxation cannot: a relay needed where none can be.
 
 A probe asks for feasibility only, so it minimises eta alone (fixed by the landings it holds) instead
-of the model's objective: measured on three-uav at the bound (24 steps, its least-mission assignment,
-70 s each, 1 thread), HiGHS found a plan after 37.4 s this way and none in 86.8 s with the acceleration
-cost in the objective; mixed-fleet at its bound (21 steps): a plan after 20.6 s.
+of the model's objective: HiGHS finds plans at the bound far sooner so (docs/results.md).
 """
 
 from __future__ import annotations

@@ -6,5 +6,6 @@ terrain stage's profile query.
 
 from .itm import ItmInputError, ItmResult, p2p_loss, p2p_loss_cr
 from .links import LinkInputError, RadioConfig, analyse_links
+from .radio import RadioParameters
 
-__all__ = ["ItmInputError", "ItmResult", "LinkInputError", "RadioConfig", "analyse_links", "p2p_loss", "p2p_loss_cr"]
+__all__ = ["ItmInputError", "ItmResult", "LinkInputError", "RadioConfig", "RadioParameters", "analyse_links", "p2p_loss", "p2p_loss_cr"]

@@ -7,7 +7,7 @@ every pair are computed.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field, fields
+from dataclasses import dataclass, field
 
 import numpy as np
 import pandas as pd
@@ -16,7 +16,8 @@ from terrain.errors import DtnplanError
 from terrain.grid import TerrainGrid
 from terrain.profiles import terrain_profiles
 
-from .itm import TABLE4, free_space_loss_db, p2p_loss
+from .itm import free_space_loss_db, p2p_loss
+from .radio import RadioParameters
 
 #: ITM's range of antenna heights above ground [m]
 MIN_AGL_M, MAX_AGL_M = 0.5, 3000.0
@@ -30,38 +31,34 @@ class LinkInputError(DtnplanError, ValueError):
 
 @dataclass(frozen=True)
 class RadioConfig:
-    """Radio parameters (the paper's Table 4 by default), path-loss limits and profile spacing.
+    """What the link analysis needs: the radio's parameters (:class:`propagation.radio.RadioParameters`,
+    the paper's Table 4 by default) and the path-loss limits.
 
     ``l_max_db`` is the default limit L_max [dB]; ``l_max_pair_db`` overrides it per ordered pair
-    ``(tx, rx)``. ``profile_spacing_m`` is the largest spacing of the terrain profiles [m].
+    ``(tx, rx)``.
     """
 
-    f_mhz: float = TABLE4["f_mhz"]
-    polarization: int = TABLE4["polarization"]
-    epsilon: float = TABLE4["epsilon"]
-    sigma_s_per_m: float = TABLE4["sigma_s_per_m"]
-    n0: float = TABLE4["n0"]
-    climate: int = TABLE4["climate"]
-    mdvar: int = TABLE4["mdvar"]
-    time_pct: float = TABLE4["time_pct"]
-    location_pct: float = TABLE4["location_pct"]
-    situation_pct: float = TABLE4["situation_pct"]
+    radio: RadioParameters = RadioParameters()
     l_max_db: float = 98.0
     l_max_pair_db: dict = field(default_factory=dict)
-    profile_spacing_m: float = 10.0
+
+    @property
+    def f_mhz(self) -> float:
+        return self.radio.f_mhz
+
+    @property
+    def profile_spacing_m(self) -> float:
+        return self.radio.profile_spacing_m
 
     def itm_parameters(self) -> dict:
-        names = ("f_mhz", "polarization", "epsilon", "sigma_s_per_m", "n0", "climate", "mdvar", "time_pct",
-                 "location_pct", "situation_pct")
-        return {name: getattr(self, name) for name in names}
+        return self.radio.itm_parameters()
 
     def limit_db(self, tx: str, rx: str) -> float:
         return float(self.l_max_pair_db.get((tx, rx), self.l_max_db))
 
     def as_dict(self) -> dict:
-        out = {f.name: getattr(self, f.name) for f in fields(self)}
-        out["l_max_pair_db"] = {f"{tx}->{rx}": v for (tx, rx), v in self.l_max_pair_db.items()}
-        return out
+        return {**self.radio.model_dump(), "l_max_db": self.l_max_db,
+                "l_max_pair_db": {f"{tx}->{rx}": v for (tx, rx), v in self.l_max_pair_db.items()}}
 
 
 def _positions_array(positions_m: dict, n_steps: int | None) -> tuple[list[str], np.ndarray]:

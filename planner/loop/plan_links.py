@@ -29,9 +29,7 @@ def node_positions(scenario: Scenario, plan: Plan) -> dict:
 
 def radio_config(scenario: Scenario) -> RadioConfig:
     """The scenario's radio parameters and L_max as ITM's configuration."""
-    radio = scenario.radio
-    return RadioConfig(**{k: getattr(radio, k) for k in RadioConfig.__dataclass_fields__ if hasattr(radio, k)},
-                       l_max_db=scenario.communication.l_max_db)
+    return RadioConfig(scenario.radio, l_max_db=scenario.communication.l_max_db)
 
 
 def analyse_plan(scenario: Scenario, plan: Plan, grid, r_con_m: np.ndarray) -> pd.DataFrame:

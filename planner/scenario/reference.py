@@ -1,7 +1,7 @@
 """The scenario file's reference, generated from the schema itself: every field of every table with
 its unit (from its name's suffix), default and meaning (the field's docstring), so the documentation
 cannot drift from what the loader accepts. The docs build (``docs/hooks.py``) puts it into the
-scenario reference page; ``dtnplan scenario fields`` prints it."""
+scenario reference page."""
 
 from __future__ import annotations
 
@@ -18,7 +18,6 @@ from planner.scenario.schema import (
     Communication,
     Limits,
     NoFlyZone,
-    Radio,
     Scenario,
     SolverOptions,
     Task,
@@ -26,6 +25,7 @@ from planner.scenario.schema import (
     TinOptions,
     Vehicle,
 )
+from propagation.radio import RadioParameters
 
 #: name suffix -> unit, longest first
 UNITS = (("_s_per_m", "S/m"), ("_mbps", "Mbit/s"), ("_mbit", "Mbit"), ("_mps", "m/s"), ("_mhz", "MHz"),
@@ -40,7 +40,7 @@ TABLES = (
     ("`[limits]`", Limits, "limits"),
     ("`[[no_fly_zones]]`", NoFlyZone, "no_fly_zones"),
     ("`[communication]`", Communication, "communication"),
-    ("`[radio]`", Radio, "radio"),
+    ("`[radio]`", RadioParameters, "radio"),
     ("`[terrain]`", TerrainSource, "terrain"),
     ("`[tin]`", TinOptions, "tin"),
     ("`[solver]`", SolverOptions, "solver"),

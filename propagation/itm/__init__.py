@@ -15,6 +15,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..radio import RadioParameters
 from . import constants
 from .attenuation import free_space_loss_db, reference_attenuation
 from .batch import ItmInputError, ProfileBatch
@@ -24,9 +25,8 @@ from .variability import variability_db
 
 __all__ = ["ItmInputError", "ItmResult", "p2p_loss", "p2p_loss_cr", "free_space_loss_db", "constants"]
 
-# the paper's Table 4 (SPLAT!'s parameters); SPLAT! runs ITM with mdvar 12
-TABLE4 = dict(f_mhz=2400.0, polarization=0, epsilon=15.0, sigma_s_per_m=0.005, n0=301.0, climate=6,
-              mdvar=12, time_pct=50.0, location_pct=50.0, situation_pct=50.0)
+#: the paper's Table 4 (SPLAT!'s parameters), the defaults of propagation.radio.RadioParameters
+TABLE4 = RadioParameters().itm_parameters()
 
 #: links evaluated together; larger batches go in chunks of this size (cache-friendly temporaries)
 _CHUNK = 2048

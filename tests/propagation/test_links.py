@@ -1,7 +1,7 @@
 import numpy as np
 import pytest
 
-from propagation import LinkInputError, RadioConfig, analyse_links, p2p_loss
+from propagation import LinkInputError, RadioConfig, RadioParameters, analyse_links, p2p_loss
 from propagation.itm import free_space_loss_db
 from terrain import BUILTIN_BOX, BUILTIN_FRAME, builtin_dem_path, load_terrain, terrain_profiles
 
@@ -31,7 +31,7 @@ def test_every_ordered_pair_and_step(grid):
 
 
 def test_rows_match_a_direct_itm_call(grid):
-    df = analyse_links(plan(), grid, RadioConfig(profile_spacing_m=15.0))
+    df = analyse_links(plan(), grid, RadioConfig(RadioParameters(profile_spacing_m=15.0)))
     row = df[(df.step == 7) & (df.tx == "base") & (df.rx == "uav2")].iloc[0]
     uav2 = plan()["uav2"][7]
     prof = terrain_profiles(grid, BASE[None], uav2[None], 15.0)

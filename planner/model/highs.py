@@ -17,11 +17,10 @@ from pathlib import Path
 
 import highspy
 import pyomo.environ as pyo
-from pyomo.common.timing import HierarchicalTimer
 from pyomo.contrib.appsi.base import TerminationCondition
-from pyomo.contrib.appsi.solvers.highs import Highs
 
 from planner.model import clock as clocks
+from planner.model import pyomo_highs
 from terrain.atomic import atomic_path
 
 #: statuses of a solve
@@ -185,18 +184,18 @@ class HighsSession:
     def add(self, constraint) -> None:
         """A constraint added to the model after the translation, added to HiGHS as well (one row)."""
         if self._opt is not None:
-            self._opt.add_constraints([constraint])
+            pyomo_highs.add_constraints(self._opt, [constraint])
 
     def sync(self, variables) -> None:
         """Copy the variables' bounds (their value where fixed) from the model to HiGHS's columns
         (nothing before the first solve translates the model: it reads the bounds then)."""
         if self._opt is None:
             return
-        highs = self._opt._solver_model
-        columns = self._opt._pyomo_var_to_solver_var_map
+        highs = pyomo_highs.highs_of(self._opt)
         for var in variables:
             lo, hi = (var.value, var.value) if var.fixed else var.bounds
-            highs.changeColBounds(columns[id(var)], -math.inf if lo is None else lo, math.inf if hi is None else hi)
+            highs.changeColBounds(pyomo_highs.column_of(self._opt, var), -math.inf if lo is None else lo,
+                                  math.inf if hi is None else hi)
 
     def solve(self, options: SolveOptions, hold=(), sync=(), start: dict | str | None = None) -> SolveResult:
         with clocks.deterministic_clock(options.deterministic):
@@ -210,10 +209,9 @@ class HighsSession:
             if error is not None:
                 self._opt = None
                 return error
-        highs = self._opt._solver_model
-        columns = self._opt._pyomo_var_to_solver_var_map
+        highs = pyomo_highs.highs_of(self._opt)
         self.sync(sync)
-        held = [(columns[id(var)], var) for var, _ in hold]
+        held = [(pyomo_highs.column_of(self._opt, var), var) for var, _ in hold]
         for (col, var), (_, value) in zip(held, hold):
             var.set_value(value, skip_validation=True)
             highs.changeColBounds(col, float(value), float(value))
@@ -233,38 +231,72 @@ def _use_start(model, start) -> bool:
 
 def _translate(model, t0: float):
     """Pyomo's HiGHS interface with the model translated: (interface, None), or (None, an error result)."""
-    opt = Highs()
-    opt.config.load_solution = False
-    opt.config.stream_solver = False
     try:
-        opt.set_instance(model)
+        opt = pyomo_highs.translate(model)
+    except pyomo_highs.PyomoInterfaceError:
+        raise
     except Exception as exc:  # a model HiGHS cannot take is reported, not raised
         return None, SolveResult(ERROR, None, None, None, clocks.now() - t0, None, [], f"model rejected: {exc}")
     return opt, None
 
 
 def _run(opt, options: SolveOptions, t0: float, warm: bool) -> SolveResult:
-    """Run HiGHS on a translated model under ``options`` (the time limit counted from ``t0``)."""
+    """Run HiGHS on a translated model under ``options`` (the time limit counted from ``t0``):
+    options and limits set, the callbacks subscribed, the run, and its result read back."""
     progress = _Progress(options)
     # Pyomo's interface translated the model; HiGHS is run here directly (Pyomo's own run would
     # capture the progress lines into its logger)
-    highs = opt._solver_model
+    highs = pyomo_highs.highs_of(opt)
     opt.config.time_limit = options.time_limit_s
     opt.config.mip_gap = options.mip_gap
     opt.config.warmstart = warm
+    clock = clocks.clock()
+    progress.nonzeros = highs.getNumNz()
+    wall_limit_s, meter = _set_options(highs, options, t0, clock)
+    _quiet_pyomo_on_interrupt()
+    if warm:
+        pyomo_highs.load_warm_start(opt)
+    subscriptions = _limit_callbacks(highs, progress, clock, wall_limit_s, meter)
+    for callback, fn in subscriptions:
+        callback.subscribe(fn)
+    progress.t0 = time.perf_counter()
+    try:
+        # HiGHS keeps one thread pool per process, sized by the first run; another HiGHS run in the
+        # process (an LP of the strategy) may have sized it differently, and a run asking for other
+        # ``threads`` then fails, so the pool is rebuilt for this run
+        highspy.Highs.resetGlobalScheduler(True)
+        highs.run()
+        res = pyomo_highs.read_back(opt)
+    except Exception as exc:
+        return SolveResult(ERROR, None, None, None, clocks.now() - t0, None, progress.trace, str(exc))
+    finally:
+        for callback, fn in subscriptions:
+            callback.unsubscribe(fn)
+    if clock.deterministic:
+        info = highs.getInfo()
+        # the run's work, its seconds in deterministic mode: the meter's estimate, or its presolve
+        # and iterations where more (a run that ended before the meter stopped it)
+        elapsed = max(meter.work_s(), clocks.highs_work_s(progress.nonzeros, info.simplex_iteration_count))
+        clock.charge(elapsed)
+    else:
+        elapsed = time.perf_counter() - progress.t0
+    return _read_result(opt, highs, res, options, progress, elapsed)
+
+
+def _set_options(highs, options: SolveOptions, t0: float, clock):
+    """HiGHS's options for a run: its time limit (what is left since ``t0``; in deterministic mode a
+    wall-clock safety limit, the work meter doing the stopping), gap, threads, seed and the caller's
+    own. Returns (the wall-clock limit [s], the work meter or None)."""
     highs.setOptionValue("output_flag", False)
     # the time limit covers the translation of the model too (seconds for a large one); HiGHS is
     # given a little less, because inside presolve it notices its limit late (seen: 2-7 s on a model
-    # with a 127-triangle TIN), and the callbacks below stop it at the limit itself anywhere else
-    clock = clocks.clock()
+    # with a 127-triangle TIN), and the callbacks stop it at the limit itself anywhere else
     left_s = max(float(options.time_limit_s) - (clocks.now() - t0), 0.0)
-    nonzeros = highs.getNumNz()
-    progress.nonzeros = nonzeros
     meter = None
     if clock.deterministic:
         # work, not time: the meter stops the run at a limit check; the wall clock only as a safety net
         wall_limit_s = clocks.safety_limit_s(left_s)
-        meter = clocks.WorkMeter(nonzeros, left_s)
+        meter = clocks.WorkMeter(highs.getNumNz(), left_s)
         highs.setOptionValue("time_limit", wall_limit_s)
     else:
         lag = min(PRESOLVE_LAG_S, 0.1 * float(options.time_limit_s))
@@ -276,9 +308,12 @@ def _run(opt, options: SolveOptions, t0: float, warm: bool) -> SolveResult:
     for key, value in {**defaults, "threads": options.threads, "random_seed": options.seed,
                        **options.highs_options}.items():
         highs.setOptionValue(key, value)
-    _quiet_pyomo_on_interrupt()
-    if warm:
-        opt._warm_start()
+    return wall_limit_s, meter
+
+
+def _limit_callbacks(highs, progress: _Progress, clock, wall_limit_s: float, meter) -> list:
+    """(callback, function) pairs for a run: the progress trace, the wall-clock deadline and, in
+    deterministic mode, the work meter's stop."""
     # HiGHS checks its time limit only now and then (seen: 10 s late inside a large root LP); the
     # LP and MIP callbacks stop it at the wall-clock deadline
     deadline = time.perf_counter() + wall_limit_s
@@ -293,6 +328,7 @@ def _run(opt, options: SolveOptions, t0: float, warm: bool) -> SolveResult:
         out = event.data_out
         if meter.over(out.mip_node_count, math.isfinite(out.mip_primal_bound)):
             event.interrupt()
+
     def clear_interrupt(event) -> None:
         # HiGHS keeps the interrupt flag of its callback input from one run to the next: a session's
         # run after an interrupted one stopped at its first check (seen: a final solve after a
@@ -303,34 +339,17 @@ def _run(opt, options: SolveOptions, t0: float, warm: bool) -> SolveResult:
                      (highs.cbSimplexInterrupt, stop_at_deadline), (highs.cbMipInterrupt, stop_at_deadline)]
     if meter is not None:
         subscriptions.append((highs.cbMipInterrupt, stop_on_work))
-    for callback, fn in subscriptions:
-        callback.subscribe(fn)
-    progress.t0 = time.perf_counter()
-    try:
-        # HiGHS keeps one thread pool per process, sized by the first run; another HiGHS run in the
-        # process (an LP of the strategy) may have sized it differently, and a run asking for other
-        # ``threads`` then fails, so the pool is rebuilt for this run
-        highspy.Highs.resetGlobalScheduler(True)
-        highs.run()
-        res = opt._postsolve(HierarchicalTimer())
-    except Exception as exc:
-        return SolveResult(ERROR, None, None, None, clocks.now() - t0, None, progress.trace, str(exc))
-    finally:
-        for callback, fn in subscriptions:
-            callback.unsubscribe(fn)
-    if clock.deterministic:
-        info = highs.getInfo()
-        # the run's work, its seconds in deterministic mode: the meter's estimate, or its presolve
-        # and iterations where more (a run that ended before the meter stopped it)
-        elapsed = max(meter.work_s(), clocks.highs_work_s(nonzeros, info.simplex_iteration_count))
-        clock.charge(elapsed)
-    else:
-        elapsed = time.perf_counter() - progress.t0
+    return subscriptions
+
+
+def _read_result(opt, highs, res, options: SolveOptions, progress: _Progress, elapsed: float) -> SolveResult:
+    """The run's status, objective, bound and trace (an interrupted run read as stopped at its limit),
+    the plan's values loaded into the model where there is one."""
     tc = res.termination_condition
     if highs.getModelStatus() == highspy.HighsModelStatus.kInterrupt:  # stopped at the deadline (callback)
         tc = TerminationCondition.maxTimeLimit
         info = highs.getInfo()
-        if opt._sol is not None and opt._sol.value_valid:  # Pyomo does not read an interrupted run's plan
+        if pyomo_highs.has_solution_values(opt):  # Pyomo does not read an interrupted run's plan
             res.best_feasible_objective = info.objective_function_value
         res.best_objective_bound = info.mip_dual_bound if info.mip_node_count >= 0 else None
     objective = res.best_feasible_objective

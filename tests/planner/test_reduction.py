@@ -94,7 +94,9 @@ def test_final_solve_holds_the_reduction_then_gives_eta_its_bounds_back(optimum)
     again = final_solve(built, EXACT, Budget(30.0), start="model", reduction=reduction)
     assert again.objective == pytest.approx(result.objective, abs=1e-4)
     session = built.session()
-    column = session._opt._pyomo_var_to_solver_var_map[id(eta)]
-    lp = session._opt._solver_model.getLp()
+    from planner.model import pyomo_highs
+
+    column = pyomo_highs.column_of(session._opt, eta)
+    lp = pyomo_highs.highs_of(session._opt).getLp()
     assert lp.col_upper_[column] == pytest.approx(eta.ub)
     assert lp.col_lower_[column] == pytest.approx(eta.lb)

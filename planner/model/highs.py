@@ -31,6 +31,16 @@ NO_PLAN = "no_plan"              # stopped before any plan was found
 ERROR = "error"
 
 
+class _ModelValues:
+    """A MIP start of the values the model's variables hold now (e.g. a completed constructed plan)."""
+
+    def __repr__(self) -> str:
+        return "MODEL_VALUES"
+
+
+#: ``start=MODEL_VALUES``: warm-start from the model's current values
+MODEL_VALUES = _ModelValues()
+
 #: seconds of a time limit kept back from HiGHS for the late stop of its presolve
 PRESOLVE_LAG_S = 4.0
 
@@ -155,11 +165,11 @@ def _quiet_pyomo_on_interrupt() -> None:
         log.addFilter(_Skip())
 
 
-def solve_model(model, options: SolveOptions = SolveOptions(), start: dict | str | None = None) -> SolveResult:
+def solve_model(model, options: SolveOptions = SolveOptions(), start: dict | _ModelValues | None = None) -> SolveResult:
     """Solve a Pyomo model with HiGHS; variable values are loaded into the model if a plan exists.
 
-    ``start`` is a MIP start: a mapping of variable names to values, or ``"model"`` for the values
-    the model's variables hold now.
+    ``start`` is a MIP start: a mapping of variable names to values, or :data:`MODEL_VALUES` for
+    the values the model's variables hold now.
     """
     with clocks.deterministic_clock(options.deterministic):
         t0 = clocks.now()
@@ -197,7 +207,7 @@ class HighsSession:
             highs.changeColBounds(pyomo_highs.column_of(self._opt, var), -math.inf if lo is None else lo,
                                   math.inf if hi is None else hi)
 
-    def solve(self, options: SolveOptions, hold=(), sync=(), start: dict | str | None = None) -> SolveResult:
+    def solve(self, options: SolveOptions, hold=(), sync=(), start: dict | _ModelValues | None = None) -> SolveResult:
         with clocks.deterministic_clock(options.deterministic):
             return self._solve(options, hold, sync, start)
 
@@ -224,8 +234,8 @@ class HighsSession:
 
 
 def _use_start(model, start) -> bool:
-    if isinstance(start, str) and start == "model":
-        return True  # the model's current variable values (e.g. a completed constructed plan)
+    if start is MODEL_VALUES:
+        return True
     return bool(start) and apply_start(model, start) > 0
 
 

@@ -11,16 +11,16 @@ from planner.bounds.turns import objective_lower_bound
 from planner.model.clock import clock
 from planner.model.constraints.acceleration import raise_turn_bound
 from planner.model.data import PlannerData
-from planner.model.highs import FEASIBLE, NO_PLAN, SolveOptions, SolveResult, relative_gap
+from planner.model.highs import FEASIBLE, MODEL_VALUES, NO_PLAN, SolveOptions, SolveResult, relative_gap
 from planner.strategy.budget import Budget
 from planner.strategy.reduction import Reduction, holding_eta
 
 
-def final_solve(built, options: SolveOptions, budget: Budget, start: str | None, floor_s: float = 0.0,
+def final_solve(built, options: SolveOptions, budget: Budget, warm: bool, floor_s: float = 0.0,
                 reduction: Reduction | None = None) -> SolveResult:
     """The final phase: the full model on the HiGHS session the completions translated (eta's bound
-    synced: probes raise it), warm-started from the plan loaded in the model where ``start`` is
-    "model", for what is left of ``budget``; with the incumbent's ``reduction`` held (its binaries and
+    synced: probes raise it), warm-started from the plan loaded in the model where ``warm``, for what
+    is left of ``budget``; with the incumbent's ``reduction`` held (its binaries and
     eta's upper bound, planner.strategy.reduction). In deterministic mode it gets ``floor_s`` work seconds
     at least: there HiGHS cannot stop an earlier run inside its root node (planner.model.clock), and a run
     that overran must not take the final solve's share."""
@@ -36,6 +36,7 @@ def final_solve(built, options: SolveOptions, budget: Budget, start: str | None,
     if left < 0.5:
         return SolveResult(NO_PLAN, None, None, None, 0.0, None, [], "no time left for the final solve")
     final = replace(options, time_limit_s=left, clock_offset_s=budget.elapsed())
+    start = MODEL_VALUES if warm else None
     if reduction is None:
         return built.session().solve(final, sync=[built.model.tasks__eta], start=start)
     try:

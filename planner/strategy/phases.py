@@ -171,6 +171,28 @@ def solve_with_strategy(data: PlannerData, options: SolveOptions, strategy: Stra
         return _solve_with_strategy(data, options, strategy, built, started_at)
 
 
+@dataclass
+class _Incumbent:
+    """The best plan before the final solve: its objective and mission, when the first came, which
+    phase found it, every better plan's (seconds, objective), and how many starts were tried."""
+
+    objective: float | None = None
+    mission_steps: int | None = None
+    values: list | None = None        # snapshot of the model's values (the best completed start)
+    first_s: float | None = None
+    found_by: str | None = None
+    events: list = field(default_factory=list)
+    tried: int = 0
+
+    @property
+    def exists(self) -> bool:
+        return self.objective is not None
+
+    def improved(self, objective: float, seconds: float, by: str) -> None:
+        self.objective, self.found_by = objective, by
+        self.events.append((seconds, objective))
+
+
 def _solve_with_strategy(data, options, strategy, built, started_at) -> StrategyResult:
     budget = Budget(options.time_limit_s, started_at, progress=options.progress)
     s = data.scenario
@@ -186,119 +208,132 @@ def _solve_with_strategy(data, options, strategy, built, started_at) -> Strategy
     budget.say(f"mission bound {ranking.least_eta_steps} steps over "
                f"{len(ranking) if ranking.exhaustive else 'too many to list'} assignments; J >= {floor:.2f}")
     reserve = strategy.final_share * options.time_limit_s
-    m = built.model
     quiet = replace(options, progress_every_s=max(options.progress_every_s, budget.every_s))
-    start = None
-    start_s = start_objective = None
-    tried = 0
-    goal = _Goal(budget)
-    best = None  # (objective, mission steps, snapshot of the model's values)
-    found_by = None
-    events = []  # (seconds, objective) of each better plan before the final solve
     with budget.phase("starts"):
-        for candidate in _starts(data, strategy, budget, reserve, goal):
-            if best is not None and budget.elapsed() > goal.until_s:
-                break
-            tried += 1
-            limit = budget.allow(strategy.completion_time_limit_s, reserve_s=reserve)
-            if limit < 1.0:
-                break
-            budget.say(f"start: completing plan {tried} ({candidate.mission_steps} steps)")
-            done = complete_candidate(built, candidate, limit,
-                                      replace(quiet, progress_label="completion", clock_offset_s=budget.elapsed()))
-            if done.has_plan and (best is None or done.objective < best[0]):
-                start = "model"
-                start_s = budget.elapsed() if start_s is None else start_s
-                start_objective, found_by = done.objective, "start"
-                events.append((budget.elapsed(), done.objective))
-                best = (done.objective, candidate.mission_steps, snapshot(m))
-                goal.shorter_than = candidate.mission_steps
-                wide = candidate.mission_steps - ranking.least_eta_steps >= strategy.wide_gap_steps
-                share = strategy.wide_gap_improve_share if wide and strategy.wide_gap_improve_share is not None \
-                    else strategy.improve_share
-                goal.until_s = share * options.time_limit_s
-                budget.best = f"objective {done.objective:.2f} ({candidate.mission_steps} steps)"
-                budget.say(f"start: plan {tried} completed, {budget.best}")
-                if candidate.mission_steps - ranking.least_eta_steps <= strategy.improve_above_bound_steps:
-                    break  # near the bound: the final solve settles the rest
-                if not goal.over():
-                    budget.say(f"start: looking for a shorter mission until {goal.until_s:.0f} s")
-        if start is None:
-            budget.say(f"start: none of {tried} plans completed; HiGHS from scratch")
-        else:
-            for var, value in best[2]:  # the best completed plan, whatever came after it
-                if not var.fixed:
-                    var.set_value(value, skip_validation=True)
-            if best[1] - ranking.least_eta_steps < strategy.wide_gap_steps:  # else the wide-gap probe's turn
-                before = start_objective
-                start_objective = smoothed(built, start_objective, budget, reserve, strategy, quiet, events)
-                found_by = "smoothing" if start_objective < before else found_by
-    probes = []
-    proven = False
-    if strategy.assignment_probes and start is not None:
+        best = _start_phase(data, built, strategy, options, budget, reserve, quiet, ranking.least_eta_steps)
+    probes, eta_fixed = [], None
+    if best.exists and strategy.assignment_probes:
         with budget.phase("probes"):
             outcomes, shorter = probe_for_shorter(built, budget, reserve, strategy, quiet)
             probes += [(o.mission_steps, o.outcome, o.seconds) for o in outcomes]
             if shorter is not None:
-                start_objective, found_by = shorter, "probes"
-                events.append((budget.elapsed(), shorter))
-    eta_proven = False  # by the mission bound or the assignment probes: the model's bound on eta
-    if start is not None:
-        eta_proven = int(m.tasks__eta.lb) >= int(round(m.tasks__eta.value))
-        if eta_proven and strategy.fix_proven_eta and not strategy.mission_probes:
-            # plans with a longer mission cost at least gamma (eta + 1) (J_acc >= 0); fixing eta leaves
-            # the acceleration cost, and the bound below accounts for the longer missions
-            eta = int(round(m.tasks__eta.value))
-            m.tasks__eta.fix(eta)
-            proven = True
-    if strategy.mission_probes and start is not None:
+                best.improved(shorter, budget.elapsed(), "probes")
+    m = built.model
+    eta_proven = best.exists and int(m.tasks__eta.lb) >= int(round(m.tasks__eta.value))
+    if eta_proven and strategy.fix_proven_eta and not strategy.mission_probes:
+        # plans with a longer mission cost at least gamma (eta + 1) (J_acc >= 0); fixing eta leaves
+        # the acceleration cost, and the bound below accounts for the longer missions
+        eta_fixed = int(round(m.tasks__eta.value))
+    if best.exists and strategy.mission_probes:
         with budget.phase("probes"):
-            eta = int(round(m.tasks__eta.value))
-            while eta > 1:
-                allowed = min(strategy.probe_time_limit_s, 0.5 * budget.allow(budget.left(), reserve_s=reserve))
-                if allowed < 2.0:
-                    break
-                tp = now()
-                outcome, pos = probe_mission(data, eta - 1, allowed)
-                probes.append((eta - 1, outcome, now() - tp))
-                budget.say(f"probe: horizon {eta - 1} steps -> {outcome} ({now() - tp:.1f} s)")
-                if outcome == "infeasible":
-                    proven = True
-                    break
-                if outcome != "plan":
-                    break
-                done = complete_candidate(built, Candidate(pos, [], eta - 1, ()),
-                                          budget.allow(strategy.completion_time_limit_s))
-                if not done.has_plan:
-                    break
-                start_objective, found_by = done.objective, "probes"
-                events.append((budget.elapsed(), done.objective))
-                eta = int(round(m.tasks__eta.value))
-            if proven:
-                m.tasks__eta.fix(eta)
+            eta_fixed = _horizon_probes(data, built, strategy, budget, reserve, best, probes)
+    if eta_fixed is not None:
+        m.tasks__eta.fix(eta_fixed)
     with budget.phase("final"):
-        final = options
-        if data.tin.n_triangles > strategy.no_probing_above_triangles:  # HiGHS's probing: long, late to stop
-            final = replace(final, highs_options={"presolve_rule_off": PROBING_RULE_BIT, **final.highs_options})
-        reduction = None
-        if strategy.incumbent_reduction and start is not None:
-            reduction = incumbent_reduction(built, start_objective)
-            if reduction is not None:
-                budget.say(reduction.describe())
-        result = final_solve(built, final, budget, start, floor_s=reserve, reduction=reduction)
-    if proven:
+        result = _final_phase(data, built, strategy, options, budget, reserve, best)
+    if eta_fixed is not None:
         m.tasks__eta.unfix()
-        # plans with a longer mission cost at least gamma (eta + 1): a valid bound for the full problem
-        longer = s.gamma_finish * (eta + 1)
-        result.trace = [(t, inc, None if bnd is None else min(bnd, longer)) for t, inc, bnd in result.trace]
-        if result.bound is not None:
-            result.bound = min(result.bound, longer)
-            result.gap = relative_gap(result.objective, result.bound)
-            if result.status == OPTIMAL and result.gap is not None and result.gap > options.mip_gap:
-                result.status = FEASIBLE
-    final_found = result.has_plan and (start_objective is None or result.objective < start_objective - 1e-6)
-    result = settle(result, data, built, budget, start_s, start_objective, events)
-    found_by = None if not result.has_plan else ("final" if final_found else found_by)
+        result = _bounded_by_longer_missions(result, s.gamma_finish * (eta_fixed + 1), options.mip_gap)
+    final_found = result.has_plan and (not best.exists or result.objective < best.objective - 1e-6)
+    result = settle(result, data, built, budget, best.first_s, best.objective, best.events)
+    found_by = None if not result.has_plan else ("final" if final_found else best.found_by)
     budget.say(f"done: {result.status}" + (f", objective {result.objective:.2f}" if result.objective is not None else ""))
-    return StrategyResult(result, start_s, start_objective, tried, built, proven or eta_proven, probes,
-                          dict(budget.phases), found_by)
+    return StrategyResult(result, best.first_s, best.objective, best.tried, built,
+                          eta_fixed is not None or eta_proven, probes, dict(budget.phases), found_by)
+
+
+def _start_phase(data, built, strategy, options, budget, reserve, quiet, least_eta_steps) -> _Incumbent:
+    """Complete the starts (:func:`_starts`), best kind first, until one lands near the bound or the
+    goal's time is up; the best completed plan is left in the model (smoothed where it is near the
+    bound: else the wide-gap probe's turn)."""
+    m = built.model
+    goal = _Goal(budget)
+    best = _Incumbent()
+    for candidate in _starts(data, strategy, budget, reserve, goal):
+        if best.exists and budget.elapsed() > goal.until_s:
+            break
+        best.tried += 1
+        limit = budget.allow(strategy.completion_time_limit_s, reserve_s=reserve)
+        if limit < 1.0:
+            break
+        budget.say(f"start: completing plan {best.tried} ({candidate.mission_steps} steps)")
+        done = complete_candidate(built, candidate, limit,
+                                  replace(quiet, progress_label="completion", clock_offset_s=budget.elapsed()))
+        if not done.has_plan or (best.exists and done.objective >= best.objective):
+            continue
+        best.first_s = budget.elapsed() if best.first_s is None else best.first_s
+        best.improved(done.objective, budget.elapsed(), "start")
+        best.mission_steps, best.values = candidate.mission_steps, snapshot(m)
+        goal.shorter_than = candidate.mission_steps
+        wide = candidate.mission_steps - least_eta_steps >= strategy.wide_gap_steps
+        share = strategy.wide_gap_improve_share if wide and strategy.wide_gap_improve_share is not None \
+            else strategy.improve_share
+        goal.until_s = share * options.time_limit_s
+        budget.best = f"objective {done.objective:.2f} ({candidate.mission_steps} steps)"
+        budget.say(f"start: plan {best.tried} completed, {budget.best}")
+        if candidate.mission_steps - least_eta_steps <= strategy.improve_above_bound_steps:
+            break  # near the bound: the final solve settles the rest
+        if not goal.over():
+            budget.say(f"start: looking for a shorter mission until {goal.until_s:.0f} s")
+    if not best.exists:
+        budget.say(f"start: none of {best.tried} plans completed; HiGHS from scratch")
+        return best
+    for var, value in best.values:  # the best completed plan, whatever came after it
+        if not var.fixed:
+            var.set_value(value, skip_validation=True)
+    if best.mission_steps - least_eta_steps < strategy.wide_gap_steps:  # else the wide-gap probe's turn
+        before = best.objective
+        best.objective = smoothed(built, best.objective, budget, reserve, strategy, quiet, best.events)
+        best.found_by = "smoothing" if best.objective < before else best.found_by
+    return best
+
+
+def _horizon_probes(data, built, strategy, budget, reserve, best: _Incumbent, probes: list) -> int | None:
+    """The horizon-cut probes (``mission_probes``): N = eta - 1 solved for feasibility, each plan found
+    completed as the new start; returns eta where a probe proved the shorter horizon infeasible."""
+    m = built.model
+    eta = int(round(m.tasks__eta.value))
+    while eta > 1:
+        allowed = min(strategy.probe_time_limit_s, 0.5 * budget.allow(budget.left(), reserve_s=reserve))
+        if allowed < 2.0:
+            break
+        tp = now()
+        outcome, pos = probe_mission(data, eta - 1, allowed)
+        probes.append((eta - 1, outcome, now() - tp))
+        budget.say(f"probe: horizon {eta - 1} steps -> {outcome} ({now() - tp:.1f} s)")
+        if outcome == "infeasible":
+            return eta
+        if outcome != "plan":
+            break
+        done = complete_candidate(built, Candidate(pos, [], eta - 1, ()), budget.allow(strategy.completion_time_limit_s))
+        if not done.has_plan:
+            break
+        best.improved(done.objective, budget.elapsed(), "probes")
+        eta = int(round(m.tasks__eta.value))
+    return None
+
+
+def _final_phase(data, built, strategy, options, budget, reserve, best: _Incumbent) -> SolveResult:
+    """The full model for what is left of the budget, warm-started from the best plan, with the
+    incumbent's reduction held where it applies."""
+    final = options
+    if data.tin.n_triangles > strategy.no_probing_above_triangles:  # HiGHS's probing: long, late to stop
+        final = replace(final, highs_options={"presolve_rule_off": PROBING_RULE_BIT, **final.highs_options})
+    reduction = None
+    if strategy.incumbent_reduction and best.exists:
+        reduction = incumbent_reduction(built, best.objective)
+        if reduction is not None:
+            budget.say(reduction.describe())
+    return final_solve(built, final, budget, warm=best.exists, floor_s=reserve, reduction=reduction)
+
+
+def _bounded_by_longer_missions(result: SolveResult, longer: float, mip_gap: float) -> SolveResult:
+    """A solve with eta fixed, as a bound on the full problem: plans with a longer mission cost at
+    least ``longer`` = gamma (eta + 1), so neither the bound nor the trace's bounds exceed it."""
+    result.trace = [(t, inc, None if bnd is None else min(bnd, longer)) for t, inc, bnd in result.trace]
+    if result.bound is not None:
+        result.bound = min(result.bound, longer)
+        result.gap = relative_gap(result.objective, result.bound)
+        if result.status == OPTIMAL and result.gap is not None and result.gap > mip_gap:
+            result.status = FEASIBLE
+    return result

@@ -125,6 +125,6 @@ def solve_from_previous(data: PlannerData, built, values: dict, options: SolveOp
         _, shorter = probe_for_shorter(built, budget, floor_s, strategy, replace(options, progress=False))
         if shorter is not None:  # a shorter mission, loaded in the model
             found_objective = shorter
-    result = settle(final_solve(built, options, budget, "model", floor_s=floor_s), data, built, budget, found_s,
+    result = settle(final_solve(built, options, budget, warm=True, floor_s=floor_s), data, built, budget, found_s,
                     found_objective)
     return result, how

@@ -8,6 +8,7 @@ import pytest
 from planner import FormulationOptions, PlannerData, SolveOptions, build_model
 from planner.bounds.mission import assignment_bounds
 from planner.bounds.turns import acceleration_lower_bound
+from planner.model.highs import MODEL_VALUES
 from planner.strategy.reduction import holding_eta, incumbent_reduction, longest_useful_mission
 
 from .tiny import scenario
@@ -60,7 +61,7 @@ def test_the_reduced_model_keeps_the_optimum(optimum, worse_by):
     else:  # a longer mission and a second assignment stay open
         assert reduction.assignments == 2 and reduction.eta_max_steps > eta
     with holding_eta(built.model, reduction):
-        again = built.session().solve(EXACT, hold=reduction.hold, sync=[built.model.tasks__eta], start="model")
+        again = built.session().solve(EXACT, hold=reduction.hold, sync=[built.model.tasks__eta], start=MODEL_VALUES)
     assert again.status == "optimal"
     assert again.objective == pytest.approx(result.objective, abs=1e-4)
     assert built.model.tasks__eta.ub == data.n or built.model.tasks__eta.ub is None  # restored
@@ -91,7 +92,7 @@ def test_final_solve_holds_the_reduction_then_gives_eta_its_bounds_back(optimum)
     reduction = incumbent_reduction(built, result.objective)
     eta = built.model.tasks__eta
     assert reduction.eta_max_steps < eta.ub
-    again = final_solve(built, EXACT, Budget(30.0), start="model", reduction=reduction)
+    again = final_solve(built, EXACT, Budget(30.0), warm=True, reduction=reduction)
     assert again.objective == pytest.approx(result.objective, abs=1e-4)
     session = built.session()
     from planner.model import pyomo_highs

@@ -14,6 +14,8 @@ import hashlib
 import json
 import shutil
 import uuid
+from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 from prefect import flow
@@ -23,7 +25,16 @@ import terrain as terrain_lib
 from planner import load_scenario
 from planner.loop.stopping import loop_status, no_plan_status
 from planner.reporting.exports.contacts import node_numbers
-from planner.reporting.manifest import RunManifest, iteration_markdown, iteration_row, versions, write_json
+from planner.reporting.manifest import (
+    RunManifest,
+    iteration_markdown,
+    iteration_record,
+    iteration_row,
+    record_links,
+    record_solve,
+    versions,
+    write_json,
+)
 from planner.scenario.checks import require_communication
 from planner.scenario.terrain_setup import scenario_dem
 from planner.scenario.tin_budget import scenario_tin
@@ -41,6 +52,7 @@ from tasks.stages import (
     write_run_reports,
 )
 from tasks.store import ArtifactRef, store_file
+from terrain.atomic import atomic_path
 from terrain.tin_io import load_tin
 
 from .pipeline import run_stage
@@ -53,6 +65,25 @@ def say(line: str) -> None:
     print(line, flush=True)
 
 
+@dataclass
+class _Run:
+    """What every stage of one run reads: the scenario, its JSON, the run folder, the stored DEM and
+    frame, the solver options and the manifest being written."""
+
+    sc: object
+    run_id: str
+    run_dir: Path
+    scenario_json: str
+    dem_path: Path
+    dem: ArtifactRef
+    frame: dict
+    solver: dict
+    manifest: RunManifest
+
+    def say(self, line: str) -> None:
+        say(f"[{self.run_id}] {line}")
+
+
 @flow(name="dtnplan-plan", log_prints=True)
 def plan_flow(scenario: str = "paper-s2", terrain: str | None = None, origin: list[float] | None = None,
               local_metric: bool = False, max_iterations: int = 6, time_limit_s: float | None = None,
@@ -60,6 +91,20 @@ def plan_flow(scenario: str = "paper-s2", terrain: str | None = None, origin: li
     """Plan a scenario (name or file) over a DEM (default: the built-in terrain); returns the summary.
     ``deterministic`` (or the scenario's ``solver.deterministic``) counts every time limit in work
     (planner.model.clock): the same inputs give the same plans, and ``dtnplan audit --resolve`` checks it."""
+    run = _open_run(scenario, terrain, origin, local_metric, max_iterations, time_limit_s, deterministic, run_id)
+    grid, tin = _terrain_stages(run, local_metric)
+    status, results = _radio_loop(run, grid, tin, max_iterations)
+    manifest = run.manifest
+    manifest.status = status
+    manifest.reports = write_run_reports(str(run.run_dir), run.scenario_json, results, grid, manifest.as_dict())
+    manifest.write(run.run_dir)
+    create_markdown_artifact(key="run-summary", markdown=manifest.summary_markdown(), description=run.run_id)
+    return {"run_id": run.run_id, "run_dir": str(run.run_dir), "status": status, "iterations": len(manifest.iterations)}
+
+
+def _open_run(scenario, terrain, origin, local_metric, max_iterations, time_limit_s, deterministic, run_id) -> _Run:
+    """The scenario loaded and checked for a radio loop, the run folder with its scenario.json, the DEM
+    stored, the solver options and the manifest's header."""
     sc = load_scenario(scenario)
     require_communication(sc, scenario)
     run_id = run_id or f"{dt.datetime.now(dt.timezone.utc):%Y%m%dT%H%M%SZ}-{uuid.uuid4().hex[:6]}"
@@ -79,15 +124,21 @@ def plan_flow(scenario: str = "paper-s2", terrain: str | None = None, origin: li
                                            "local_metric": local_metric}},
                            code_version=code_version(), versions=versions(), solver=solver,
                            parameters={"max_iterations": max_iterations}, node_numbers=node_numbers(sc))
+    return _Run(sc, run_id, run_dir, scenario_json, dem_path, dem, frame, solver, manifest)
 
+
+def _terrain_stages(run: _Run, local_metric: bool) -> tuple[ArtifactRef, ArtifactRef]:
+    """Ingest and TIN (the budget "auto" picks, each budget tried a cached stage of its own); the
+    run's terrain.tif and the frame as the ingest completed it."""
+    sc, manifest = run.sc, run.manifest
     lim = sc.limits
-    box = (lim.x_min_m, lim.x_max_m, lim.y_min_m, lim.y_max_m)
-    say(f"[{run_id}] ingest DEM {dem_path.name}")
-    grid, hit = run_stage(ingest_dem, "ingest-dem", dem=dem, frame=frame, box_m=box, cell_m=sc.tin.cell_m,
+    run.say(f"ingest DEM {run.dem_path.name}")
+    grid, hit = run_stage(ingest_dem, "ingest-dem", dem=run.dem, frame=run.frame,
+                          box_m=(lim.x_min_m, lim.x_max_m, lim.y_min_m, lim.y_max_m), cell_m=sc.tin.cell_m,
                           local_metric=local_metric)
     manifest.record_stage("ingest-dem", hit, grid.model_dump())
-    say(f"[{run_id}] TIN ({sc.tin.max_triangles} triangles at most)")
-    built_tins = {}  # triangles budget -> (ArtifactRef, cache hit, Tin): one cached stage per budget tried
+    run.say(f"TIN ({sc.tin.max_triangles} triangles at most)")
+    built_tins = {}  # triangles budget -> (ArtifactRef, cache hit, Tin)
 
     def tin_of(budget: int):
         ref, stage_hit = run_stage(build_tin_stage, "build-tin", grid=grid, max_error_m=sc.tin.max_error_m,
@@ -95,86 +146,94 @@ def plan_flow(scenario: str = "paper-s2", terrain: str | None = None, origin: li
         built_tins[budget] = (ref, stage_hit, load_tin(ref.path))
         return built_tins[budget][2]
 
-    chosen = scenario_tin(sc, tin_of)  # the budget "auto" picks; a budget too small is refused here
+    chosen = scenario_tin(sc, tin_of)  # a budget too small is refused here
     tin, hit = next((ref, h) for ref, h, t in built_tins.values() if t is chosen)
     manifest.record_stage("build-tin", hit, tin.model_dump())
     manifest.tin = {"max_triangles": sc.tin.max_triangles, "triangles": chosen.n_triangles,
-                       "max_lift_m": chosen.max_lift_m, "budgets_tried": sorted(built_tins)}
-    say(f"[{run_id}] TIN: {chosen.n_triangles} triangles, lift up to {chosen.max_lift_m:.0f} m"
-        f"{' (cached)' if hit else ''}")
-    shutil.copyfile(grid.path, run_dir / "terrain.tif")
+                    "max_lift_m": chosen.max_lift_m, "budgets_tried": sorted(built_tins)}
+    run.say(f"TIN: {chosen.n_triangles} triangles, lift up to {chosen.max_lift_m:.0f} m{' (cached)' if hit else ''}")
+    with atomic_path(run.run_dir / "terrain.tif") as tmp:
+        shutil.copyfile(grid.path, tmp)
     # the frame as the ingest completed it: its geoid undulation N from the geoid model (terrain.geoid)
-    manifest.frame = terrain_lib.read_grid_geotiff(run_dir / "terrain.tif").frame.as_dict()
+    manifest.frame = terrain_lib.read_grid_geotiff(run.run_dir / "terrain.tif").frame.as_dict()
+    return grid, tin
 
+
+def _radio_loop(run: _Run, grid: ArtifactRef, tin: ArtifactRef, max_iterations: int) -> tuple[str, list]:
+    """Iterations until the loop's stop rule (planner.loop.stopping) or the limit; each starts from the
+    previous plan. Returns the run's status and per iteration its number, the solve stage's output,
+    the link table and the R_con changes."""
+    sc = run.sc
     n_nodes = len(sc.node_names)
     r_con = save_array(np.full((n_nodes, n_nodes, sc.n_steps + 1), sc.communication.r_con_initial_m), "r-con")
     start: ArtifactRef | None = None
-    status = "iteration_limit"
-    results = []  # per iteration: its number, the solve stage's output, the link table, the R_con changes
+    results = []
     for k in range(1, max_iterations + 1):
-        record = {"iteration": k, "inputs": {"r_con": r_con.model_dump(), "start": None if start is None else
-                                             start.model_dump()}, "cache_hit": {}}
-        model, hit = run_stage(build_milp, f"build-milp [iteration {k}]", scenario_json=scenario_json, tin=tin,
-                               r_con=r_con)
-        record["cache_hit"]["build-milp"] = hit
-        say(f"[{run_id}] iteration {k}: MILP {model['size']['binaries']} binaries, "
-            f"{model['size']['constraints']} constraints; solving ...")
-        solved, hit = run_stage(solve_milp, f"solve-milp [iteration {k}]", scenario_json=scenario_json, tin=tin,
-                                grid=grid, r_con=r_con, start=start, solver=solver)
-        record["cache_hit"]["solve-milp"] = hit
-        summary = solved["summary"]
-        record.update({"objective": summary["objective"], "bound": summary["bound"], "gap": summary["gap"],
-                       "solve_s": summary["solve_s"], "wall_s": summary.get("wall_s"),
-                       "deterministic": summary.get("deterministic"), "status": summary["status"],
-                       "started_from": summary.get("start"),
-                       "outputs": {"mps": model["mps"].model_dump()}})
-        gap = "-" if summary["gap"] is None else f"{100 * summary['gap']:.1f} %"
-        say(f"[{run_id}] iteration {k}: {summary['status']} (from {summary.get('start')}), "
-            f"objective {summary['objective']}, gap {gap}"
-            f"{' (cached)' if hit else ''}")
+        record = iteration_record(k, r_con, start)
+        solved = _solve_iteration(run, k, record, tin, grid, r_con, start)
         if solved["plan"] is None:
-            status = no_plan_status(summary["status"])
-            if status == "infeasible":  # which constraint group, and which inputs, make it so
-                diagnosis, _ = run_stage(diagnose_milp, f"diagnose-milp [iteration {k}]", scenario_json=scenario_json,
-                                         tin=tin, r_con=r_con, time_limit_s=DIAGNOSIS_UNIT_S)
-                manifest.diagnosis = {"iteration": k, **diagnosis}
-                for line in diagnosis["causes"]:
-                    say(f"[{run_id}] likely cause: {line}")
+            status = no_plan_status(solved["summary"]["status"])
+            if status == "infeasible":
+                _diagnose(run, k, tin, r_con)
             record["n_rcon_changes"] = 0
-            manifest.iterations.append(record)
+            run.manifest.iterations.append(record)
             results.append({"iteration": k, "solved": solved, "links": None, "changes": []})
-            break
-        links, hit = run_stage(analyse_plan_links, f"analyse-links [iteration {k}]", scenario_json=scenario_json,
-                               plan=solved["plan"], grid=grid, r_con=r_con)
-        record["cache_hit"]["analyse-links"] = hit
-        tight, hit = run_stage(tighten_rcon, f"tighten-rcon [iteration {k}]", scenario_json=scenario_json,
-                               links=links, r_con=r_con, plan=solved["plan"], grid=grid)
-        record["cache_hit"]["tighten-rcon"] = hit
-        changes = tight["changes"]
-        record.update({"n_violations": solved["n_violations"], "mission_s": solved["mission_s"],
-                       "n_rcon_changes": len([c for c in changes if not c["exhausted"]]), "r_con_changes": changes})
-        for name in ("plan", "solution", "violations"):
-            record["outputs"][name] = solved[name].model_dump()
-        record["outputs"]["links"] = links.model_dump()
-        record["outputs"]["r_con"] = tight["r_con"].model_dump()
-        manifest.iterations.append(record)
-        results.append({"iteration": k, "solved": solved, "links": links, "changes": changes})
-        say(f"[{run_id}] iteration {k}: {len(changes)} violated link(s); R_con changes {record['n_rcon_changes']}")
-        manifest.write(run_dir)
-        create_table_artifact(key=f"iteration-{k}", table=[iteration_row(record)], description=f"{sc.name}, iteration {k}")
-        create_markdown_artifact(key=f"iteration-{k}-summary", markdown=iteration_markdown(sc.name, record),
-                                 description=f"{sc.name}, iteration {k}")
+            return status, results
+        links, tight = _link_iteration(run, k, record, solved, grid, r_con)
+        results.append({"iteration": k, "solved": solved, "links": links, "changes": tight["changes"]})
         decision = loop_status([r["changes"] for r in results])
         if decision.stop:
-            status = decision.status
             if decision.oscillation:
-                manifest.oscillation = back = decision.oscillation
-                say(f"[{run_id}] iteration {k}: {len(back)} violation(s) fixed earlier came back, e.g. "
-                    f"{back[0]['node_a']}-{back[0]['node_b']} at step {back[0]['step']}: stopping")
-            break
+                run.manifest.oscillation = back = decision.oscillation
+                run.say(f"iteration {k}: {len(back)} violation(s) fixed earlier came back, e.g. "
+                        f"{back[0]['node_a']}-{back[0]['node_b']} at step {back[0]['step']}: stopping")
+            return decision.status, results
         r_con, start = tight["r_con"], solved["solution"]
-    manifest.status = status
-    manifest.reports = write_run_reports(str(run_dir), scenario_json, results, grid, manifest.as_dict())
-    manifest.write(run_dir)
-    create_markdown_artifact(key="run-summary", markdown=manifest.summary_markdown(), description=run_id)
-    return {"run_id": run_id, "run_dir": str(run_dir), "status": status, "iterations": len(manifest.iterations)}
+    return "iteration_limit", results
+
+
+def _solve_iteration(run: _Run, k: int, record: dict, tin, grid, r_con, start) -> dict:
+    """Build and solve iteration ``k`` (from ``start``, the previous plan), recorded in ``record``."""
+    model, hit = run_stage(build_milp, f"build-milp [iteration {k}]", scenario_json=run.scenario_json, tin=tin,
+                           r_con=r_con)
+    record["cache_hit"]["build-milp"] = hit
+    run.say(f"iteration {k}: MILP {model['size']['binaries']} binaries, {model['size']['constraints']} "
+            "constraints; solving ...")
+    solved, hit = run_stage(solve_milp, f"solve-milp [iteration {k}]", scenario_json=run.scenario_json, tin=tin,
+                            grid=grid, r_con=r_con, start=start, solver=run.solver)
+    record["cache_hit"]["solve-milp"] = hit
+    summary = solved["summary"]
+    record_solve(record, summary, model["mps"])
+    gap = "-" if summary["gap"] is None else f"{100 * summary['gap']:.1f} %"
+    run.say(f"iteration {k}: {summary['status']} (from {summary.get('start')}), objective {summary['objective']}, "
+            f"gap {gap}{' (cached)' if hit else ''}")
+    return solved
+
+
+def _diagnose(run: _Run, k: int, tin, r_con) -> None:
+    """Which constraint group, and which inputs, make iteration ``k``'s model infeasible (the manifest's
+    ``diagnosis``)."""
+    diagnosis, _ = run_stage(diagnose_milp, f"diagnose-milp [iteration {k}]", scenario_json=run.scenario_json,
+                             tin=tin, r_con=r_con, time_limit_s=DIAGNOSIS_UNIT_S)
+    run.manifest.diagnosis = {"iteration": k, **diagnosis}
+    for line in diagnosis["causes"]:
+        run.say(f"likely cause: {line}")
+
+
+def _link_iteration(run: _Run, k: int, record: dict, solved: dict, grid, r_con):
+    """ITM over the plan's links and the R_con tightening they call for; the iteration recorded and
+    written (manifest and Prefect artefacts). Returns (the link table, the tightening's output)."""
+    links, hit = run_stage(analyse_plan_links, f"analyse-links [iteration {k}]", scenario_json=run.scenario_json,
+                           plan=solved["plan"], grid=grid, r_con=r_con)
+    record["cache_hit"]["analyse-links"] = hit
+    tight, hit = run_stage(tighten_rcon, f"tighten-rcon [iteration {k}]", scenario_json=run.scenario_json,
+                           links=links, r_con=r_con, plan=solved["plan"], grid=grid)
+    record["cache_hit"]["tighten-rcon"] = hit
+    record_links(record, solved, links, tight)
+    run.manifest.iterations.append(record)
+    run.say(f"iteration {k}: {len(tight['changes'])} violated link(s); R_con changes {record['n_rcon_changes']}")
+    run.manifest.write(run.run_dir)
+    create_table_artifact(key=f"iteration-{k}", table=[iteration_row(record)], description=f"{run.sc.name}, iteration {k}")
+    create_markdown_artifact(key=f"iteration-{k}-summary", markdown=iteration_markdown(run.sc.name, record),
+                             description=f"{run.sc.name}, iteration {k}")
+    return links, tight

@@ -97,6 +97,34 @@ class RunManifest(BaseModel):
         return "\n".join(lines)
 
 
+def iteration_record(k: int, r_con, start) -> dict:
+    """Iteration ``k``'s record as it begins: its inputs (R_con and the start, artefact references with
+    ``model_dump``) and no cache hits yet."""
+    return {"iteration": k, "inputs": {"r_con": r_con.model_dump(), "start": None if start is None else start.model_dump()},
+            "cache_hit": {}}
+
+
+def record_solve(record: dict, summary: dict, mps) -> None:
+    """The solve stage's result into an iteration's record: objective, bound, gap, seconds, status, how
+    it started, and the model's MPS file among its outputs."""
+    record.update({"objective": summary["objective"], "bound": summary["bound"], "gap": summary["gap"],
+                   "solve_s": summary["solve_s"], "wall_s": summary.get("wall_s"),
+                   "deterministic": summary.get("deterministic"), "status": summary["status"],
+                   "started_from": summary.get("start"), "outputs": {"mps": mps.model_dump()}})
+
+
+def record_links(record: dict, solved: dict, links, tight: dict) -> None:
+    """The plan, its links and the tightening into an iteration's record: checker violations, mission,
+    R_con changes, and every output's artefact reference."""
+    changes = tight["changes"]
+    record.update({"n_violations": solved["n_violations"], "mission_s": solved["mission_s"],
+                   "n_rcon_changes": len([c for c in changes if not c["exhausted"]]), "r_con_changes": changes})
+    for name in ("plan", "solution", "violations"):
+        record["outputs"][name] = solved[name].model_dump()
+    record["outputs"]["links"] = links.model_dump()
+    record["outputs"]["r_con"] = tight["r_con"].model_dump()
+
+
 def iteration_markdown(name: str, it: dict) -> str:
     """One iteration's record (an entry of :attr:`RunManifest.iterations`) as markdown."""
     changes = it.get("r_con_changes") or []

@@ -26,13 +26,24 @@ from terrain.geoid import GeoidModelError
 
 
 @pytest.mark.parametrize("error, builtin", [
-    (ScenarioError, ValueError), (SolverError, RuntimeError), (ExportError, ValueError), (TerrainError, Exception),
+    (ScenarioError, ValueError), (SolverError, RuntimeError), (ExportError, ValueError),
     (TerrainInputError, ValueError), (TerrainQueryError, ValueError), (DemReadError, OSError), (DemCrsError, ValueError),
     (DemCoverageError, ValueError), (DemNodataError, ValueError), (GeoidModelError, RuntimeError),
     (ItmInputError, ValueError), (LinkInputError, ValueError), (CommandError, ValueError),
     (RunNotFoundError, FileNotFoundError)])
 def test_every_error_is_a_dtnplan_error_and_a_builtin(error, builtin):
     assert issubclass(error, DtnplanError) and issubclass(error, builtin)
+
+
+def test_every_terrain_error_but_the_base_is_also_a_builtin_beyond_exception():
+    import terrain.errors as errors
+
+    concrete = [c for c in vars(errors).values()
+                if isinstance(c, type) and issubclass(c, TerrainError) and c is not TerrainError]
+    assert len(concrete) >= 6
+    builtins = (ValueError, OSError, RuntimeError, LookupError, TimeoutError)
+    assert all(issubclass(c, builtins) for c in concrete), [c for c in concrete if not issubclass(c, builtins)]
+    assert issubclass(TerrainError, DtnplanError) and not issubclass(TerrainError, builtins)
 
 
 def test_bad_values_raise_the_hierarchy_not_bare_builtins():

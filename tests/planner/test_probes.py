@@ -31,13 +31,15 @@ def scenario_options():
 
 
 def test_probes_find_a_shorter_relay_mission_than_the_start(grid, tin):
-    # the bound-guided start relays in 13 steps; the probe at the bound (12) finds a 12-step plan
+    # the probes go up from the mission bound (a valid lower bound: nothing shorter exists) to just
+    # below the start's mission; here the first probe, at the bound itself, finds a plan there
     data = PlannerData(relay_scenario(0.0).model_copy(update={"horizon_s": 80.0}), tin)
+    bound = mission_lower_bound(data).eta_steps
     built = build_model(data)
-    outcomes = probe_missions(built, below=13, time_limit_s=60.0, probe_time_limit_s=20.0)
-    assert [(o.mission_steps, o.outcome) for o in outcomes] == [(12, "plan")]
+    outcomes = probe_missions(built, below=bound + 1, time_limit_s=60.0, probe_time_limit_s=20.0)
+    assert [(o.mission_steps, o.outcome) for o in outcomes] == [(bound, "plan")]
     plan = extract_plan(built)
-    assert plan.mission_steps == 12
+    assert plan.mission_steps == bound
     violations = verify_plan(data.scenario, plan, tin=tin, grid=grid, r_con_m=data.r_con_m)
     assert violations.empty, violations
 

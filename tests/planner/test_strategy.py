@@ -191,4 +191,6 @@ def test_the_step_simulation_holds_the_least_r_con_of_each_pair(tin):
         base = np.array(sc.base_stations[0].position_m)
         assert polytope_range((point - base)[None], data.con_directions)[0] <= 500.0 - SIMULATION_RANGE_MARGIN_M + 1e-9
         for w in sc.tasks[task].waypoints_m:
-            assert polytope_range((point - np.array(w))[None], data.con_directions)[0] <= 710.0 + 1e-9
+            # within the server's range of the relay: the pair's 750 m less the margin, as asserted above
+            reach_m = simulation_range_m(data, 0, 1)
+            assert polytope_range((point - np.array(w))[None], data.con_directions)[0] <= reach_m + 1e-9

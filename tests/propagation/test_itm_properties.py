@@ -2,7 +2,7 @@
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
 from propagation.itm import ItmInputError, constants, free_space_loss_db, p2p_loss
@@ -50,8 +50,7 @@ def test_on_flat_smooth_earth_loss_grows_with_frequency(h1, h2, d, f1, ratio):
     # the two-ray interference makes the loss wobble by ~0.1 dB between nearby frequencies;
     # an octave or more up, it must grow
     f2 = min(f1 * ratio, 10000.0)
-    if f2 < 2 * f1:
-        return
+    assume(f2 >= 2 * f1)
     r = p2p_loss([flat(d)] * 2, h1, h2, f_mhz=np.array([f1, f2]))
     assert r.loss_db[1] > r.loss_db[0]
 

@@ -215,31 +215,40 @@ class ProcessLockManager(LockManager):
             held = self._held.get(key)
             if held is not None and held.holder == holder and self._still_ours(key, held):
                 return True
-        started = time.monotonic()
-        last_progress = started
-        while True:
-            with self._mutex:
-                if key not in self._held:  # another holder in this process waits like any other
-                    got = self._try_lock(key)
-                    if got is not None:
-                        fd, inode = got
-                        expires = None if hold_timeout is None else (_now() + timedelta(seconds=hold_timeout))
-                        self._write_record(fd, {
-                            "holder": holder, "host": socket.gethostname(), "pid": os.getpid(),
-                            "acquired_at": _now().isoformat(timespec="seconds"),
-                            "lease_expires": None if expires is None else expires.isoformat(),
-                            **_run_context()})
-                        self._held[key] = _Held(holder, fd, inode)
-                        return True
+        return self._poll(key, acquire_timeout, lambda: self._take(key, holder, hold_timeout))
+
+    def _take(self, key: str, holder: str, hold_timeout: float | None) -> bool:
+        """Take the lock now if nobody holds it (another holder in this process waits like any other)."""
+        with self._mutex:
+            if key in self._held:
+                return False
+            got = self._try_lock(key)
+            if got is None:
+                return False
+            fd, inode = got
+            expires = None if hold_timeout is None else (_now() + timedelta(seconds=hold_timeout))
+            self._write_record(fd, {
+                "holder": holder, "host": socket.gethostname(), "pid": os.getpid(),
+                "acquired_at": _now().isoformat(timespec="seconds"),
+                "lease_expires": None if expires is None else expires.isoformat(), **_run_context()})
+            self._held[key] = _Held(holder, fd, inode)
+            return True
+
+    def _poll(self, key: str, timeout: float | None, done) -> bool:
+        """Call ``done()`` until it is true (True), breaking an expired lease, with a progress line every
+        ``progress_every_s``; False after ``timeout`` s, StageLockTimeout after ``wait_timeout_s`` without."""
+        started = last_progress = time.monotonic()
+        while not done():
             if self._break_expired_lease(key):
                 continue
             waited = time.monotonic() - started
-            if self._waited_out(key, waited, acquire_timeout):
+            if self._waited_out(key, waited, timeout):
                 return False
             if time.monotonic() - last_progress >= self.progress_every_s:
                 last_progress = time.monotonic()
                 self._progress(key, waited)
             time.sleep(POLL_S)
+        return True
 
     async def aacquire_lock(self, key: str, holder: str, acquire_timeout: float | None = None,
                             hold_timeout: float | None = None) -> bool:
@@ -275,18 +284,7 @@ class ProcessLockManager(LockManager):
     def wait_for_lock(self, key: str, timeout: float | None = None) -> bool:
         """Wait until nobody holds ``key``: False after ``timeout`` s; with none, raises
         :class:`StageLockTimeout` after ``wait_timeout_s``."""
-        started = last_progress = time.monotonic()
-        while self.is_locked(key):
-            if self._break_expired_lease(key):
-                continue
-            waited = time.monotonic() - started
-            if self._waited_out(key, waited, timeout):
-                return False
-            if time.monotonic() - last_progress >= self.progress_every_s:
-                last_progress = time.monotonic()
-                self._progress(key, waited)
-            time.sleep(POLL_S)
-        return True
+        return self._poll(key, timeout, lambda: not self.is_locked(key))
 
     async def await_for_lock(self, key: str, timeout: float | None = None) -> bool:
         return await anyio.to_thread.run_sync(self.wait_for_lock, key, timeout)

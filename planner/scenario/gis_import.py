@@ -20,6 +20,7 @@ A CSV needs columns GDAL recognises as coordinates (``lon``/``longitude``/``x`` 
 
 from __future__ import annotations
 
+import csv
 import math
 from pathlib import Path
 
@@ -33,6 +34,8 @@ from planner.scenario.schema import ScenarioError, validated
 from terrain.errors import TerrainError
 from terrain.points import DemPoints
 
+#: waypoints of one line at most (its length over spacing_m): more is a spacing_m written too small
+MAX_LINE_WAYPOINTS = 500
 CSV_OPEN_OPTIONS = {"X_POSSIBLE_NAMES": "lon,longitude,lon_deg,x", "Y_POSSIBLE_NAMES": "lat,latitude,lat_deg,y",
                     "KEEP_GEOM_COLUMNS": "NO"}
 
@@ -82,39 +85,81 @@ def _text(value) -> str | None:
     return str(value)
 
 
+def _feature(k: int, name: str | None, is_csv: bool) -> str:
+    """How a feature is named in an error: its index (a CSV's row and line) and its name."""
+    where = f"row {k + 1} (line {k + 2})" if is_csv else f"feature {k}"
+    return where + (f" ({name!r})" if name else "")
+
+
+def _csv_row(file: Path, k: int) -> dict:
+    """Row ``k`` of a CSV file as written (text), for an error message."""
+    with open(file, newline="", encoding="utf-8", errors="replace") as f:
+        for j, row in enumerate(csv.DictReader(f)):
+            if j == k:
+                return row
+    return {}
+
+
 def _read(source: TasksFrom, file: Path, field: str, scenario_path=None):
-    """(lon, lat arrays per geometry part, name per part, group per part or None) of one file."""
-    options = CSV_OPEN_OPTIONS if file.suffix.lower() == ".csv" else {}
+    """(lon, lat arrays per geometry part, name per part, group per part or None) of one file; every
+    feature gives a part, or the read fails naming the feature and what is wrong with it."""
+    is_csv = file.suffix.lower() == ".csv"
+    options = {**CSV_OPEN_OPTIONS, "KEEP_GEOM_COLUMNS": "YES"} if is_csv else {}
+
+    def fail(message: str):
+        raise ScenarioError(message, path=scenario_path, field=f"{field}.file", value=str(file))
     try:
         meta, _, wkb, values = pyogrio.raw.read(file, layer=source.layer, force_2d=True, **options)
     except (pyogrio.errors.DataSourceError, pyogrio.errors.DataLayerError, pyogrio.errors.FieldError, OSError) as exc:
-        raise ScenarioError(f"{file} cannot be read as a GIS file ({exc})", path=scenario_path, field=f"{field}.file",
-                            value=str(file)) from None
-    if wkb is None or len(wkb) == 0:
-        raise ScenarioError(f"{file} holds no features with a geometry", path=scenario_path, field=f"{field}.file",
-                            value=str(file))
+        fail(f"{file} cannot be read as a GIS file ({exc})")
     names = {str(n).lower(): k for k, n in enumerate(meta["fields"])}
+    if is_csv:
+        xs, ys = (CSV_OPEN_OPTIONS[k].split(",") for k in ("X_POSSIBLE_NAMES", "Y_POSSIBLE_NAMES"))
+        if not any(n in names for n in xs) or not any(n in names for n in ys):
+            fail(f"{file}: a CSV of tasks needs a longitude column ({', '.join(xs)}) and a latitude column "
+                 f"({', '.join(ys)}), in WGS 84 degrees; its columns are {', '.join(map(str, meta['fields'])) or 'none'}")
+    if wkb is None or len(wkb) == 0:
+        fail(f"{file} holds no features" + ("" if values is None or not len(values) or not len(values[0])
+                                            else " with a geometry"))
     crs = CRS.from_user_input(meta["crs"]) if meta.get("crs") else CRS.from_epsg(4326)
     to_wgs84 = None if crs.equals(CRS.from_epsg(4326), ignore_axis_order=True) else \
         Transformer.from_crs(crs, CRS.from_epsg(4326), always_xy=True)
     column = names.get(source.name_field.lower())
     group = names.get(source.task_field.lower())
+    coordinate_columns = [(meta["fields"][i], i) for n, i in names.items() if n in CSV_OPEN_OPTIONS["X_POSSIBLE_NAMES"]
+                          .split(",") + CSV_OPEN_OPTIONS["Y_POSSIBLE_NAMES"].split(",")] if is_csv else []
     parts = []
-    for k, geometry in enumerate(shapely.from_wkb(wkb)):
-        if geometry is None or geometry.is_empty:
-            continue
+    for k, raw in enumerate(wkb):
         name = None if column is None else _text(values[column][k])
         key = None if group is None else _text(values[group][k])  # an empty group: a task of its own
+        where = _feature(k, name, is_csv)
+        if raw is None:
+            if is_csv:
+                row = _csv_row(file, k)
+                written = ", ".join(f"{c} = {row.get(c, '')!r}" for c, _ in coordinate_columns)
+                fail(f"{where} of {file}: its coordinates are not numbers in degrees ({written})")
+            fail(f"{where} of {file} has no geometry: every feature must be a LineString or a Point")
+        try:
+            geometry = shapely.from_wkb(raw)
+        except shapely.errors.GEOSException as exc:
+            fail(f"{where} of {file} has an invalid geometry ({exc}); a LineString needs at least two points")
+        if geometry.is_empty:
+            fail(f"{where} of {file} has an empty geometry: every feature must be a LineString or a Point")
         pieces = getattr(geometry, "geoms", [geometry])
         for piece in pieces:
             kind = piece.geom_type
             if kind not in ("LineString", "Point"):
-                raise ScenarioError(f"feature {k} of {file} is a {kind}: tasks come from LineStrings and Points",
-                                    path=scenario_path, field=f"{field}.file", value=str(file))
+                fail(f"{where} of {file} is a {kind}: tasks come from LineStrings and Points")
             xy = np.asarray(piece.coords, dtype=float)[:, :2]
+            if not np.isfinite(xy).all():
+                fail(f"{where} of {file} has a coordinate that is not a finite number")
             if to_wgs84 is not None:
                 xy = np.column_stack(to_wgs84.transform(xy[:, 0], xy[:, 1]))
-            parts.append((kind, xy[:, 0], xy[:, 1], name, key))
+            if (np.abs(xy[:, 1]) > 90.0).any() or (np.abs(xy[:, 0]) > 360.0).any():
+                j = int(np.flatnonzero((np.abs(xy[:, 1]) > 90.0) | (np.abs(xy[:, 0]) > 360.0))[0])
+                fail(f"{where} of {file}: lon {xy[j, 0]:g}, lat {xy[j, 1]:g} is not a position on the earth "
+                     "(longitude and latitude swapped, or another CRS than the file declares?)")
+            parts.append((kind, xy[:, 0], xy[:, 1], name, key, where))
     return parts
 
 
@@ -135,13 +180,24 @@ def read_tasks_from(source: TasksFrom, dem: DemPoints, scenario_path=None, field
         file = Path(scenario_path).parent / file
     if not file.exists():
         raise ScenarioError(f"GIS file {file} not found", path=scenario_path, field=f"{field}.file", value=str(file))
+    if file.is_dir():
+        raise ScenarioError(f"{file} is a folder: give the GIS file itself (a .kml, .geojson, .csv, .gpkg, .shp ...)",
+                            path=scenario_path, field=f"{field}.file", value=str(file))
     taken = set() if taken is None else taken
     frame = dem.frame
     tasks: list[tuple[str | None, np.ndarray, np.ndarray]] = []  # (name, lat, lon) of each task's waypoints
     groups: dict[str, int] = {}
-    for kind, lon, lat, name, key in _read(source, file, field, scenario_path):
+    for kind, lon, lat, name, key, where in _read(source, file, field, scenario_path):
         if kind == "LineString":
-            xy = line_waypoints(dem.plane_xy(lat, lon), source.spacing_m)
+            plane = dem.plane_xy(lat, lon)
+            length_m = float(np.sum(np.hypot(*np.diff(plane, axis=0).T)))
+            if length_m / source.spacing_m > MAX_LINE_WAYPOINTS:
+                raise ScenarioError(f"{where} of {file.name}: a line of {length_m:.0f} m at spacing_m "
+                                    f"{source.spacing_m:g} gives {math.ceil(length_m / source.spacing_m) + 1} "
+                                    f"waypoints (at most {MAX_LINE_WAYPOINTS + 1}); raise spacing_m to at least "
+                                    f"{length_m / MAX_LINE_WAYPOINTS:.0f}", path=scenario_path,
+                                    field=f"{field}.spacing_m", value=source.spacing_m)
+            xy = line_waypoints(plane, source.spacing_m)
             lat_w, lon_w, _ = frame.enu_to_geodetic(xy[:, 0], xy[:, 1], np.zeros(len(xy)))
             tasks.append((name, np.atleast_1d(lat_w), np.atleast_1d(lon_w)))
         elif key is not None and key in groups:

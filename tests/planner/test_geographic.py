@@ -260,3 +260,50 @@ def test_a_gis_file_that_cannot_be_read_names_the_scenario_and_the_entry(tmp_pat
         _load_with_tasks(tmp_path, '[[tasks_from]]\nfile = "broken.kml"\nstandoff_agl_m = 150.0\n')
     assert err.value.path == str(tmp_path / "s.toml") and err.value.field == "tasks_from[0].file"
     assert "broken.kml cannot be read as a GIS file" in str(err.value)
+
+
+GIS_ENTRY = '[[tasks_from]]\nfile = "{file}"\nstandoff_agl_m = 150.0\n{extra}'
+
+
+def _gis_error(tmp_path, file: str, extra: str = "") -> ScenarioError:
+    with pytest.raises(ScenarioError) as err:
+        _load_with_tasks(tmp_path, GIS_ENTRY.format(file=file, extra=extra))
+    assert err.value.path == str(tmp_path / "s.toml"), err.value
+    assert err.value.field.startswith("tasks_from[0]"), err.value
+    return err.value
+
+
+def test_a_csv_row_with_a_bad_latitude_is_refused_not_dropped(tmp_path):
+    (tmp_path / "towers.csv").write_text("name,lat,lon\n"
+                                         f"t0,{LINE[0][0]},{LINE[0][1]}\nt1,36.6N,{LINE[1][1]}\n")
+    err = _gis_error(tmp_path, "towers.csv")
+    assert "row 2 (line 3) ('t1')" in str(err) and "'36.6N'" in str(err)
+
+
+def test_a_feature_without_a_geometry_is_refused_naming_it(tmp_path):
+    features = [_geojson([LINE[0][1], LINE[0][0]], {"name": "mast"}, "Point"),
+                {"type": "Feature", "properties": {"name": "lost"}, "geometry": None}]
+    (tmp_path / "points.geojson").write_text(json.dumps({"type": "FeatureCollection", "features": features}))
+    err = _gis_error(tmp_path, "points.geojson")
+    assert "feature 1 ('lost')" in str(err) and "no geometry" in str(err)
+
+
+def test_a_kml_line_of_one_point_is_refused_not_a_traceback(tmp_path):
+    (tmp_path / "line.kml").write_text(KML.format(coords=f"{LINE[0][1]},{LINE[0][0]},0"))
+    err = _gis_error(tmp_path, "line.kml")
+    assert "feature 0 ('power-line')" in str(err) and "at least two points" in str(err)
+
+
+def test_a_folder_and_a_csv_without_coordinates_are_named_for_what_they_are(tmp_path):
+    (tmp_path / "towers").mkdir()
+    assert "is a folder" in str(_gis_error(tmp_path, "towers"))
+    (tmp_path / "towers.csv").write_text("name,north,east\nt0,36.6,-84.2\n")
+    err = _gis_error(tmp_path, "towers.csv")
+    assert "needs a longitude column (lon, longitude, lon_deg, x)" in str(err) and "name, north, east" in str(err)
+
+
+def test_a_spacing_far_too_small_names_spacing_m_at_once(tmp_path):
+    coords = " ".join(f"{lon},{lat},0" for lat, lon in LINE)
+    (tmp_path / "line.kml").write_text(KML.format(coords=coords))
+    err = _gis_error(tmp_path, "line.kml", "spacing_m = 0.05\n")
+    assert err.field == "tasks_from[0].spacing_m" and "raise spacing_m to at least" in str(err)

@@ -17,13 +17,13 @@ import uuid
 from dataclasses import dataclass
 from pathlib import Path
 
-import numpy as np
 from prefect import flow
 from prefect.artifacts import create_markdown_artifact, create_table_artifact
 
 import terrain as terrain_lib
 from planner import load_scenario
 from planner.loop.stopping import loop_status, no_plan_status
+from planner.model.data import initial_r_con_m
 from planner.reporting.exports.contacts import node_numbers
 from planner.reporting.manifest import (
     RunManifest,
@@ -44,6 +44,7 @@ from tasks.stages import (
     analyse_plan_links,
     build_milp,
     build_tin_stage,
+    coverage_stage,
     diagnose_milp,
     ingest_dem,
     save_array,
@@ -93,7 +94,10 @@ def plan_flow(scenario: str = "paper-s2", terrain: str | None = None, origin: li
     (planner.model.clock): the same inputs give the same plans, and ``dtnplan audit --resolve`` checks it."""
     run = _open_run(scenario, terrain, origin, local_metric, max_iterations, time_limit_s, deterministic, run_id)
     grid, tin = _terrain_stages(run, local_metric)
-    status, results = _radio_loop(run, grid, tin, max_iterations)
+    coverage, hit = run_stage(coverage_stage, "coverage-maps", scenario_json=run.scenario_json, grid=grid)
+    run.manifest.record_stage("coverage-maps", hit, {name: ref.model_dump() for name, ref in coverage.items()})
+    run.say(f"coverage of {len(coverage)} base station(s){' (cached)' if hit else ''}")
+    status, results = _radio_loop(run, grid, tin, coverage, max_iterations)
     manifest = run.manifest
     manifest.status = status
     manifest.reports = write_run_reports(str(run.run_dir), run.scenario_json, results, grid, manifest.as_dict())
@@ -159,27 +163,27 @@ def _terrain_stages(run: _Run, local_metric: bool) -> tuple[ArtifactRef, Artifac
     return grid, tin
 
 
-def _radio_loop(run: _Run, grid: ArtifactRef, tin: ArtifactRef, max_iterations: int) -> tuple[str, list]:
+def _radio_loop(run: _Run, grid: ArtifactRef, tin: ArtifactRef, coverage: dict, max_iterations: int) -> tuple[str, list]:
     """Iterations until the loop's stop rule (planner.loop.stopping) or the limit; each starts from the
     previous plan. Returns the run's status and per iteration its number, the solve stage's output,
     the link table and the R_con changes."""
     sc = run.sc
-    n_nodes = len(sc.node_names)
-    r_con = save_array(np.full((n_nodes, n_nodes, sc.n_steps + 1), sc.communication.r_con_initial_m), "r-con")
+    r_con = save_array(initial_r_con_m(sc), "r-con")
     start: ArtifactRef | None = None
+    shadows: ArtifactRef | None = None
     results = []
     for k in range(1, max_iterations + 1):
-        record = iteration_record(k, r_con, start)
-        solved = _solve_iteration(run, k, record, tin, grid, r_con, start)
+        record = iteration_record(k, r_con, start, shadows)
+        solved = _solve_iteration(run, k, record, tin, grid, r_con, start, shadows)
         if solved["plan"] is None:
             status = no_plan_status(solved["summary"]["status"])
             if status == "infeasible":
-                _diagnose(run, k, tin, r_con)
+                _diagnose(run, k, tin, r_con, shadows)
             record["n_rcon_changes"] = 0
             run.manifest.iterations.append(record)
             results.append({"iteration": k, "solved": solved, "links": None, "changes": []})
             return status, results
-        links, tight = _link_iteration(run, k, record, solved, grid, r_con)
+        links, tight = _link_iteration(run, k, record, solved, grid, r_con, coverage, shadows)
         results.append({"iteration": k, "solved": solved, "links": links, "changes": tight["changes"]})
         decision = loop_status([r["changes"] for r in results])
         if decision.stop:
@@ -188,19 +192,19 @@ def _radio_loop(run: _Run, grid: ArtifactRef, tin: ArtifactRef, max_iterations: 
                 run.say(f"iteration {k}: {len(back)} violation(s) fixed earlier came back, e.g. "
                         f"{back[0]['node_a']}-{back[0]['node_b']} at step {back[0]['step']}: stopping")
             return decision.status, results
-        r_con, start = tight["r_con"], solved["solution"]
+        r_con, start, shadows = tight["r_con"], solved["solution"], tight["shadows"] or shadows
     return "iteration_limit", results
 
 
-def _solve_iteration(run: _Run, k: int, record: dict, tin, grid, r_con, start) -> dict:
+def _solve_iteration(run: _Run, k: int, record: dict, tin, grid, r_con, start, shadows) -> dict:
     """Build and solve iteration ``k`` (from ``start``, the previous plan), recorded in ``record``."""
     model, hit = run_stage(build_milp, f"build-milp [iteration {k}]", scenario_json=run.scenario_json, tin=tin,
-                           r_con=r_con)
+                           r_con=r_con, shadows=shadows)
     record["cache_hit"]["build-milp"] = hit
     run.say(f"iteration {k}: MILP {model['size']['binaries']} binaries, {model['size']['constraints']} "
             "constraints; solving ...")
     solved, hit = run_stage(solve_milp, f"solve-milp [iteration {k}]", scenario_json=run.scenario_json, tin=tin,
-                            grid=grid, r_con=r_con, start=start, solver=run.solver)
+                            grid=grid, r_con=r_con, start=start, solver=run.solver, shadows=shadows)
     record["cache_hit"]["solve-milp"] = hit
     summary = solved["summary"]
     record_solve(record, summary, model["mps"])
@@ -210,28 +214,31 @@ def _solve_iteration(run: _Run, k: int, record: dict, tin, grid, r_con, start) -
     return solved
 
 
-def _diagnose(run: _Run, k: int, tin, r_con) -> None:
+def _diagnose(run: _Run, k: int, tin, r_con, shadows) -> None:
     """Which constraint group, and which inputs, make iteration ``k``'s model infeasible (the manifest's
     ``diagnosis``)."""
     diagnosis, _ = run_stage(diagnose_milp, f"diagnose-milp [iteration {k}]", scenario_json=run.scenario_json,
-                             tin=tin, r_con=r_con, time_limit_s=DIAGNOSIS_UNIT_S)
+                             tin=tin, r_con=r_con, time_limit_s=DIAGNOSIS_UNIT_S, shadows=shadows)
     run.manifest.diagnosis = {"iteration": k, **diagnosis}
     for line in diagnosis["causes"]:
         run.say(f"likely cause: {line}")
 
 
-def _link_iteration(run: _Run, k: int, record: dict, solved: dict, grid, r_con):
+def _link_iteration(run: _Run, k: int, record: dict, solved: dict, grid, r_con, coverage, shadows):
     """ITM over the plan's links and the R_con tightening they call for; the iteration recorded and
     written (manifest and Prefect artefacts). Returns (the link table, the tightening's output)."""
     links, hit = run_stage(analyse_plan_links, f"analyse-links [iteration {k}]", scenario_json=run.scenario_json,
                            plan=solved["plan"], grid=grid, r_con=r_con)
     record["cache_hit"]["analyse-links"] = hit
     tight, hit = run_stage(tighten_rcon, f"tighten-rcon [iteration {k}]", scenario_json=run.scenario_json,
-                           links=links, r_con=r_con, plan=solved["plan"], grid=grid)
+                           links=links, r_con=r_con, plan=solved["plan"], grid=grid, coverage=coverage,
+                           shadows=shadows)
     record["cache_hit"]["tighten-rcon"] = hit
     record_links(record, solved, links, tight)
     run.manifest.iterations.append(record)
-    run.say(f"iteration {k}: {len(tight['changes'])} violated link(s); R_con changes {record['n_rcon_changes']}")
+    new_shadows = sum(1 for c in tight["changes"] if c["rule"] == "shadow")
+    run.say(f"iteration {k}: {len(tight['changes'])} violated link(s); R_con changes {record['n_rcon_changes']}"
+            + (f"; {new_shadows} in link shadows of a base station" if new_shadows else ""))
     run.manifest.write(run.run_dir)
     create_table_artifact(key=f"iteration-{k}", table=[iteration_row(record)], description=f"{run.sc.name}, iteration {k}")
     create_markdown_artifact(key=f"iteration-{k}-summary", markdown=iteration_markdown(run.sc.name, record),

@@ -33,7 +33,11 @@ def recorded_artifacts(manifest: dict) -> list[tuple[str, dict]]:
     """(label, ref dict) of every stored artefact the manifest names."""
     out = []
     for name, stage in manifest["stages"].items():
-        out.append((name, stage["output"]))
+        output = stage["output"]
+        if "path" in output:
+            out.append((name, output))
+        else:  # a stage with one artefact per item (coverage-maps: one map per base station)
+            out += [(f"{name} {item}", r) for item, r in output.items()]
     for it in manifest["iterations"]:
         for name, ref in it.get("outputs", {}).items():
             out.append((f"iteration {it['iteration']} {name}", ref))

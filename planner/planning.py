@@ -43,13 +43,15 @@ class PlanResult:
 
 def plan_once(scenario: Scenario, tin, *, r_con_m=None, grid=None, solve_options: SolveOptions | None = None,
               formulation: FormulationOptions | None = None, start: dict | None = None,
-              strategy: StrategyOptions | None = None, previous: dict | None = None) -> PlanResult:
+              strategy: StrategyOptions | None = None, previous: dict | None = None,
+              link_shadows: tuple = ()) -> PlanResult:
     """Build the model, solve it, extract the plan and pass it through the independent checker.
 
     ``strategy`` defaults to :class:`planner.strategy.options.StrategyOptions` (bound-guided or
     constructed start, assignment probes);
     ``StrategyOptions.plain()`` solves cold. A given MIP ``start`` takes the place of the constructed one.
-    ``previous`` (the previous iteration's variable values, :meth:`PlanResult.values`) is resumed by
+    ``link_shadows`` (planner.model.link_shadows) are the regions the radio loop found whose links to
+    a base carry no data. ``previous`` (the previous iteration's variable values, :meth:`PlanResult.values`) is resumed by
     planner.strategy.retime.solve_from_previous (keep, repair, window, retime) within the time limit,
     and the solve starts afresh only where none of those works; ``started_from`` says which.
 
@@ -63,7 +65,8 @@ def plan_once(scenario: Scenario, tin, *, r_con_m=None, grid=None, solve_options
         options = replace(options, threads=1)  # one thread: the same search on every run
     wall_started = time.perf_counter()
     with deterministic_clock(options.deterministic) as clock:
-        result = _plan_once(scenario, tin, r_con_m, grid, options, formulation, start, strategy, previous)
+        result = _plan_once(scenario, tin, r_con_m, grid, options, formulation, start, strategy, previous,
+                            tuple(link_shadows))
     result.solve.wall_s = time.perf_counter() - wall_started
     result.solve.deterministic = options.deterministic and clock.broken is None
     if clock.broken is not None:
@@ -71,11 +74,13 @@ def plan_once(scenario: Scenario, tin, *, r_con_m=None, grid=None, solve_options
     return result
 
 
-def _plan_once(scenario, tin, r_con_m, grid, options, formulation, start, strategy, previous) -> PlanResult:
+def _plan_once(scenario, tin, r_con_m, grid, options, formulation, start, strategy, previous,
+               link_shadows) -> PlanResult:
     started = now()  # the time limit covers the build too
     if grid is not None:
         check_ground(scenario, grid)
-    data = PlannerData(scenario, tin, r_con_m=r_con_m, options=formulation or FormulationOptions())
+    data = PlannerData(scenario, tin, r_con_m=r_con_m, link_shadows=link_shadows,
+                       options=formulation or FormulationOptions())
     built = build_model(data)
     strategy = strategy or StrategyOptions()
     resumed = None

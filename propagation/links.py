@@ -82,6 +82,41 @@ def _positions_array(positions_m: dict, n_steps: int | None) -> tuple[list[str],
     return names, out
 
 
+@dataclass(frozen=True)
+class LinkLosses:
+    """The losses of many links at once: 3-D and ground distance [m], ITM's basic transmission loss
+    [dB] (NaN where the ground distance is below MIN_ITM_DISTANCE_M), free-space loss [dB], their max
+    ``loss_db`` [dB] (as the paper takes with SPLAT!), ITM's warning flags and propagation mode."""
+
+    distance_m: np.ndarray
+    ground_distance_m: np.ndarray
+    itm_db: np.ndarray
+    fspl_db: np.ndarray
+    loss_db: np.ndarray
+    warnings: np.ndarray
+    mode: np.ndarray
+
+
+def link_losses(grid: TerrainGrid, start_m: np.ndarray, end_m: np.ndarray, tx_agl_m: np.ndarray,
+                rx_agl_m: np.ndarray, config: RadioConfig) -> LinkLosses:
+    """max(ITM, free space) over the terrain for links from ``start_m`` to ``end_m`` (ENU, (n, 3) [m])
+    with the antennas ``tx_agl_m`` and ``rx_agl_m`` [m] above the ground: one batched ITM call."""
+    start, end = np.asarray(start_m, dtype=float), np.asarray(end_m, dtype=float)
+    ground_distance = np.hypot(end[:, 0] - start[:, 0], end[:, 1] - start[:, 1])
+    distance = np.linalg.norm(end - start, axis=1)
+    fspl = free_space_loss_db(np.maximum(distance, MIN_ITM_DISTANCE_M), config.f_mhz)
+    itm = np.full(len(distance), np.nan)
+    warnings = np.zeros(len(distance), dtype=np.int64)
+    mode = np.zeros(len(distance), dtype=np.int64)
+    use = ground_distance >= MIN_ITM_DISTANCE_M
+    if use.any():
+        prof = terrain_profiles(grid, start[use], end[use], config.profile_spacing_m, quantity="elevation")
+        res = p2p_loss(prof, np.asarray(tx_agl_m)[use], np.asarray(rx_agl_m)[use], **config.itm_parameters())
+        itm[use], warnings[use], mode[use] = res.loss_db, res.warnings, res.mode
+    loss = np.where(np.isnan(itm), fspl, np.maximum(itm, fspl))
+    return LinkLosses(distance, ground_distance, itm, fspl, loss, warnings, mode)
+
+
 def analyse_links(positions_m: dict, grid: TerrainGrid, config: RadioConfig = RadioConfig(), *,
                   t_s=None, steps=None) -> pd.DataFrame:
     """Path loss of every ordered node pair at every step.
@@ -123,18 +158,9 @@ def analyse_links(positions_m: dict, grid: TerrainGrid, config: RadioConfig = Ra
         raise LinkInputError(f"node {names[node]!r} at step {int(step_labels[step])} is {agl[node, step]:.0f} m above "
                              f"the ground, above ITM's {MAX_AGL_M:.0f} m")
 
-    ground_distance = np.hypot(end[:, 0] - start[:, 0], end[:, 1] - start[:, 1])
-    distance = np.linalg.norm(end - start, axis=1)
-    fspl = free_space_loss_db(np.maximum(distance, MIN_ITM_DISTANCE_M), config.f_mhz)
-    itm = np.full(len(distance), np.nan)
-    warnings = np.zeros(len(distance), dtype=np.int64)
-    mode = np.zeros(len(distance), dtype=np.int64)
-    use = ground_distance >= MIN_ITM_DISTANCE_M
-    if use.any():
-        prof = terrain_profiles(grid, start[use], end[use], config.profile_spacing_m, quantity="elevation")
-        res = p2p_loss(prof, agl[tx_all[use], s_i[use]], agl[rx_all[use], s_i[use]], **config.itm_parameters())
-        itm[use], warnings[use], mode[use] = res.loss_db, res.warnings, res.mode
-    loss = np.where(np.isnan(itm), fspl, np.maximum(itm, fspl))
+    losses = link_losses(grid, start, end, agl[tx_all, s_i], agl[rx_all, s_i], config)
+    distance, ground_distance, fspl, itm = losses.distance_m, losses.ground_distance_m, losses.fspl_db, losses.itm_db
+    loss, warnings, mode = losses.loss_db, losses.warnings, losses.mode
     tx_names = np.array(names, dtype=object)[tx_all]
     rx_names = np.array(names, dtype=object)[rx_all]
     l_max = np.array([config.limit_db(a, b) for a, b in zip(tx_names, rx_names)], dtype=float)

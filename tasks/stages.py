@@ -18,10 +18,13 @@ from prefect.cache_policies import NO_CACHE
 
 from planner import PlannerData, SolveOptions, build_model, plan_once, write_mps
 from planner.loop.plan_links import analyse_plan, tighten_plan_links
+from planner.loop.shadows import coverage_maps
 from planner.model.diagnose import diagnose_infeasibility, explain
+from planner.model.link_shadows import LinkShadow
 from planner.model.solution import Plan
 from planner.reporting.tables import IterationOutputs, write_reports
 from planner.scenario.schema import Scenario
+from propagation.coverage import CoverageMap
 from terrain import EnuFrame, build_tin, load_terrain, read_grid_geotiff, write_grid_geotiff
 from terrain.frame import Box
 from terrain.tin_io import load_tin, save_tin
@@ -72,6 +75,22 @@ def scenario_of(scenario_json: str) -> Scenario:
     return Scenario.model_validate_json(scenario_json)
 
 
+def save_shadows(shadows) -> ArtifactRef:
+    """The link shadows (planner.model.link_shadows) as a JSON list, in the order found."""
+    return store_bytes(json.dumps([z.model_dump(mode="json") for z in shadows], sort_keys=True).encode(), ".json",
+                       "link-shadows")
+
+
+def load_shadows(ref: ArtifactRef | None) -> tuple:
+    if ref is None:
+        return ()
+    return tuple(LinkShadow.model_validate(z) for z in json.loads(open(ref.path).read()))
+
+
+def load_coverage(refs: dict | None) -> dict:
+    return {} if not refs else {name: CoverageMap.load(ref.path) for name, ref in refs.items()}
+
+
 # ---- the stages ------------------------------------------------------------------------------
 @task(name="ingest-dem", persist_result=True)
 def ingest_dem(dem: ArtifactRef, frame: dict, box_m: tuple, cell_m: float, local_metric: bool = False) -> ArtifactRef:
@@ -91,11 +110,22 @@ def build_tin_stage(grid: ArtifactRef, max_error_m: float, max_triangles: int) -
     return commit(tmp, "tin")
 
 
+@task(name="coverage-maps", persist_result=True)
+def coverage_stage(scenario_json: str, grid: ArtifactRef) -> dict:
+    """Each base station's coverage over the box (planner.loop.shadows.coverage_maps): base -> a stored map."""
+    refs = {}
+    for name, cov in coverage_maps(scenario_of(scenario_json), read_grid_geotiff(grid.path)).items():
+        tmp = scratch_path(".npz")
+        cov.save(tmp)
+        refs[name] = commit(tmp, "coverage-map")
+    return refs
+
+
 @task(name="build-milp", persist_result=True)
-def build_milp(scenario_json: str, tin: ArtifactRef, r_con: ArtifactRef | None) -> dict:
+def build_milp(scenario_json: str, tin: ArtifactRef, r_con: ArtifactRef | None, shadows: ArtifactRef | None = None) -> dict:
     """The MILP as an MPS file (for audit and for any other solver), and its size."""
     data = PlannerData(scenario_of(scenario_json), load_tin(tin.path),
-                       r_con_m=None if r_con is None else load_array(r_con))
+                       r_con_m=None if r_con is None else load_array(r_con), link_shadows=load_shadows(shadows))
     built = build_model(data)
     tmp = scratch_path(".mps")
     write_mps(built.model, tmp)
@@ -104,13 +134,14 @@ def build_milp(scenario_json: str, tin: ArtifactRef, r_con: ArtifactRef | None) 
 
 @task(name="solve-milp", persist_result=True)
 def solve_milp(scenario_json: str, tin: ArtifactRef, grid: ArtifactRef, r_con: ArtifactRef | None,
-               start: ArtifactRef | None, solver: dict) -> dict:
+               start: ArtifactRef | None, solver: dict, shadows: ArtifactRef | None = None) -> dict:
     """Load the inputs, plan once (planner.plan_once: from ``start``, the previous plan's variable
     values, where given), store the plan, its checker table and its values."""
     result = plan_once(scenario_of(scenario_json), load_tin(tin.path),
                        r_con_m=None if r_con is None else load_array(r_con), grid=read_grid_geotiff(grid.path),
                        solve_options=SolveOptions(**solver),
-                       previous=None if start is None else json.loads(open(start.path).read()))
+                       previous=None if start is None else json.loads(open(start.path).read()),
+                       link_shadows=load_shadows(shadows))
     out = {"summary": {**result.solve.summary(), "start": result.started_from}, "trace": result.solve.trace,
            "size": result.built.size()}
     if result.plan is None:
@@ -122,11 +153,13 @@ def solve_milp(scenario_json: str, tin: ArtifactRef, grid: ArtifactRef, r_con: A
 
 
 @task(name="diagnose-milp", persist_result=True)
-def diagnose_milp(scenario_json: str, tin: ArtifactRef, r_con: ArtifactRef | None, time_limit_s: float) -> dict:
+def diagnose_milp(scenario_json: str, tin: ArtifactRef, r_con: ArtifactRef | None, time_limit_s: float,
+                  shadows: ArtifactRef | None = None) -> dict:
     """Which constraint group makes an infeasible model so, and the scenario's inputs behind it
     (planner.model.diagnose): the table's rows and the lines that explain them."""
     scenario = scenario_of(scenario_json)
-    data = PlannerData(scenario, load_tin(tin.path), r_con_m=None if r_con is None else load_array(r_con))
+    data = PlannerData(scenario, load_tin(tin.path), r_con_m=None if r_con is None else load_array(r_con),
+                       link_shadows=load_shadows(shadows))
     table = diagnose_infeasibility(data, time_limit_s=time_limit_s)
     return {"table": json.loads(table.to_json(orient="records")), "causes": explain(table, scenario)}
 
@@ -141,13 +174,16 @@ def analyse_plan_links(scenario_json: str, plan: ArtifactRef, grid: ArtifactRef,
 
 @task(name="tighten-rcon", persist_result=True)
 def tighten_rcon(scenario_json: str, links: ArtifactRef, r_con: ArtifactRef, plan: ArtifactRef | None = None,
-                 grid: ArtifactRef | None = None) -> dict:
-    """Shrink R_con where a data-carrying link exceeds L_max (Section 4.1), by the scenario's rule
-    (planner.loop.plan_links.tighten_plan_links: the paper's step, or where the link's ITM loss meets L_max)."""
-    new, changes = tighten_plan_links(scenario_of(scenario_json), pd.read_parquet(links.path), load_array(r_con),
-                                      plan=None if plan is None else load_plan(plan),
-                                      grid=None if grid is None else read_grid_geotiff(grid.path))
-    return {"r_con": save_array(new, "r-con"), "changes": changes.to_dict("records")}
+                 grid: ArtifactRef | None = None, coverage: dict | None = None,
+                 shadows: ArtifactRef | None = None) -> dict:
+    """Where a data-carrying link exceeds L_max (Section 4.1): a shadow of its base where the coverage
+    map shows one, else R_con shrunk by the scenario's rule (planner.loop.plan_links.tighten_plan_links)."""
+    new, changes, found = tighten_plan_links(scenario_of(scenario_json), pd.read_parquet(links.path), load_array(r_con),
+                                             plan=None if plan is None else load_plan(plan),
+                                             grid=None if grid is None else read_grid_geotiff(grid.path),
+                                             coverage=load_coverage(coverage), shadows=load_shadows(shadows))
+    return {"r_con": save_array(new, "r-con"), "changes": changes.to_dict("records"),
+            "shadows": save_shadows(found) if found else None}
 
 
 @task(name="write-reports", cache_policy=NO_CACHE)  # cheap, and its outputs are the run folder's own

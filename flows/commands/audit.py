@@ -31,23 +31,27 @@ def rerun_iteration(m: dict, k: int, resolve: bool) -> list[dict]:
     scenario_json = Scenario.model_validate_json(scenario_json).model_dump_json()
     tin, grid = ref(m["stages"]["build-tin"]["output"]), ref(m["stages"]["ingest-dem"]["output"])
     r_con = ref(it["inputs"]["r_con"])
+    shadows = ref(it["inputs"].get("shadows"))
+    coverage = {name: ref(out) for name, out in m["stages"].get("coverage-maps", {}).get("output", {}).items()} or None
     rows = []
 
     def compare(what, recorded, fresh):
         rows.append({"stage": what, "recorded": recorded["sha256"][:12], "rerun": fresh.sha256[:12],
                      "match": recorded["sha256"] == fresh.sha256})
 
-    model = stages.build_milp.fn(scenario_json=scenario_json, tin=tin, r_con=r_con)
+    model = stages.build_milp.fn(scenario_json=scenario_json, tin=tin, r_con=r_con, shadows=shadows)
     compare("build-milp (MPS)", it["outputs"]["mps"], model["mps"])
     if "plan" in it["outputs"]:
         plan = ref(it["outputs"]["plan"])
         links = stages.analyse_plan_links.fn(scenario_json=scenario_json, plan=plan, grid=grid, r_con=r_con)
         compare("analyse-links", it["outputs"]["links"], links)
-        tight = stages.tighten_rcon.fn(scenario_json=scenario_json, links=links, r_con=r_con, plan=plan, grid=grid)
+        tight = stages.tighten_rcon.fn(scenario_json=scenario_json, links=links, r_con=r_con, plan=plan, grid=grid,
+                                       coverage=coverage, shadows=shadows)
         compare("tighten-rcon", it["outputs"]["r_con"], tight["r_con"])
         if resolve:
             solved = stages.solve_milp.fn(scenario_json=scenario_json, tin=tin, grid=grid, r_con=r_con,
-                                          start=ref(it["inputs"]["start"]), solver={**m["solver"], "progress": False})
+                                          start=ref(it["inputs"]["start"]), solver={**m["solver"], "progress": False},
+                                          shadows=shadows)
             if solved["plan"] is None:
                 rows.append({"stage": "solve-milp (plan)", "recorded": it["outputs"]["plan"]["sha256"][:12],
                              "rerun": "no plan", "match": False})

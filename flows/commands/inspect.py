@@ -21,13 +21,16 @@ def run(args: argparse.Namespace) -> int:
     print(f"code version {m['code_version'][:12]}, scenario sha256 {m['scenario_sha256'][:12]}, "
           f"DEM {m['inputs']['dem']['path']} ({m['inputs']['dem']['sha256'][:12]})")
     print("versions: " + ", ".join(f"{k} {v}" for k, v in m["versions"].items()))
-    stages = [{"stage": k, "cache": "hit" if v["cache_hit"] else "miss", "sha256": v["output"]["sha256"][:12]}
-              for k, v in m["stages"].items()]
+    from flows.runs import recorded_artifacts
+
+    hits = {k: v["cache_hit"] for k, v in m["stages"].items()}
+    stages = [{"stage": label, "cache": "hit" if hits[label.split(" ")[0]] else "miss", "sha256": r["sha256"][:12]}
+              for label, r in recorded_artifacts({"stages": m["stages"], "iterations": []})]
     rows = []
     for it in m["iterations"]:
         rows.append({"iteration": it["iteration"], "status": it["status"], "objective": it.get("objective"),
                      "gap": it.get("gap"), "mission_s": it.get("mission_s"), "violations": it.get("n_violations"),
-                     "r_con_changes": it.get("n_rcon_changes"),
+                     "r_con_changes": it.get("n_rcon_changes"), "shadow_links": it.get("n_shadow_links"),
                      "cache": " ".join(f"{k}:{'hit' if v else 'miss'}" for k, v in it["cache_hit"].items())})
     with pd.option_context("display.width", 160, "display.max_columns", 20, "display.max_colwidth", 80):
         print("\nstages:\n" + pd.DataFrame(stages).to_string(index=False))

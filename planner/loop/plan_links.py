@@ -12,6 +12,7 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 
+from planner.loop.shadows import shadow_at
 from planner.loop.tightening import link_report, tighten_r_con
 from planner.model.solution import Plan, vehicle_positions
 from planner.scenario.schema import Scenario
@@ -56,12 +57,43 @@ def meeting_limit(scenario: Scenario, plan: Plan, grid):
 
 
 def tighten_plan_links(scenario: Scenario, links: pd.DataFrame, r_con_m: np.ndarray, plan: Plan | None = None,
-                       grid=None):
-    """The new R_con and the table of changes (planner.loop.tightening.tighten_r_con) by the scenario's rule; the
-    ITM rule needs the plan and the grid."""
+                       grid=None, coverage: dict | None = None, shadows=()):
+    """The new R_con, the table of changes and the link shadows after this iteration's links.
+
+    A violated link from a vehicle to a base station whose coverage map (``coverage``: base name ->
+    propagation.coverage.CoverageMap) shows a shadow at the vehicle's position becomes a shadow of that
+    base (planner.loop.shadows.shadow_at; change rule "shadow", R_con unchanged), and so does every
+    other violated link found inside a shadow found now. The other violated links shrink R_con by the
+    scenario's rule (planner.loop.tightening.tighten_r_con: the paper's step, or where the link's loss
+    meets L_max; the ITM rule needs the plan and the grid). Returns (R_con, changes, shadows: the given
+    ones and the new)."""
+    found, handled, shadow_rows = list(shadows), [], []
+    if coverage and plan is not None:
+        positions = node_positions(scenario, plan)
+        for row in links[links.violated].itertuples():
+            if row.rx not in coverage or row.tx not in positions or positions[row.tx].ndim != 2:
+                continue
+            point = positions[row.tx][int(row.step)]
+            if not any(z.base == row.rx and z.contains(point) for z in found[len(shadows):]):
+                bands = shadow_at(coverage[row.rx], row.rx, point, scenario,
+                                  found={"step": int(row.step), "vehicle": row.tx, "position_m": [float(c) for c in point],
+                                         "loss_db": float(row.loss_db)})
+                if not bands:
+                    continue  # covered by the map: not the terrain's shadow, the R_con rule's
+                found += bands
+            handled.append(row.Index)
+            r = float(r_con_m[scenario.node_names.index(row.tx), scenario.node_names.index(row.rx), int(row.step)])
+            shadow_rows.append({"step": int(row.step), "node_a": row.tx, "node_b": row.rx, "old_m": r, "new_m": r,
+                                "exhausted": False, "rule": "shadow"})
+    rest = links.copy()
+    if handled:
+        rest.loc[handled, "violated"] = False
     meet = None
     if scenario.communication.tightening == "itm":
         if plan is None or grid is None:
             raise ValueError("the ITM tightening rule needs the plan and the terrain grid")
         meet = meeting_limit(scenario, plan, grid)
-    return tighten_r_con(scenario, links, r_con_m, meet)
+    new, changes = tighten_r_con(scenario, rest, r_con_m, meet)
+    if shadow_rows:
+        changes = pd.concat([changes, pd.DataFrame(shadow_rows, columns=changes.columns)], ignore_index=True)
+    return new, changes, tuple(found)

@@ -38,7 +38,9 @@ def loop_status(history: list[list[dict]]) -> LoopDecision:
         return LoopDecision("converged")
     if any(c["exhausted"] for c in changes):
         return LoopDecision("r_con_exhausted")
-    back = reintroduced_violations([pd.DataFrame(h, columns=["node_a", "node_b", "step"]) for h in history])
+    # a link that fell in a link shadow is fixed in space, for every step: only R_con's changes can come back
+    back = reintroduced_violations([pd.DataFrame([c for c in h if c.get("rule") != "shadow"],
+                                                 columns=["node_a", "node_b", "step"]) for h in history])
     if back:
         return LoopDecision("oscillating", back)
     return LoopDecision(None)

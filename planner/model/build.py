@@ -16,6 +16,7 @@ from planner.model.constraints.cuts import add_travel_time_cuts
 from planner.model.constraints.dataflow import add_dataflow
 from planner.model.constraints.nofly import add_nofly
 from planner.model.constraints.sensing import add_sensing
+from planner.model.constraints.shadows import add_link_shadows
 from planner.model.constraints.tasks import add_tasks
 from planner.model.constraints.terrain import add_terrain
 from planner.model.constraints.vehicle import add_speed_limits, add_vehicle
@@ -38,6 +39,7 @@ GROUPS = (
     ("nofly", add_nofly, False),               # unions of convex sets
     ("sensing", add_sensing, True),            # (43)-(45)
     ("connectivity", add_connectivity, True),  # (57)
+    ("shadows", add_link_shadows, True),       # (57) kept out of the link shadows the loop found
     ("dataflow", add_dataflow, True),          # (46)-(56)
 )
 
@@ -83,10 +85,10 @@ def check_horizon(data: PlannerData) -> None:
 def estimated_binaries(data: PlannerData) -> int:
     """An upper bound on the model's binaries, from the index sets alone (before any is fixed): per
     step the speed directions (3), visits (25)-(30), landing (32), TIN triangles (22), collision sides
-    (13)-(15), no-fly faces, sensing (44) and links (57); per vehicle its tasks (41)."""
+    (13)-(15), no-fly faces and link shadows' faces, sensing (44) and links (57); per vehicle its tasks (41)."""
     s = data.scenario
     P, W, T = len(s.vehicles), len(data.waypoints), data.tin.n_triangles
-    faces = sum(len(z.polygon_m) + 2 for z in s.no_fly_zones)
+    faces = sum(len(z.polygon_m) + 2 for z in (*s.no_fly_zones, *data.link_shadows))
     per_step = P * (W + 1 + T + faces) + 3 * P * (P - 1)
     if any(v.v_min_mps > 0 for v in s.vehicles):
         per_step += P * len(data.speed_directions)

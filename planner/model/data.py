@@ -13,7 +13,7 @@ from functools import cached_property
 import numpy as np
 
 from planner.model.directions import polytope_factor, unit_directions
-from planner.scenario.schema import Scenario
+from planner.scenario.schema import Scenario, free_space_range_m
 from terrain.tin import Tin
 
 
@@ -44,6 +44,26 @@ class FormulationOptions:
     turn_bound_cut: bool = True
 
 
+def r_con_cap_m(scenario: Scenario) -> float | None:
+    """The largest R_con whose polytope (57), corners included, stays within the distance at which free
+    space alone meets L_max [m] (a link the model allows would otherwise exceed L_max with no terrain in
+    the way); None where ``communication.paper_polytope`` asks for R_con as given, or without
+    communication."""
+    c = scenario.communication
+    if c is None or c.paper_polytope:
+        return None
+    return free_space_range_m(c.l_max_db, scenario.radio.f_mhz) / polytope_factor(unit_directions(c.d_con))
+
+
+def initial_r_con_m(scenario: Scenario) -> np.ndarray:
+    """R_con at the start of the radio loop, (nodes, nodes, N + 1) [m]: ``r_con_initial_m`` for every
+    pair and step, within :func:`r_con_cap_m`."""
+    n_nodes = len(scenario.node_names)
+    radius = scenario.communication.r_con_initial_m
+    cap = r_con_cap_m(scenario)
+    return np.full((n_nodes, n_nodes, scenario.n_steps + 1), radius if cap is None else min(radius, cap))
+
+
 @dataclass(frozen=True)
 class Waypoint:
     index: int
@@ -59,6 +79,8 @@ class PlannerData:
     scenario: Scenario
     tin: Tin
     r_con_m: np.ndarray | None = None  # (nodes, nodes, N + 1) [m]
+    #: regions whose links to a base cannot carry data (planner.model.link_shadows), found by the loop
+    link_shadows: tuple = ()
     options: FormulationOptions = field(default_factory=FormulationOptions)
     #: results other modules derive from these data once (the mission bound's ranking, leg lengths);
     #: kept here so that this module imports none of them
@@ -69,7 +91,7 @@ class PlannerData:
         n_nodes = len(s.node_names)
         if s.communication is not None:
             if self.r_con_m is None:
-                self.r_con_m = np.full((n_nodes, n_nodes, self.n + 1), s.communication.r_con_initial_m)
+                self.r_con_m = initial_r_con_m(s)
             expected = (n_nodes, n_nodes, self.n + 1)
             if self.r_con_m.shape != expected:
                 raise ValueError(f"r_con_m has shape {self.r_con_m.shape}, expected {expected} (nodes, nodes, N + 1)")
@@ -117,6 +139,11 @@ class PlannerData:
     @cached_property
     def con_directions(self) -> np.ndarray:
         return unit_directions(self.scenario.communication.d_con)
+
+    @cached_property
+    def con_factor(self) -> float:
+        """How much longer than R_con a link (57)'s polytope allows, at its corners."""
+        return polytope_factor(self.con_directions)
 
     @cached_property
     def speed_factor(self) -> float:

@@ -23,8 +23,9 @@ UNITS = (
     ("collision", ("collision",), "(13)-(16)"),
     ("terrain", ("terrain",), "(17)-(24)"),
     ("nofly", ("nofly",), "no-fly zones"),
-    ("connectivity", ("connectivity",), "(57)"),
-    ("communication", ("sensing", "connectivity", "dataflow"), "(43)-(57)"),
+    ("shadows", ("shadows",), "the link shadows the radio loop found"),
+    ("connectivity", ("connectivity", "shadows"), "(57)"),
+    ("communication", ("sensing", "connectivity", "shadows", "dataflow"), "(43)-(57)"),
 )
 
 
@@ -49,6 +50,9 @@ def unit_inputs(label: str, s: Scenario) -> list[str]:
                 f"limits.z_max_m = {s.limits.z_max_m:g}"]
     if label == "nofly":
         return [f"no_fly_zones[{i}] ({z.name!r}) = {[list(v) for v in z.polygon_m]}" for i, z in enumerate(s.no_fly_zones)]
+    if label == "shadows":
+        return [f"communication.l_max_db = {c.l_max_db:g} (the link shadows of the base stations are where the "
+                "terrain makes links exceed it)"] + bases
     if label == "connectivity":
         return [f"communication.r_con_initial_m = {c.r_con_initial_m:g}", f"communication.d_con = {c.d_con}"] + bases
     if label == "communication":
@@ -83,7 +87,8 @@ def diagnose_infeasibility(data: PlannerData, time_limit_s: float = 10.0) -> pd.
                            highs_options={"mip_max_improving_sols": 1})
     rows = []
     for label, groups, equations in UNITS:
-        if not present.intersection(groups) or (label == "nofly" and not data.scenario.no_fly_zones):
+        if not present.intersection(groups) or (label == "nofly" and not data.scenario.no_fly_zones) \
+                or (label == "shadows" and not data.link_shadows):
             continue
         unit = data
         if label == "communication":  # the scenario without it, so the strategy's starts ignore it too

@@ -97,10 +97,11 @@ class RunManifest(BaseModel):
         return "\n".join(lines)
 
 
-def iteration_record(k: int, r_con, start) -> dict:
-    """Iteration ``k``'s record as it begins: its inputs (R_con and the start, artefact references with
-    ``model_dump``) and no cache hits yet."""
-    return {"iteration": k, "inputs": {"r_con": r_con.model_dump(), "start": None if start is None else start.model_dump()},
+def iteration_record(k: int, r_con, start, shadows=None) -> dict:
+    """Iteration ``k``'s record as it begins: its inputs (R_con, the start and the link shadows found so
+    far, artefact references with ``model_dump``) and no cache hits yet."""
+    return {"iteration": k, "inputs": {"r_con": r_con.model_dump(), "start": None if start is None else start.model_dump(),
+                                       "shadows": None if shadows is None else shadows.model_dump()},
             "cache_hit": {}}
 
 
@@ -118,11 +119,14 @@ def record_links(record: dict, solved: dict, links, tight: dict) -> None:
     R_con changes, and every output's artefact reference."""
     changes = tight["changes"]
     record.update({"n_violations": solved["n_violations"], "mission_s": solved["mission_s"],
-                   "n_rcon_changes": len([c for c in changes if not c["exhausted"]]), "r_con_changes": changes})
+                   "n_rcon_changes": len([c for c in changes if not c["exhausted"] and c["rule"] != "shadow"]),
+                   "n_shadow_links": len([c for c in changes if c["rule"] == "shadow"]), "r_con_changes": changes})
     for name in ("plan", "solution", "violations"):
         record["outputs"][name] = solved[name].model_dump()
     record["outputs"]["links"] = links.model_dump()
     record["outputs"]["r_con"] = tight["r_con"].model_dump()
+    if tight.get("shadows") is not None:
+        record["outputs"]["shadows"] = tight["shadows"].model_dump()
 
 
 def iteration_markdown(name: str, it: dict) -> str:

@@ -159,6 +159,10 @@ class Communication(_Strict):
     """"paper" (by r_con_step_m) or "itm" (to where the link meets L_max)"""
     l_max_db: float = 98.0
     """path-loss limit L_max of a data-carrying link"""
+    paper_polytope: bool = False
+    """R_con exactly as given, as the paper does: (57)'s polytope then allows links up to its corner factor
+    longer than R_con (8 % for d_con = 8), past the distance where free space alone exceeds L_max. By
+    default R_con is held within that distance divided by the corner factor"""
 
     @field_validator("d_con")
     @classmethod

@@ -41,7 +41,7 @@ def probe_mission(data: PlannerData, steps: int, time_limit_s: float):
 
     scenario = data.scenario.model_copy(update={"horizon_s": steps * data.scenario.dt_s})
     r_con = None if data.r_con_m is None else data.r_con_m[:, :, : steps + 1]
-    probe = PlannerData(scenario, data.tin, r_con_m=r_con, options=data.options)
+    probe = PlannerData(scenario, data.tin, r_con_m=r_con, link_shadows=data.link_shadows, options=data.options)
     try:
         built = build_model(probe)
     except ValueError:

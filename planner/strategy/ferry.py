@@ -6,8 +6,8 @@ from __future__ import annotations
 import numpy as np
 
 from planner.model.data import PlannerData
-from planner.strategy.geometry import base_in_range, link_need_m
-from planner.strategy.margins import SIMULATION_RANGE_MARGIN_M
+from planner.strategy.geometry import base_in_range, in_link_shadow, link_need_m
+from planner.strategy.margins import SHADOW_CLIMB_MARGIN_M, SIMULATION_RANGE_MARGIN_M
 from planner.strategy.trajectory import Link
 
 
@@ -82,11 +82,23 @@ def ferry_point(data: PlannerData, p: int, here_m, base: int, step: int, depth_m
     def at(u: float) -> np.ndarray:  # u = 0: here, u = 1: above (or below) the base, at here's height
         return np.array([here[0] + u * (b[0] - here[0]), here[1] + u * (b[1] - here[1]), here[2]])
     if link_need_m(data, here, b) <= limit:
-        return here
+        return above_link_shadows(data, here, base)
     if link_need_m(data, at(1.0), b) > limit:
-        return at(1.0)
+        return above_link_shadows(data, at(1.0), base)
     lo, hi = 0.0, 1.0  # the need falls monotonically along the line (a norm of a shrinking difference)
     for _ in range(30):
         mid = (lo + hi) / 2
         lo, hi = (lo, mid) if link_need_m(data, at(mid), b) <= limit else (mid, hi)
-    return at(hi)
+    return above_link_shadows(data, at(hi), base)
+
+
+def above_link_shadows(data: PlannerData, point_m: np.ndarray, base: int) -> np.ndarray:
+    """``point_m`` raised above every link shadow of ``base`` that holds it (a climb out of the
+    terrain's radio shadow), within the box; unchanged where none does."""
+    point = np.array(point_m, dtype=float)
+    top = data.scenario.limits.z_max_m - SHADOW_CLIMB_MARGIN_M
+    while point[2] < top and in_link_shadow(data, point, base):
+        name = data.scenario.node_names[base]
+        point[2] = min(top, max(z.z_max_m for z in data.link_shadows if z.base == name and z.contains(point))
+                       + SHADOW_CLIMB_MARGIN_M)
+    return point

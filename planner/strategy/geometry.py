@@ -18,13 +18,22 @@ def link_need_m(data: PlannerData, a_m, b_m) -> float:
     return float(polytope_range(np.asarray(a_m) - np.asarray(b_m), data.con_directions)[0])
 
 
+def in_link_shadow(data: PlannerData, here_m, b: int) -> bool:
+    """Whether ``here_m`` lies in a shadow of base b (planner.model.link_shadows): no data to b from there."""
+    name = data.scenario.node_names[b]
+    return any(s.contains(here_m) for s in data.link_shadows if s.base == name)
+
+
 def base_in_range(data: PlannerData, p: int, here_m, step: int, r_con_m=None,
                   margin_m: float = IN_RANGE_MARGIN_M) -> int | None:
     """A base station that vehicle p at ``here_m`` reaches at ``step`` within R_con - margin (57), the
-    one needing the least range; None where there is none. ``r_con_m`` defaults to the data's."""
+    one needing the least range, outside its link shadows; None where there is none. ``r_con_m``
+    defaults to the data's."""
     r_con_m = data.r_con_m if r_con_m is None else r_con_m
     best = None
     for b in data.bases:
+        if in_link_shadow(data, here_m, b):
+            continue
         need = link_need_m(data, here_m, data.base_position(b))
         if need <= r_con_m[p, b, step] - margin_m and (best is None or need < best[0]):
             best = (need, b)
@@ -40,6 +49,9 @@ def bases_in_range(data: PlannerData, p: int, track_m: np.ndarray, steps, r_con_
     need = np.stack([polytope_range(track_m[steps] - data.base_position(b), data.con_directions) for b in bases], axis=1)
     limit = np.stack([r_con_m[p, b, steps] for b in bases], axis=1) - margin_m
     need = np.where(need <= limit, need, np.inf)
+    if data.link_shadows:
+        for k, b in enumerate(bases):
+            need[:, k] = np.where([in_link_shadow(data, track_m[i], b) for i in steps], np.inf, need[:, k])
     best = np.argmin(need, axis=1)
     return [bases[k] if np.isfinite(need[j, k]) else None for j, k in enumerate(best)]
 

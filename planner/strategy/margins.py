@@ -52,3 +52,5 @@ LP_MARGINS = LpMargins()
 EXACT_LP = LpMargins(0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
 #: outside a no-fly zone's polygon for the detours of reference tracks (planner.strategy.timing) [m]
 DETOUR_MARGIN_M = 30.0
+#: above a link shadow's top where a constructed plan climbs out of it to upload (planner.strategy.ferry) [m]
+SHADOW_CLIMB_MARGIN_M = 10.0

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from planner.bounds.mission import Legs
-from planner.model.data import PlannerData
+from planner.model.data import PlannerData, initial_r_con_m
 from planner.strategy.candidate import Candidate
 from planner.strategy.geometry import base_in_range
 from planner.strategy.pair_relays import relay_points
@@ -18,7 +18,7 @@ def repair(data: PlannerData, candidate: Candidate, previous_r_con_m=None) -> Ca
     used under ``previous_r_con_m`` (the initial R_con everywhere by default), kept; the trajectory
     LP moves the positions until every such link fits the new R_con (57). None if it cannot."""
     if previous_r_con_m is None and data.r_con_m is not None:
-        previous_r_con_m = np.full_like(data.r_con_m, data.scenario.communication.r_con_initial_m)
+        previous_r_con_m = initial_r_con_m(data.scenario)
     timing = candidate_timing(data, candidate, previous_r_con_m)
     if timing is None:
         return None

@@ -261,6 +261,13 @@ def _solve_once(data, routes, reference, links, trust_m, skip=(), margins: LpMar
                     idx = [x[link.a][link.step, d] for d in range(3) if chi[k, d] != 0]
                     val = [chi[k, d] for d in range(3) if chi[k, d] != 0]
                     lp.row(idx, val, upper=r - margins.range_m + float(chi[k] @ base))
+                name = s.node_names[link.b]
+                here = reference[link.a, link.step]
+                for shadow in (z for z in data.link_shadows if z.base == name and z.contains(here, trust_m)):
+                    # the link's end outside the shadow's face farthest from the reference (as no-fly zones)
+                    a, b = max(shadow.faces(), key=lambda f: float(f[0] @ here) - f[1])
+                    cols = [x[link.a][link.step, d] for d in range(3) if a[d] != 0]
+                    lp.row(cols, [a[d] for d in range(3) if a[d] != 0], lower=b + margins.nofly_m)
     sol = lp.solve()
     if sol is None:
         return None

@@ -7,22 +7,12 @@ from __future__ import annotations
 import numpy as np
 import pyomo.environ as pyo
 
+from planner.model.prisms import outside_bigm, prism_faces
+
 
 def zone_faces(zone) -> list[tuple[np.ndarray, float]]:
     """(a, b) per face: a point p is outside the face's half-space side when a . p >= b."""
-    pts = np.asarray(zone.polygon_m, dtype=float)
-    area = 0.5 * np.sum(pts[:, 0] * np.roll(pts[:, 1], -1) - np.roll(pts[:, 0], -1) * pts[:, 1])
-    if area < 0:
-        pts = pts[::-1]
-    faces = []
-    for k in range(len(pts)):
-        a, b = pts[k], pts[(k + 1) % len(pts)]
-        normal = np.array([b[1] - a[1], a[0] - b[0], 0.0])
-        normal /= np.linalg.norm(normal)
-        faces.append((normal, float(normal[:2] @ a)))
-    faces.append((np.array([0.0, 0.0, 1.0]), float(zone.z_max_m)))
-    faces.append((np.array([0.0, 0.0, -1.0]), -float(zone.z_min_m)))
-    return faces
+    return prism_faces(zone.polygon_m, zone.z_min_m, zone.z_max_m)
 
 
 def add_nofly(m, data) -> None:
@@ -37,9 +27,7 @@ def add_nofly(m, data) -> None:
 
     def bigm(p, i, z, f):
         a, b = faces[z][f]
-        bnd = data.position_bounds[p, i]
-        low = float(np.sum(np.where(a >= 0, a * bnd[:, 0], a * bnd[:, 1])))
-        return max(b - low, 0.0)
+        return outside_bigm(a, b, data.position_bounds[p, i])
 
     m.nofly__face = pyo.Constraint(P, steps, index, rule=lambda _, p, i, z, f: (
         sum(float(faces[z][f][0][d]) * m.vehicle__pos[p, i, d] for d in range(3) if faces[z][f][0][d] != 0)

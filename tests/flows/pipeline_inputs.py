@@ -17,6 +17,8 @@ def write_inputs(directory, l_max_db=94.0, max_triangles=8, tightening="itm", ve
     data = sc.model_dump(mode="json")
     data["communication"]["l_max_db"] = l_max_db
     data["communication"]["tightening"] = tightening
+    # the paper's polytope: R_con 750 m reaches past free space's 94 dB (500 m), so the loop has links to tighten
+    data["communication"]["paper_polytope"] = True
     data["tin"]["max_triangles"] = max_triangles
     data["tin"]["cell_m"] = 50.0
     data["solver"] = {"time_limit_s": 20.0, "mip_gap": 0.05, "threads": 1, "seed": 0}

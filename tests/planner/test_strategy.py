@@ -145,7 +145,7 @@ def _two_uavs_near_the_base(a_m, b_m):
                               dict(name="uav2", initial_position_m=[150.0, 500.0, 250.0])],
                     base_stations=[dict(name="base", position_m=[100.0, 500.0, 50.0])],
                     tasks=[dict(name="A", waypoints_m=[a_m]), dict(name="B", waypoints_m=[b_m])],
-                    communication=dict(t_delay_s=0.0, r_con_initial_m=750.0))
+                    communication=dict(t_delay_s=0.0, r_con_initial_m=750.0, paper_polytope=True))
 
 
 def test_constructed_plans_hold_a_tightened_r_con(grid, tin):

@@ -60,7 +60,8 @@ def relay_scenario(t_delay_s=0.0, vehicles=2):
         landing_m=[150.0, 500.0, 200.0], horizon_s=120.0, vehicles=uavs,
         base_stations=[dict(name="base", position_m=[100.0, 500.0, 50.0])],
         tasks=[dict(name="A", waypoints_m=[[1000.0, 500.0, 200.0]])],
-        communication=dict(t_delay_s=t_delay_s, r_con_initial_m=750.0),
+        # the paper's polytope: the geometry of these cases is R_con = 750 m exactly
+        communication=dict(t_delay_s=t_delay_s, r_con_initial_m=750.0, paper_polytope=True),
     )
 
 

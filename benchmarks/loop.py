@@ -82,7 +82,7 @@ def iteration_rows(manifest: dict) -> list[dict]:
         changes = it.get("r_con_changes") or []
         rows.append({"iteration": it["iteration"], "started_from": it.get("started_from"), "status": it["status"],
                      "mission_s": it.get("mission_s"), "gap": it.get("gap"), "solve_s": round(it["solve_s"], 1),
-                     "violations": it.get("n_violations"), "r_con_changes": it.get("n_rcon_changes"),
+                     "violations": it.get("n_checker_violations"), "r_con_changes": it.get("n_rcon_changes"),
                      "links": [f"{c['node_a']}-{c['node_b']}@{c['step']}:{c['old_m']:.0f}->{c['new_m']:.0f}"
                                for c in changes]})
     return rows

@@ -148,7 +148,7 @@ def solve_milp(scenario_json: str, tin: ArtifactRef, grid: ArtifactRef, r_con: A
         return {**out, "plan": None, "solution": None, "violations": None}
     solution = store_bytes(json.dumps(result.values(), sort_keys=True).encode(), ".json", "solution")
     return {**out, "plan": save_plan(result.plan), "solution": solution,
-            "violations": save_table(result.violations, "violations"), "n_violations": int(len(result.violations)),
+            "violations": save_table(result.violations, "violations"), "n_checker_violations": int(len(result.violations)),
             "mission_s": result.plan.mission_s}
 
 
@@ -183,6 +183,7 @@ def tighten_rcon(scenario_json: str, links: ArtifactRef, r_con: ArtifactRef, pla
                                              grid=None if grid is None else read_grid_geotiff(grid.path),
                                              coverage=load_coverage(coverage), shadows=load_shadows(shadows))
     return {"r_con": save_array(new, "r-con"), "changes": changes.to_dict("records"),
+            "n_violated_links": int(pd.read_parquet(links.path).violated.sum()),
             "shadows": save_shadows(found) if found else None}
 
 
@@ -199,5 +200,5 @@ def write_run_reports(run_dir: str, scenario_json: str, results: list[dict], gri
             iteration=r["iteration"], summary=solved["summary"], trace=solved["trace"],
             plan=None if solved["plan"] is None else load_plan(solved["plan"]),
             links=None if r["links"] is None else pd.read_parquet(r["links"].path), changes=r["changes"],
-            mission_s=solved.get("mission_s"), n_violations=solved.get("n_violations")))
+            mission_s=solved.get("mission_s"), n_checker_violations=solved.get("n_checker_violations")))
     return write_reports(run_dir, scenario_of(scenario_json), read_grid_geotiff(grid.path), iterations, manifest)

@@ -29,7 +29,8 @@ def run(args: argparse.Namespace) -> int:
     rows = []
     for it in m["iterations"]:
         rows.append({"iteration": it["iteration"], "status": it["status"], "objective": it.get("objective"),
-                     "gap": it.get("gap"), "mission_s": it.get("mission_s"), "violations": it.get("n_violations"),
+                     "gap": it.get("gap"), "mission_s": it.get("mission_s"), "checker_violations": it.get("n_checker_violations"),
+                     "violated_links": it.get("n_violated_links"),
                      "r_con_changes": it.get("n_rcon_changes"), "shadow_links": it.get("n_shadow_links"),
                      "cache": " ".join(f"{k}:{'hit' if v else 'miss'}" for k, v in it["cache_hit"].items())})
     with pd.option_context("display.width", 160, "display.max_columns", 20, "display.max_colwidth", 80):

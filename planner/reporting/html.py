@@ -63,12 +63,14 @@ def write_report_html(run_dir: Path, manifest: dict, links_by_iteration: dict) -
              f"code version {html.escape(str(manifest.get('code_version')))}</p>"]
     rows = []
     for it in manifest["iterations"]:
-        n = it.get("n_violations")
+        n = it.get("n_checker_violations")
         rows.append({"iteration": it["iteration"], "started from": it.get("started_from"), "solver": it["status"],
                      "objective": it.get("objective"), "bound": it.get("bound"),
                      "gap %": None if it.get("gap") is None else 100 * it["gap"], "mission s": it.get("mission_s"),
-                     "solve s": it.get("solve_s"), "checker": None if n is None else ("passes" if n == 0 else f"{n} violations"),
-                     "R_con changes": it.get("n_rcon_changes")})
+                     "solve s": it.get("solve_s"),
+                     "checker": None if n is None else ("passes" if n == 0 else f"{n} constraint violations"),
+                     "violated links": it.get("n_violated_links"), "R_con changes": it.get("n_rcon_changes"),
+                     "links in shadows": it.get("n_shadow_links")})
     parts += ["<h2>Iterations</h2>", _table(rows, list(rows[0]) if rows else ["iteration"])]
     if manifest.get("diagnosis"):  # an infeasible model: which constraint group, and which inputs
         parts.append(f"<h2>Why iteration {manifest['diagnosis']['iteration']} has no plan</h2>")

@@ -17,14 +17,15 @@ import pyarrow.parquet as pq  # noqa: E402
 from terrain.atomic import atomic_path  # noqa: E402
 
 #: the columns every sweep table has, after the swept parameters
-COLUMNS = ("member", "status", "mission_s", "objective", "gap", "iterations", "violations", "run_id", "error")
+COLUMNS = ("member", "status", "mission_s", "objective", "gap", "iterations", "checker_violations", "violated_links",
+           "run_id", "error")
 
 
 def member_row(k: int, params: dict, summary: dict | None, error: str | None = None) -> dict:
     """Member ``k``'s row from its run's summary (the plan flow's return value) and manifest: the final
     iteration's mission time, objective, gap and checker violations (None where it has no plan)."""
     row = {**params, "member": k, "status": "failed", "mission_s": None, "objective": None, "gap": None,
-           "iterations": 0, "violations": None, "run_id": None, "error": error}
+           "iterations": 0, "checker_violations": None, "violated_links": None, "run_id": None, "error": error}
     if summary is None:
         return row
     manifest = json.loads((Path(summary["run_dir"]) / "manifest.json").read_text())
@@ -33,7 +34,7 @@ def member_row(k: int, params: dict, summary: dict | None, error: str | None = N
     if planned:
         last = planned[-1]
         row.update(mission_s=last["mission_s"], objective=last["objective"], gap=last["gap"],
-                   violations=last.get("n_violations"))
+                   checker_violations=last.get("n_checker_violations"), violated_links=last.get("n_violated_links"))
     return row
 
 

@@ -21,8 +21,8 @@ SCHEMAS = {
               "fspl_db", "loss_db", "l_max_db", "carries_data", "violated"],
     "flows": ["iteration", "step", "tx", "rx", "source", "created_step", "rate_mbps"],
     "buffers": ["iteration", "step", "node", "stored_mbit"],
-    "iterations": ["iteration", "status", "objective", "bound", "gap", "mission_s", "solve_s", "n_violations",
-                   "n_rcon_changes"],
+    "iterations": ["iteration", "status", "objective", "bound", "gap", "mission_s", "solve_s", "n_checker_violations",
+                   "n_violated_links", "n_rcon_changes", "n_shadow_links"],
 }
 
 
@@ -63,7 +63,7 @@ class IterationOutputs:
     links: pd.DataFrame | None = None
     changes: list[dict] = field(default_factory=list)
     mission_s: float | None = None
-    n_violations: int | None = None
+    n_checker_violations: int | None = None
 
 
 def write_reports(run_dir: str | Path, scenario, grid, iterations: list[IterationOutputs],
@@ -82,8 +82,10 @@ def write_reports(run_dir: str | Path, scenario, grid, iterations: list[Iteratio
         s = it.summary
         frames["iterations"].append(pd.DataFrame([{
             "iteration": it.iteration, "status": s["status"], "objective": s["objective"], "bound": s["bound"],
-            "gap": s["gap"], "mission_s": it.mission_s, "solve_s": s["solve_s"], "n_violations": it.n_violations,
-            "n_rcon_changes": len([c for c in it.changes if not c["exhausted"]])}]))
+            "gap": s["gap"], "mission_s": it.mission_s, "solve_s": s["solve_s"], "n_checker_violations": it.n_checker_violations,
+            "n_violated_links": None if it.links is None else int(it.links.violated.sum()),
+            "n_rcon_changes": len([c for c in it.changes if not c["exhausted"] and c.get("rule") != "shadow"]),
+            "n_shadow_links": len([c for c in it.changes if c.get("rule") == "shadow"])}]))
         if it.plan is None:
             continue
         plans[it.iteration] = it.plan

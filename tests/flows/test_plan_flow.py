@@ -70,12 +70,17 @@ def test_loop_iterates_and_reports_read_back(first):
         assert list(df.columns[: len(columns)]) == columns, name
     its = read_table(d, "iterations")
     assert its.iteration.tolist() == list(range(1, result["iterations"] + 1))
-    assert (its.n_violations == 0).all(), "every iteration's plan passes the checker"
+    assert (its.n_checker_violations == 0).all(), "every iteration's plan passes the checker"
     assert its.n_rcon_changes.iloc[0] > 0 and its.n_rcon_changes.iloc[-1] == 0
     links = read_table(d, "links")
     last = links[links.iteration == its.iteration.max()]
     assert not last.violated.any() and last.carries_data.any()
     assert (links[links.iteration == 1].violated).any()
+    # the two counts apart: the checker's constraint violations (0) and the violated links (ITM over L_max)
+    counted = links.groupby("iteration").violated.sum()
+    assert its.set_index("iteration").n_violated_links.to_dict() == counted.to_dict()
+    assert its.n_violated_links.iloc[0] > 0 and its.n_violated_links.iloc[-1] == 0
+    assert [it["n_violated_links"] for it in manifest(result)["iterations"]] == its.n_violated_links.tolist()
     assert set(read_table(d, "trajectory").iteration) == set(its.iteration)
     assert (d / "scenario.json").exists() and (d / "terrain.tif").exists()
     assert len(list((d / "figures").glob("*.png"))) >= 6

@@ -64,7 +64,7 @@ def test_milp_solve_links_tightening_and_report_bodies_read_back(stored, tmp_pat
     assert model["size"] == build_model(PlannerData(scenario, load_tin(tin_ref.path), r_con_m=load_array(r_con))).size()
     solver = {"time_limit_s": 20.0, "mip_gap": 0.05, "threads": 1, "seed": 0, "progress": False}
     solved = solve_milp.fn(sj, tin_ref, grid_ref, r_con, None, solver)
-    assert solved["summary"]["start"] == "afresh" and solved["n_violations"] == 0
+    assert solved["summary"]["start"] == "afresh" and solved["n_checker_violations"] == 0
     plan = load_plan(solved["plan"])
     assert plan.mission_s == solved["mission_s"] and set(plan.trajectory.vehicle) == {"uav1", "uav2"}
     values = json.loads(open(solved["solution"].path).read())

@@ -55,7 +55,7 @@ def test_dtnplan_sweep_runs_its_members_on_a_local_dask_cluster(tmp_path, monkey
     table = pd.read_parquet(folder / "sweep.parquet")
     assert table["communication.l_max_db"].tolist() == [94.0, 100.0]
     assert set(table.status) <= {"converged", "iteration_limit"} and table.mission_s.notna().all()
-    assert (table.violations == 0).all() and (table.iterations >= 1).all()
+    assert (table.checker_violations == 0).all() and table.violated_links.notna().all() and (table.iterations >= 1).all()
     # a looser L_max never needs more tightening than a tighter one
     assert table.iterations.iloc[1] <= table.iterations.iloc[0]
     assert mpimg.imread(folder / "figures" / "mission_vs_communication.l_max_db.png").shape[0] > 0
@@ -80,4 +80,4 @@ def test_a_sweep_runs_on_an_existing_dask_scheduler_by_its_address(tmp_path, mon
                                sweep_id="by-address")
             workers = {w["name"] for w in cluster.scheduler_info["workers"].values()}
     table = pd.read_parquet(result["table"])
-    assert len(workers) == 2 and table.mission_s.notna().all() and (table.violations == 0).all()
+    assert len(workers) == 2 and table.mission_s.notna().all() and (table.checker_violations == 0).all() and table.violated_links.notna().all()

@@ -12,7 +12,9 @@ no-probes are the strategy with one lever off (FormulationOptions.mission_bound_
 StrategyOptions.bound_guided_start, StrategyOptions.assignment_probes), to measure it; fix-eta fixes eta
 once it is proven (StrategyOptions.fix_proven_eta); no-reduction holds nothing for the incumbent in
 the final solve (StrategyOptions.incumbent_reduction); short-starts seeks shorter starts for 0.15 of
-the limit where the first is far above the bound (StrategyOptions.wide_gap_improve_share).
+the limit where the first is far above the bound (StrategyOptions.wide_gap_improve_share); paper-terrain
+is the strategy over the paper's terrain formulation (one binary per triangle, every triangle at every
+step; FormulationOptions.terrain_encoding and terrain_local_triangles).
 
 Per scenario and method: binaries, continuous variables, constraints, build seconds, seconds to the
 first checked plan, seconds to a 1 % gap, final incumbent, bound, gap, mission time, the checker's
@@ -70,10 +72,11 @@ METHODS = {"plain": StrategyOptions.plain(), "strategy": StrategyOptions(),
            "no-bound-cut": StrategyOptions(), "constructed-start": StrategyOptions(bound_guided_start=False),
            "no-probes": StrategyOptions(assignment_probes=False), "no-turn-cut": StrategyOptions(),
            "fix-eta": StrategyOptions(fix_proven_eta=True), "no-reduction": StrategyOptions(incumbent_reduction=False),
-           "short-starts": StrategyOptions(wide_gap_improve_share=0.15)}
+           "short-starts": StrategyOptions(wide_gap_improve_share=0.15), "paper-terrain": StrategyOptions()}
 #: the plain method is the straightforward formulation: no mission-bound cut either
 FORMULATIONS = {"plain": FormulationOptions(mission_bound_cut=False), "no-bound-cut": FormulationOptions(mission_bound_cut=False),
-                "no-turn-cut": FormulationOptions(turn_bound_cut=False)}
+                "no-turn-cut": FormulationOptions(turn_bound_cut=False),
+                "paper-terrain": FormulationOptions(terrain_encoding="one-hot", terrain_local_triangles=False)}
 DEFAULT_METHODS = ("plain", "strategy")
 KEYS = ("scenario", "method", "binaries", "continuous", "constraints", "build_s", "first_feasible_s", "gap_1pct_s",
         "incumbent", "bound", "gap", "mission_s", "checker_ok", "total_s", "limit_share", "phases", "deterministic",

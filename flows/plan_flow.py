@@ -144,17 +144,19 @@ def _terrain_stages(run: _Run, local_metric: bool) -> tuple[ArtifactRef, Artifac
     run.say(f"TIN ({sc.tin.max_triangles} triangles at most)")
     built_tins = {}  # triangles budget -> (ArtifactRef, cache hit, Tin)
 
-    def tin_of(budget: int):
-        ref, stage_hit = run_stage(build_tin_stage, "build-tin", grid=grid, max_error_m=sc.tin.max_error_m,
-                                   max_triangles=budget)
-        built_tins[budget] = (ref, stage_hit, load_tin(ref.path))
-        return built_tins[budget][2]
+    def tin_of(budget: int | None, max_error_m: float | None = None):
+        error_m = sc.tin.max_error_m if max_error_m is None else max_error_m
+        ref, stage_hit = run_stage(build_tin_stage, "build-tin", grid=grid, max_error_m=error_m, max_triangles=budget)
+        built_tins[budget, error_m] = (ref, stage_hit, load_tin(ref.path))
+        return built_tins[budget, error_m][2]
 
     chosen = scenario_tin(sc, tin_of)  # a budget too small is refused here
     tin, hit = next((ref, h) for ref, h, t in built_tins.values() if t is chosen)
     manifest.record_stage("build-tin", hit, tin.model_dump())
     manifest.tin = {"max_triangles": sc.tin.max_triangles, "triangles": chosen.n_triangles,
-                    "max_lift_m": chosen.max_lift_m, "budgets_tried": sorted(built_tins)}
+                    "max_lift_m": chosen.max_lift_m, "max_above_dem_m": chosen.max_above_m,
+                    "max_error_m": chosen.max_error_m,
+                    "budgets_tried": [{"max_triangles": b, "max_error_m": e} for b, e in built_tins]}
     run.say(f"TIN: {chosen.n_triangles} triangles, lift up to {chosen.max_lift_m:.0f} m{' (cached)' if hit else ''}")
     with atomic_path(run.run_dir / "terrain.tif") as tmp:
         shutil.copyfile(grid.path, tmp)

@@ -102,8 +102,8 @@ def ingest_dem(dem: ArtifactRef, frame: dict, box_m: tuple, cell_m: float, local
 
 
 @task(name="build-tin", persist_result=True)
-def build_tin_stage(grid: ArtifactRef, max_error_m: float, max_triangles: int) -> ArtifactRef:
-    """ENU grid -> the conservative TIN of eqs. (17)-(24)."""
+def build_tin_stage(grid: ArtifactRef, max_error_m: float, max_triangles: int | None) -> ArtifactRef:
+    """ENU grid -> the conservative TIN of eqs. (17)-(24) (``max_triangles`` None: stop at the error alone)."""
     tin = build_tin(read_grid_geotiff(grid.path), max_error_m, max_triangles)
     tmp = scratch_path(".npz")
     save_tin(tin, tmp)

@@ -16,8 +16,9 @@ plan flying at the clearance then broke). On each piece of a cell that no TIN ed
 difference terrain - TIN is bilinear, so linear along every axis-parallel line and largest on the
 piece's boundary: at a node, where a TIN edge crosses a grid line, or at the top of the parabola
 that the difference follows along a TIN edge inside one cell (:func:`_edge_points`). The lift holds
-the TIN above the terrain at all of these. ``lift="vertex"`` lifts each vertex by the least amount
-(a linear programme minimising the added volume, solved by HiGHS through SciPy); ``lift="uniform"``
+the TIN above the terrain at all of these. ``lift="vertex"`` lifts each vertex by its own amount: the
+largest lift as small as it can be, then the least added volume with no lift above that (two linear
+programmes, solved by HiGHS through SciPy), so never more than the uniform lift; ``lift="uniform"``
 raises the whole TIN by its largest shortfall.
 """
 
@@ -180,6 +181,16 @@ def _conservative_lift(z, iy, ix, triangles, h, tri_idx, xy, surface, lift) -> t
         _, _, edge_short = _edge_points(z, iy, ix, triangles, h)
         top = max(0.0, float(shortfall.max()), float(edge_short.max(initial=0.0)))
         return np.full(len(h), top), float(edge_short.max(initial=-np.inf)) - top
+    uniform = _conservative_lift(z, iy, ix, triangles, h, tri_idx, xy, surface, "uniform")
+    vertex = _vertex_lift(z, iy, ix, triangles, h, tri_idx, xy, shortfall)
+    # the edge points' top-up after the LP can (rarely) carry a vertex past the uniform lift: then the
+    # uniform one is the least largest lift
+    return vertex if vertex[0].max(initial=0.0) <= uniform[0].max(initial=0.0) + 1e-6 else uniform
+
+
+def _vertex_lift(z, iy, ix, triangles, h, tri_idx, xy, shortfall) -> tuple[np.ndarray, float]:
+    """The per-vertex lift of :func:`_conservative_lift` (:func:`_least_lift` over the nodes below the
+    TIN and the edge points, LIFT_ROUNDS times, and a uniform top-up of what remains)."""
     rows, cols = np.nonzero(shortfall > 1e-9)
     tri = tri_idx[rows, cols]
     corner = [triangles[tri]]
@@ -335,22 +346,35 @@ def _counter_clockwise(xy: np.ndarray, triangles: np.ndarray) -> np.ndarray:
 
 
 def _least_lift(xy, triangles, corner, bary, shortfall) -> np.ndarray:
-    """Per-vertex lifts >= 0 of least added volume with TIN + lift >= grid at the given nodes (an LP).
+    """Per-vertex lifts >= 0 with TIN + lift >= grid at the given nodes, the largest lift least, and
+    among those the least added volume (two LPs, HiGHS through SciPy).
 
     ``corner`` (n, 3), ``bary`` (n, 3) and ``shortfall`` (n,) describe the nodes the TIN is below.
+    The uniform lift by the largest shortfall is a solution of the first LP (the barycentric
+    coordinates sum to 1), so the largest lift found is never above it.
     """
     n = len(xy)
     if len(shortfall) == 0:
         return np.zeros(n)
     rows = np.repeat(np.arange(len(shortfall)), 3)
     A = sparse.csr_matrix((-bary.ravel(), (rows, corner.ravel())), shape=(len(shortfall), n))
+    # first: the least largest lift t (variables: the lifts, then t; lift_l - t <= 0)
+    cap = sparse.hstack([sparse.identity(n, format="csr"), -np.ones((n, 1))], format="csr")
+    first = linprog(np.r_[np.zeros(n), 1.0], A_ub=sparse.vstack([sparse.hstack([A, sparse.csr_matrix((len(shortfall), 1))]),
+                                                               cap], format="csr"),
+                    b_ub=np.r_[-shortfall, np.zeros(n)], bounds=(0, None), method="highs")
+    if first.status != 0:
+        raise RuntimeError(f"TIN lift LP (largest lift) failed: {first.message}")
+    largest = float(first.x[-1])
+    # then: the least added volume with no lift above it
     a, b, c = xy[triangles[:, 0]], xy[triangles[:, 1]], xy[triangles[:, 2]]
     area = 0.5 * np.abs((b[:, 0] - a[:, 0]) * (c[:, 1] - a[:, 1]) - (c[:, 0] - a[:, 0]) * (b[:, 1] - a[:, 1]))
     weight = np.zeros(n)
     np.add.at(weight, triangles.ravel(), np.repeat(area / 3.0, 3))
-    res = linprog(weight / weight.sum(), A_ub=A, b_ub=-shortfall, bounds=(0, None), method="highs")
+    res = linprog(weight / weight.sum(), A_ub=A, b_ub=-shortfall,
+                  bounds=(0, largest * (1 + 1e-9) + 1e-9), method="highs")
     if res.status != 0:
-        raise RuntimeError(f"TIN lift LP failed: {res.message}")
+        raise RuntimeError(f"TIN lift LP (volume) failed: {res.message}")
     lift = np.maximum(res.x, 0.0)
     residual = shortfall - (bary * lift[corner]).sum(axis=1)
     return lift + max(0.0, float(residual.max()))

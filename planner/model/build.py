@@ -84,17 +84,26 @@ def check_horizon(data: PlannerData) -> None:
 
 def estimated_binaries(data: PlannerData) -> int:
     """An upper bound on the model's binaries, from the index sets alone (before any is fixed): per
-    step the speed directions (3), visits (25)-(30), landing (32), TIN triangles (22), collision sides
+    step the speed directions (3), visits (25)-(30), landing (32), the TIN triangle's choice (22), collision sides
     (13)-(15), no-fly faces and link shadows' faces, sensing (44) and links (57); per vehicle its tasks (41)."""
     s = data.scenario
-    P, W, T = len(s.vehicles), len(data.waypoints), data.tin.n_triangles
+    P, W = len(s.vehicles), len(data.waypoints)
     faces = sum(len(z.polygon_m) + 2 for z in (*s.no_fly_zones, *data.link_shadows))
-    per_step = P * (W + 1 + T + faces) + 3 * P * (P - 1)
+    per_step = P * (W + 1 + faces) + 3 * P * (P - 1)
     if any(v.v_min_mps > 0 for v in s.vehicles):
         per_step += P * len(data.speed_directions)
     if s.communication is not None:
         per_step += P + P * (len(s.node_names) - 1)
+    T = data.tin.n_triangles
+    per_step += P * (T if data.options.terrain_encoding == "one-hot" else max(1, T - 1).bit_length())
     return data.n * per_step + P * len(s.tasks) + P * (P - 1) // 2
+
+
+def terrain_binaries(data: PlannerData) -> int:
+    """The binaries of the triangle choice (22), over every vehicle and step (planner.model.terrain_sets:
+    at most ceil(log2 T) per vehicle and step, as :func:`estimated_binaries` counts them)."""
+    one_hot = data.options.terrain_encoding == "one-hot"
+    return sum(len(t.triangles) if one_hot else t.n_bits for t in data.terrain_sets.values())
 
 
 def check_size(data: PlannerData) -> None:

@@ -13,6 +13,7 @@ from functools import cached_property
 import numpy as np
 
 from planner.model.directions import polytope_factor, unit_directions
+from planner.model.terrain_sets import ENCODINGS, morton_order, triangle_set, triangles_meeting
 from planner.scenario.schema import Scenario, free_space_range_m
 from terrain.tin import Tin
 
@@ -34,6 +35,11 @@ class FormulationOptions:
     turn_bound_cut : J_acc >= what the turns of every plan cost, for missions as short as the least
         eta (planner.bounds.turns; planner.model.constraints.acceleration.add_turn_bound): a valid
         inequality. Without it HiGHS's bound on J_acc stays near 0
+    terrain_encoding : the choice of one TIN triangle (22) per vehicle and step: "log" (ceil(log2 T)
+        binaries, planner.model.terrain_sets) or "one-hot" (the paper's, one binary per triangle); the
+        same feasible plans and LP relaxation
+    terrain_local_triangles : per vehicle and step only the triangles that meet its position bounds'
+        rectangle (planner.model.terrain_sets); the same feasible positions
     """
 
     reachable_bounds: bool = True
@@ -42,6 +48,8 @@ class FormulationOptions:
     mission_bound_cut: bool = True
     travel_time_cuts: bool = False
     turn_bound_cut: bool = True
+    terrain_encoding: str = "log"
+    terrain_local_triangles: bool = True
 
 
 def r_con_cap_m(scenario: Scenario) -> float | None:
@@ -181,6 +189,21 @@ class PlannerData:
                     hi = np.minimum.reduce([hi, start + reach, landing + back])
                 out[p, i, :, 0], out[p, i, :, 1] = lo, hi
             out[p, 0, :, 0] = out[p, 0, :, 1] = start
+        return out
+
+    @cached_property
+    def terrain_sets(self) -> dict:
+        """(vehicle, step) -> planner.model.terrain_sets.TriangleSet for (17)-(24), steps 1..N."""
+        if self.options.terrain_encoding not in ENCODINGS:
+            raise ValueError(f"terrain_encoding {self.options.terrain_encoding!r} is not one of {ENCODINGS}")
+        order = morton_order(self.tin)
+        out = {}
+        for p in self.vehicles:
+            for i in range(1, self.n + 1):
+                b = self.position_bounds[p, i]
+                tris = (triangles_meeting(self.tin, order, b[0, 0], b[0, 1], b[1, 0], b[1, 1])
+                        if self.options.terrain_local_triangles else order)
+                out[p, i] = triangle_set(self.tin, tris, self.options.terrain_encoding)
         return out
 
     def visit_possible(self, p: int, i: int, position) -> bool:

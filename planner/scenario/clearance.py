@@ -39,8 +39,14 @@ def check_clearance(data: PlannerData) -> None:
     clearance = s.terrain_clearance_m
     tol = s.waypoint_tolerance_m
     lift = f"; the conservative TIN lies up to {tin.max_lift_m:.0f} m above the DEM's ground" if tin.max_lift_m > 1 else ""
-    hint = ("raise it, or build the TIN with more triangles (tin.max_triangles, or \"auto\") so that it lies closer "
-            "to the ground" if tin.max_lift_m > 1 else "raise it")
+    if tin.max_lift_m <= 1:
+        hint = "raise it"
+    elif s.tin.max_triangles == "auto":  # never advise what the file already has
+        hint = (f"raise it (tin.max_triangles \"auto\" went to {tin.n_triangles} triangles, error "
+                f"{tin.max_error_m:.1f} m; a smaller tin.max_error_m or cell_m lets it go further)")
+    else:
+        hint = ("raise it, or build the TIN with more triangles (tin.max_triangles, or \"auto\") so that it lies "
+                "closer to the ground")
 
     def fail(field, position, need_m, what):
         raise ScenarioError(f"{what} {tuple(position)} is below the {need_m:.1f} m that clearing the terrain needs "

@@ -213,11 +213,12 @@ class TerrainSource(_Strict):
 
 class TinOptions(_Strict):
     """The TIN of eqs. (17)-(24): its triangle budget (at least 2, or "auto": the smallest of
-    planner.scenario.tin_budget.TIN_BUDGETS that every start, waypoint and landing clears), its error target
+    planner.scenario.tin_budget.TIN_BUDGETS that every start, waypoint and landing clears, and beyond
+    them a halved error target until every point clears, down to ``max_error_m``), its error target
     [m] and the ENU grid's cell [m]."""
 
     max_triangles: int | Literal["auto"] = 32
-    """the TIN's triangle budget (>= 2), or "auto" (the smallest that every point clears)"""
+    """the TIN's triangle budget (>= 2), or "auto" (as many as every point needs to clear the TIN: the relief decides)"""
     max_error_m: float = Field(1.0, gt=0)
     """the TIN's error target"""
     cell_m: float = Field(10.0, gt=0)

@@ -17,7 +17,8 @@ def scenario_terrain(scenario: Scenario, dem_path: str | Path, frame: EnuFrame, 
     lim = scenario.limits
     grid = load_terrain(dem_path, frame, Box(lim.x_min_m, lim.x_max_m, lim.y_min_m, lim.y_max_m),
                         scenario.tin.cell_m, **ingest)
-    return grid, scenario_tin(scenario, lambda budget: build_tin(grid, scenario.tin.max_error_m, budget))
+    return grid, scenario_tin(scenario, lambda budget, max_error_m=None: build_tin(
+        grid, scenario.tin.max_error_m if max_error_m is None else max_error_m, budget))
 
 
 def scenario_dem(scenario: Scenario, directory: str | Path, dem: str | Path | None = None,

@@ -1,10 +1,14 @@
 """The TIN's triangle budget a scenario needs: every start, waypoint and landing must clear the
 conservative TIN by d_TIN (24) (planner.scenario.clearance), and the TIN lies the closer to the ground the more
-triangles it has, at the MILP's cost of one binary per vehicle, step and triangle (22).
+triangles it has, at the MILP's cost of ceil(log2 T) binaries and about 1.5 T continuous variables per
+vehicle and step (planner.model.terrain_sets).
 
 ``tin.max_triangles = "auto"`` takes the smallest budget of :data:`TIN_BUDGETS` whose TIN every such
-point clears; a fixed budget whose TIN fails the check is refused with the smallest budget that
-would do (or with the check's reason alone where none would).
+point clears; where none does (a large or rugged box, a line flown low above the ground), it halves
+the error target from the last budget's error, with no budget, until every point clears (a TIN of
+about as many triangles as the relief needs, however large the box), at most down to
+``tin.max_error_m`` and AUTO_MAX_TRIANGLES. A fixed budget whose TIN fails the check is refused with
+the smallest budget that would do (or with the check's reason alone where none would).
 """
 
 from __future__ import annotations
@@ -19,6 +23,9 @@ from terrain.tin import Tin
 #: the budgets "auto" tries, in order (the binaries grow with them; 256 triangles x 2 UAVs x 32 steps
 #: are 16 384 terrain binaries)
 TIN_BUDGETS = (32, 48, 64, 96, 128, 192, 256)
+#: "auto" beyond the ladder builds no TIN of more triangles than this (the model's continuous variables
+#: grow with it: about 1.5 per triangle, vehicle and step that the position bounds meet)
+AUTO_MAX_TRIANGLES = 20_000
 
 
 def clearance_problem(scenario: Scenario, tin: Tin) -> ScenarioError | None:
@@ -30,11 +37,13 @@ def clearance_problem(scenario: Scenario, tin: Tin) -> ScenarioError | None:
     return None
 
 
-def scenario_tin(scenario: Scenario, build: Callable[[int], Tin]) -> Tin:
+def scenario_tin(scenario: Scenario, build: Callable[..., Tin]) -> Tin:
     """The scenario's TIN, ``build(budget)`` making one of ``budget`` triangles at most (its error
-    target the scenario's): the scenario's own budget, or the smallest of TIN_BUDGETS that clears
-    ("auto"). A TIN that fails the clearance check is returned as it is (the model build refuses it
-    with the check's reason), unless a larger budget clears: then ScenarioError names that budget."""
+    target the scenario's), ``build(None, max_error_m)`` one that stops at that error: the scenario's
+    own budget, or for "auto" the smallest of TIN_BUDGETS that clears, else the first of the halved
+    error targets that clears (module docstring). A TIN that fails the clearance check is returned as
+    it is (the model build refuses it with the check's reason), unless a larger budget clears: then
+    ScenarioError names that budget."""
     wanted = scenario.tin.max_triangles
     if wanted == "auto":
         tin = None
@@ -42,6 +51,12 @@ def scenario_tin(scenario: Scenario, build: Callable[[int], Tin]) -> Tin:
             tin = build(budget)
             if clearance_problem(scenario, tin) is None or tin.stop_reason != "max_triangles":
                 return tin  # clears, or more triangles would not change it
+        error_m = tin.max_error_m / 2
+        while error_m >= scenario.tin.max_error_m and tin.n_triangles < AUTO_MAX_TRIANGLES:
+            tin = build(None, error_m)
+            if clearance_problem(scenario, tin) is None:
+                break
+            error_m /= 2
         return tin
     tin = build(wanted)
     problem = clearance_problem(scenario, tin)

@@ -8,6 +8,7 @@ from dataclasses import replace
 import pyomo.environ as pyo
 
 from planner.model.build import build_model
+from planner.model.constraints.terrain import triangle_choice_for
 from planner.model.data import PlannerData
 from planner.model.highs import SolveOptions, SolveResult, solve_model
 
@@ -28,6 +29,7 @@ def complete_candidate(built, candidate, time_limit_s: float, options: SolveOpti
                 var = m.vehicle__pos[p, i, d]
                 lo, hi = var.bounds
                 hold.append((var, float(min(max(candidate.positions[p, i, d], lo), hi))))
+    hold += triangle_choice_for(m, built.data, candidate.positions, free)
     base = options or SolveOptions(progress=False)
     return built.session().solve(replace(base, time_limit_s=time_limit_s, mip_gap=1.0,
                                          highs_options={**base.highs_options, "mip_max_improving_sols": 1}),

@@ -23,9 +23,17 @@ def spread(steps: list[int], need: list[float], extra: int, movable: list[bool])
     for _ in range(extra):
         if not choices:
             return None
-        k = max(choices, key=lambda j: need[j] / steps[j])
+        k = max(choices, key=lambda j: _load(need[j], steps[j]))
         steps[k] += 1
     return steps
+
+
+def _load(need: float, steps: int) -> float:
+    """A leg's least-steps fraction per step; a leg of no steps (two waypoints in one place, as adjacent
+    spans' shared tower) is full where it needs any, and empty where it needs none."""
+    if steps > 0:
+        return need / steps
+    return float("inf") if need > 0 else 0.0
 
 
 def centre_m(data: PlannerData, point) -> np.ndarray:

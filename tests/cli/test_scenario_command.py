@@ -21,22 +21,22 @@ def test_check_passes_and_reports_what_it_found(tmp_path, monkeypatch, capsys):
     found = json.loads(capsys.readouterr().out)
     assert found["tin_triangles"] <= 32 and found["steps"] == 32 and 0 < found["estimated_binaries"] < found["max_binaries"]
     assert 780 < found["free_space_reach_m"] < 800  # 98 dB at 2.4 GHz
-    path = four_uav_with(tmp_path, "max_triangles = 56", 'max_triangles = "auto"')
+    path = four_uav_with(tmp_path, "max_triangles = 96", 'max_triangles = "auto"')
     assert main(["scenario", "check", str(path)]) == 0
     assert "every check passed" in capsys.readouterr().out
 
 
 def test_check_and_run_refuse_a_tin_too_coarse_in_seconds_naming_the_field(tmp_path, monkeypatch, capsys):
     monkeypatch.setenv("DTNPLAN_ARTIFACTS", str(tmp_path))
-    path = four_uav_with(tmp_path, "max_triangles = 56", "max_triangles = 32")
-    # over version 2 of the built-in terrain, where the larger box needs 48 triangles or more
+    path = four_uav_with(tmp_path, "max_triangles = 96", "max_triangles = 32")
+    # over version 2 of the built-in terrain, where the larger box needs 96 triangles (the ladder of TIN_BUDGETS)
     path.write_text(path.read_text() + '\n[terrain]\ndem = "builtin:v2"\n')
     for command in (["scenario", "check"], ["run"]):
         t0 = time.perf_counter()
         assert main([*command, str(path)]) == 2
         err = capsys.readouterr().err
         assert time.perf_counter() - t0 < 5.0
-        assert "tasks[0].waypoints_m[0]" in err and "set tin.max_triangles = 48" in err and "Traceback" not in err
+        assert "tasks[0].waypoints_m[0]" in err and "set tin.max_triangles = 96" in err and "Traceback" not in err
     assert not (tmp_path / "runs").exists()  # refused before a run folder was made
 
 

@@ -102,8 +102,11 @@ def test_loop_iterates_and_reports_read_back(first):
     assert all("r_con_changes" in it and "outputs" in it for it in m["iterations"])
     # the frame as the ingest completed it: N of the geoid model at the origin, named
     from terrain.geoid import geoid_undulation_m
-    assert m["tin"]["budgets_tried"] == [m["tin"]["max_triangles"]]  # a fixed budget that clears: built once
+    # a fixed budget that clears: built once
+    assert [b["max_triangles"] for b in m["tin"]["budgets_tried"]] == [m["tin"]["max_triangles"]]
     assert m["tin"]["triangles"] <= m["tin"]["max_triangles"]
+    # the largest lift and the largest height above the DEM, both: above <= error + lift
+    assert 0 <= m["tin"]["max_above_dem_m"] <= m["tin"]["max_error_m"] + m["tin"]["max_lift_m"] + 1e-6
     f = m["frame"]
     assert f["geoid_model"].startswith("EGM2008")
     assert f["geoid_undulation_m"] == pytest.approx(geoid_undulation_m(f["lat_deg"], f["lon_deg"]), abs=1e-6)

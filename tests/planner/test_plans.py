@@ -1,5 +1,7 @@
 """Tiny scenarios solved end to end with HiGHS, checked by the independent checker."""
 
+import math
+
 import highspy
 import pytest
 
@@ -107,16 +109,25 @@ def test_infeasible_scenario_is_a_status_with_a_diagnosis(tin):
 
 
 def test_model_size_snapshot_per_group(tin):
-    # an accidental change of formulation changes these counts
+    # an accidental change of formulation changes these counts (the paper's terrain formulation: one
+    # binary per triangle, every triangle at every step)
+    paper = FormulationOptions(terrain_encoding="one-hot", terrain_local_triangles=False)
     sizes = {}
     for skip in ((), ("collision",), ("terrain",)):
-        built = build_model(PlannerData(relay_scenario(0.0), tin), skip_groups=skip)
+        built = build_model(PlannerData(relay_scenario(0.0), tin, options=paper), skip_groups=skip)
         sizes[skip] = built.size()
     full = sizes[()]
     assert full == {"binaries": 1709, "continuous": 915, "constraints": 5995}  # 5994 + the turns' cut
     assert full["binaries"] - sizes[("collision",)]["binaries"] == 6 * 24
     n_tri = tin.n_triangles
     assert full["binaries"] - sizes[("terrain",)]["binaries"] == 2 * 24 * n_tri
+    # the log encoding: ceil(log2 T) bits per vehicle and step instead of T binaries, the weights
+    # continuous, one code row per bit
+    logged = build_model(PlannerData(relay_scenario(0.0), tin)).size()
+    bits = 2 * 24 * math.ceil(math.log2(n_tri))
+    assert logged["binaries"] == full["binaries"] - 2 * 24 * n_tri + bits
+    assert logged["continuous"] == full["continuous"] + 2 * 24 * n_tri
+    assert logged["constraints"] == full["constraints"] + bits
 
 
 def test_no_fly_zone_is_flown_around(grid, tin):

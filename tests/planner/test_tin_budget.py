@@ -43,8 +43,9 @@ def test_auto_takes_the_smallest_budget_that_clears(four_uav):
     for b in smaller:  # every smaller budget of the ladder fails (refused, naming a budget)
         with pytest.raises(ScenarioError):
             scenario_terrain(with_budget(sc, b), *dem)
-    _, paper = scenario_terrain(with_budget(load_scenario("paper-s1"), "auto"), *dem)
-    assert paper.n_triangles <= TIN_BUDGETS[0]  # the paper's tables clear the 32-triangle TIN
+    paper_s1 = load_scenario("paper-s1")
+    _, paper = scenario_terrain(with_budget(paper_s1, "auto"), *scenario_dem(paper_s1, dem[0].parent))
+    assert paper.n_triangles <= TIN_BUDGETS[0]  # the paper's tables clear the built-in terrain's 32-triangle TIN
 
 
 @pytest.mark.parametrize("value", [1, "many"])

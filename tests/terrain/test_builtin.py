@@ -48,10 +48,16 @@ def test_builtin_path_is_reused(tmp_path):
     assert builtin_dem_path(tmp_path) == first and first.stat().st_mtime_ns == mtime
 
 
+#: the least budget of tin_budget.TIN_BUDGETS at which Tables 1-2 clear each terrain's TIN: 32 on the
+#: default terrain; the older versions' knoll needs 48 since the lift takes the least largest lift
+LEAST_BUDGET = {"builtin": 32, "builtin:v2": 48, "builtin:headland": 48}
+
+
 @pytest.mark.parametrize("name", sorted(RELIEFS))
-@pytest.mark.parametrize("budget", [32, 64])
-def test_tables_1_2_are_feasible_over_the_conservative_tin(grids, name, budget):
+@pytest.mark.parametrize("more", [0, 32])
+def test_tables_1_2_are_feasible_over_the_conservative_tin(grids, name, more):
     grid = grids[name]
+    budget = LEAST_BUDGET[name] + more
     tin = build_tin(grid, max_error_m=1.0, max_triangles=budget)
     points = np.array(WAYPOINTS + INITIAL, dtype=float)
     clearance = points[:, 2] - tin.height_at(points[:, 0], points[:, 1])

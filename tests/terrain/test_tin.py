@@ -124,6 +124,25 @@ def test_vertex_lift_adds_less_than_uniform_lift(real_grid):
     assert per_vertex.lift_m.mean() < uniform.lift_m.mean()
 
 
+@pytest.mark.parametrize("seed", range(8))
+def test_vertex_lift_never_exceeds_the_uniform_lift_on_random_terrains(seed):
+    """The per-vertex lift's largest lift is the least one: at most the uniform lift on random rough
+    terrains and budgets (it once minimised the added volume alone, up to four times the uniform lift)."""
+    rng = np.random.default_rng(seed)
+    nx, ny = rng.integers(30, 90, size=2)
+    cell = float(rng.uniform(10, 90))
+    z = np.cumsum(np.cumsum(rng.normal(0, 3, (ny, nx)), axis=0), axis=1) + 500 * rng.random((ny, nx)) ** 8
+    xs, ys = np.arange(nx) * cell, np.arange(ny) * cell
+    grid = TerrainGrid(x_m=xs, y_m=ys, z_m=z, elevation_m=z, frame=EnuFrame(45.0, 7.0))
+    budget = int(rng.integers(8, 300))
+    per_vertex = build_tin(grid, max_error_m=0.5, max_triangles=budget, lift="vertex")
+    uniform = build_tin(grid, max_error_m=0.5, max_triangles=budget, lift="uniform")
+    assert per_vertex.max_lift_m <= uniform.max_lift_m + 1e-6
+    assert per_vertex.lift_m.mean() <= uniform.lift_m.mean() + 1e-6
+    gx, gy = np.meshgrid(xs, ys)
+    assert np.all(tin_on_nodes_brute_force(per_vertex, gx, gy) >= z - 1e-6), "conservative at every node"
+
+
 @pytest.mark.parametrize("func", [lambda x, y: 0 * x + 42.0, lambda x, y: 10 + 0.05 * x - 0.2 * y],
                          ids=["flat", "planar"])
 def test_degenerate_terrain_gives_two_triangles(func):

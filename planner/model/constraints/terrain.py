@@ -2,34 +2,77 @@
 
 The point below the vehicle is a convex combination of TIN vertices (17)-(21) whose weights are
 nonzero only on the vertices of one chosen triangle (22)-(23); the vehicle stays d_TIN above it (24).
+Per vehicle and step only the triangles that meet its position bounds take part, and the choice of one
+is coded in ceil(log2 T) bits (planner.model.terrain_sets; FormulationOptions.terrain_encoding
+"one-hot" keeps the paper's binary per triangle).
 """
 
 from __future__ import annotations
 
+import numpy as np
 import pyomo.environ as pyo
 
 
 def add_terrain(m, data) -> None:
-    P = list(data.vehicles)
-    steps = range(1, data.n + 1)
     tin = data.tin
-    V = range(tin.n_vertices)
-    T = range(tin.n_triangles)
     vx, vy, vh = (tin.vertices_m[:, k] for k in range(3))
-    sets = tin.vertex_triangles
+    vertex_sets = tin.vertex_triangles
     clearance = data.scenario.terrain_clearance_m
+    sets = data.terrain_sets  # (p, i) -> TriangleSet
+    steps = list(sets)
+    one_hot = data.options.terrain_encoding == "one-hot"
 
-    m.terrain__lam = pyo.Var(P, steps, V, bounds=(0.0, 1.0))  # (20)
-    m.terrain__b = pyo.Var(P, steps, T, domain=pyo.Binary)
-    m.terrain__x = pyo.Constraint(P, steps, rule=lambda _, p, i: (
-        m.vehicle__pos[p, i, 0] == sum(float(vx[l]) * m.terrain__lam[p, i, l] for l in V)))  # (17)
-    m.terrain__y = pyo.Constraint(P, steps, rule=lambda _, p, i: (
-        m.vehicle__pos[p, i, 1] == sum(float(vy[l]) * m.terrain__lam[p, i, l] for l in V)))  # (18)
-    m.terrain__convex = pyo.Constraint(P, steps, rule=lambda _, p, i: (
-        sum(m.terrain__lam[p, i, l] for l in V) == 1))  # (21)
-    m.terrain__one_triangle = pyo.Constraint(P, steps, rule=lambda _, p, i: (
-        sum(m.terrain__b[p, i, t] for t in T) == 1))  # (22)
-    m.terrain__vertex = pyo.Constraint(P, steps, V, rule=lambda _, p, i, l: (
-        m.terrain__lam[p, i, l] <= sum(m.terrain__b[p, i, t] for t in sets[l])))  # (23)
-    m.terrain__clearance = pyo.Constraint(P, steps, rule=lambda _, p, i: (
-        m.vehicle__pos[p, i, 2] >= sum(float(vh[l]) * m.terrain__lam[p, i, l] for l in V) + clearance))  # (19), (24)
+    m.terrain__lam = pyo.Var([(p, i, int(l)) for (p, i), s in sets.items() for l in s.vertices],
+                             bounds=(0.0, 1.0))  # (20)
+    m.terrain__b = pyo.Var([(p, i, int(t)) for (p, i), s in sets.items() for t in s.triangles],
+                           domain=pyo.Binary if one_hot else pyo.UnitInterval)
+    m.terrain__bit = pyo.Var([(p, i, j) for (p, i), s in sets.items() for j in range(s.n_bits)], domain=pyo.Binary)
+
+    def lam_sum(p, i, weight=None):
+        return sum((1.0 if weight is None else float(weight[l])) * m.terrain__lam[p, i, int(l)]
+                   for l in sets[p, i].vertices)
+
+    m.terrain__x = pyo.Constraint(steps, rule=lambda _, p, i: m.vehicle__pos[p, i, 0] == lam_sum(p, i, vx))  # (17)
+    m.terrain__y = pyo.Constraint(steps, rule=lambda _, p, i: m.vehicle__pos[p, i, 1] == lam_sum(p, i, vy))  # (18)
+    m.terrain__convex = pyo.Constraint(steps, rule=lambda _, p, i: lam_sum(p, i) == 1)  # (21)
+    m.terrain__one_triangle = pyo.Constraint(steps, rule=lambda _, p, i: (
+        sum(m.terrain__b[p, i, int(t)] for t in sets[p, i].triangles) == 1))  # (22)
+
+    local = {key: frozenset(int(t) for t in s.triangles) for key, s in sets.items()}
+
+    def vertex_rule(_, p, i, l):  # (23), over the step's triangles that share vertex l
+        return m.terrain__lam[p, i, l] <= sum(m.terrain__b[p, i, t] for t in vertex_sets[l] if t in local[p, i])
+
+    m.terrain__vertex = pyo.Constraint(list(m.terrain__lam.index_set()), rule=vertex_rule)
+
+    def bit_rule(_, p, i, j):  # the code of the chosen triangle (22): bit j is its code's place j
+        s = sets[p, i]
+        return m.terrain__bit[p, i, j] == sum(m.terrain__b[p, i, int(t)] for t in s.triangles[s.codes[:, j] == 1])
+
+    m.terrain__code = pyo.Constraint(list(m.terrain__bit.index_set()), rule=bit_rule)
+    m.terrain__clearance = pyo.Constraint(steps, rule=lambda _, p, i: (
+        m.vehicle__pos[p, i, 2] >= lam_sum(p, i, vh) + clearance))  # (19), (24)
+
+
+def triangle_choice_for(m, data, positions_m, free=frozenset()) -> list:
+    """(variable, value) pairs that hold the triangle choice (22) and its code at the triangle under
+    each held position (positions_m (vehicles, N + 1, 3)), for every (vehicle, step) not in ``free``:
+    with the positions held, the choice is then no search (HiGHS would otherwise branch on the code's
+    bits to find it). A position outside its step's triangles holds nothing there."""
+    from terrain.tin import locate
+
+    out = []
+    if not hasattr(m, "terrain__b"):  # a model built without the terrain group (diagnosis)
+        return out
+    tin = data.tin
+    for (p, i), s in data.terrain_sets.items():
+        if (p, i) in free:
+            continue
+        tri, _ = locate(tin.vertices_m[:, :2], tin.triangles, [positions_m[p, i, 0]], [positions_m[p, i, 1]])
+        where = np.flatnonzero(s.triangles == int(tri[0])) if tri[0] >= 0 else []
+        if len(where) == 0:
+            continue
+        k = int(where[0])
+        out += [(m.terrain__b[p, i, int(t)], 1.0 if j == k else 0.0) for j, t in enumerate(s.triangles)]
+        out += [(m.terrain__bit[p, i, j], float(s.codes[k, j])) for j in range(s.n_bits)]
+    return out

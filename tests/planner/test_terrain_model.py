@@ -1,0 +1,109 @@
+"""The terrain model of (17)-(24): per vehicle and step the triangles its position bounds meet, the
+triangle's choice in ceil(log2 T) bits (planner.model.terrain_sets); the same plans as the paper's
+one-hot choice over the whole TIN, at a cost that does not grow with the whole TIN."""
+
+import math
+
+import numpy as np
+import pytest
+
+from planner import FormulationOptions, PlannerData, SolveOptions, build_model, plan_once
+from planner.model.build import terrain_binaries
+from planner.model.terrain_sets import morton_order, triangles_meeting
+from planner.scenario.schema import ScenarioError
+from terrain import EnuFrame, TerrainGrid, build_tin
+from terrain.tin import locate
+
+from .tiny import ridge_grid, ridge_height_m, scenario
+
+EXACT = SolveOptions(time_limit_s=60.0, mip_gap=1e-6, progress=False)
+PAPER = FormulationOptions(terrain_encoding="one-hot", terrain_local_triangles=False)
+
+
+def over_the_ridge(**overrides):
+    """One UAV from x = 100 m to a task beyond the ridge of tiny.ridge_grid and back, low (150 m):
+    the ridge's top (220 m) needs 320 m with the clearance."""
+    return scenario(tasks=[dict(name="A", waypoints_m=[[1000.0, 500.0, 150.0]])],
+                    vehicles=[dict(name="uav1", initial_position_m=[100.0, 500.0, 150.0])],
+                    landing_m=[100.0, 500.0, 150.0], horizon_s=120.0, **overrides)
+
+
+@pytest.fixture(scope="module")
+def ridge():
+    grid = ridge_grid()
+    return grid, build_tin(grid, max_error_m=0.5, max_triangles=64)
+
+
+@pytest.mark.parametrize("options", [FormulationOptions(), FormulationOptions(terrain_encoding="one-hot"),
+                                     FormulationOptions(terrain_local_triangles=False)],
+                         ids=["log-local", "one-hot-local", "log-whole-tin"])
+def test_every_encoding_gives_the_paper_formulations_optimum(ridge, options):
+    grid, tin = ridge
+    sc = over_the_ridge()
+    paper = plan_once(sc, tin, grid=grid, solve_options=EXACT, formulation=PAPER)
+    ours = plan_once(sc, tin, grid=grid, solve_options=EXACT, formulation=options)
+    assert paper.solve.status == ours.solve.status == "optimal"
+    assert ours.plan.mission_s == paper.plan.mission_s
+    assert ours.solve.objective == pytest.approx(paper.solve.objective, rel=1e-5)
+    assert ours.checker_ok
+    over = ours.plan.trajectory
+    assert (over.z_m.to_numpy() >= ridge_height_m(over.x_m.to_numpy()) + sc.terrain_clearance_m - 1e-3).all()
+    assert over.z_m.max() > 150.0 + 1e-3  # it climbed for the ridge's flanks at the sample times
+
+
+def test_the_triangle_sets_hold_every_position_the_bounds_allow(ridge):
+    grid, tin = ridge
+    data = PlannerData(over_the_ridge(), tin)
+    rng = np.random.default_rng(3)
+    order = morton_order(tin)
+    assert sorted(order) == list(range(tin.n_triangles))
+    some_smaller = False
+    for (p, i), chosen in data.terrain_sets.items():
+        b = data.position_bounds[p, i]
+        x = rng.uniform(b[0, 0], b[0, 1], 200)
+        y = rng.uniform(b[1, 0], b[1, 1], 200)
+        tri, _ = locate(tin.vertices_m[:, :2], tin.triangles, x, y)
+        assert set(tri[tri >= 0]) <= set(chosen.triangles.tolist()), (p, i)
+        assert chosen.n_bits == (math.ceil(math.log2(len(chosen.triangles))) if len(chosen.triangles) > 1 else 0)
+        codes = {tuple(c) for c in chosen.codes}
+        assert len(codes) == len(chosen.triangles), "every triangle its own code"
+        some_smaller |= len(chosen.triangles) < tin.n_triangles
+    assert some_smaller, "the first steps' bounds leave triangles out"
+    box = triangles_meeting(tin, order, 0.0, 10.0, 0.0, 10.0)
+    assert 1 <= len(box) < tin.n_triangles
+
+
+def rugged_grid(cell_m=20.0, size_m=2000.0):
+    xs = np.arange(0.0, size_m + cell_m / 2, cell_m)
+    gx, gy = np.meshgrid(xs, xs)
+    z = 200 + 80 * np.sin(gx / 290.0) * np.cos(gy / 250.0) + 40 * np.sin((gx + 2 * gy) / 410.0)
+    return TerrainGrid(x_m=xs, y_m=xs, z_m=z, elevation_m=z, frame=EnuFrame(60.0, 10.0))
+
+
+def test_a_fine_tin_flies_150_m_above_rugged_ground_that_a_coarse_one_refuses():
+    """150 m above the ground with 100 m of clearance: a coarse TIN lies too far above the ground at
+    the waypoints (refused, naming the waypoint); a fine one (hundreds of triangles) is accepted and its
+    model's terrain binaries stay at ceil(log2 T) per vehicle and step, where the paper's would be T."""
+    grid = rugged_grid()
+    ground = lambda x, y: float(grid.height_at([x], [y])[0])  # noqa: E731
+    points = [(400.0, 400.0), (1000.0, 700.0), (1500.0, 1300.0)]
+    sc = scenario(limits=dict(x_min_m=0, x_max_m=2000, y_min_m=0, y_max_m=2000, z_min_m=0, z_max_m=800),
+                  vehicles=[dict(name="uav1", initial_position_m=[200.0, 200.0, ground(200, 200) + 150.0])],
+                  landing_m=[200.0, 200.0, ground(200, 200) + 150.0], horizon_s=200.0,
+                  tasks=[dict(name="A", waypoints_m=[[x, y, ground(x, y) + 150.0] for x, y in points])])
+    coarse = build_tin(grid, max_error_m=0.5, max_triangles=16)
+    assert coarse.max_lift_m > 50.0
+    with pytest.raises(ScenarioError, match="terrain_clearance_m"):
+        build_model(PlannerData(sc, coarse))
+    fine = build_tin(grid, max_error_m=0.5, max_triangles=1024)
+    assert fine.n_triangles > 512
+    data = PlannerData(sc, fine)
+    bits = terrain_binaries(data)
+    assert bits <= data.n * math.ceil(math.log2(fine.n_triangles))
+    assert terrain_binaries(PlannerData(sc, fine, options=PAPER)) == data.n * fine.n_triangles
+    result = plan_once(sc, fine, grid=grid, solve_options=SolveOptions(time_limit_s=60.0, mip_gap=0.05,
+                                                                       progress=False))
+    assert result.plan is not None and result.checker_ok  # the checker's DEM clearance included
+    traj = result.plan.trajectory
+    agl = traj.z_m.to_numpy() - grid.height_at(traj.x_m.to_numpy(), traj.y_m.to_numpy())
+    assert agl.min() >= sc.terrain_clearance_m - 1e-3

@@ -38,6 +38,7 @@ from planner.reporting.manifest import (
 from planner.scenario.checks import require_communication
 from planner.scenario.terrain_setup import scenario_dem
 from planner.scenario.tin_budget import scenario_tin
+from planner.scenario.tin_focus import mission_segments_m
 from tasks.caching import code_version
 from tasks.settings import artifacts_root
 from tasks.stages import (
@@ -144,9 +145,12 @@ def _terrain_stages(run: _Run, local_metric: bool) -> tuple[ArtifactRef, Artifac
     run.say(f"TIN ({sc.tin.max_triangles} triangles at most)")
     built_tins = {}  # triangles budget -> (ArtifactRef, cache hit, Tin)
 
+    focus = None if sc.tin.focus_m is None else {"segments_m": mission_segments_m(sc).tolist(), "radius_m": sc.tin.focus_m}
+
     def tin_of(budget: int | None, max_error_m: float | None = None):
         error_m = sc.tin.max_error_m if max_error_m is None else max_error_m
-        ref, stage_hit = run_stage(build_tin_stage, "build-tin", grid=grid, max_error_m=error_m, max_triangles=budget)
+        ref, stage_hit = run_stage(build_tin_stage, "build-tin", grid=grid, max_error_m=error_m, max_triangles=budget,
+                                   focus=focus)
         built_tins[budget, error_m] = (ref, stage_hit, load_tin(ref.path))
         return built_tins[budget, error_m][2]
 
@@ -155,6 +159,7 @@ def _terrain_stages(run: _Run, local_metric: bool) -> tuple[ArtifactRef, Artifac
     manifest.record_stage("build-tin", hit, tin.model_dump())
     manifest.tin = {"max_triangles": sc.tin.max_triangles, "triangles": chosen.n_triangles,
                     "max_lift_m": chosen.max_lift_m, "max_above_dem_m": chosen.max_above_m,
+                    "max_above_dem_in_focus_m": chosen.summary()["max_above_focus_m"], "focus_m": sc.tin.focus_m,
                     "max_error_m": chosen.max_error_m,
                     "budgets_tried": [{"max_triangles": b, "max_error_m": e} for b, e in built_tins]}
     run.say(f"TIN: {chosen.n_triangles} triangles, lift up to {chosen.max_lift_m:.0f} m{' (cached)' if hit else ''}")

@@ -26,6 +26,7 @@ from planner.reporting.tables import IterationOutputs, write_reports
 from planner.scenario.schema import Scenario
 from propagation.coverage import CoverageMap
 from terrain import EnuFrame, build_tin, load_terrain, read_grid_geotiff, write_grid_geotiff
+from terrain.focus import focus_mask
 from terrain.frame import Box
 from terrain.tin_io import load_tin, save_tin
 
@@ -102,9 +103,13 @@ def ingest_dem(dem: ArtifactRef, frame: dict, box_m: tuple, cell_m: float, local
 
 
 @task(name="build-tin", persist_result=True)
-def build_tin_stage(grid: ArtifactRef, max_error_m: float, max_triangles: int | None) -> ArtifactRef:
-    """ENU grid -> the conservative TIN of eqs. (17)-(24) (``max_triangles`` None: stop at the error alone)."""
-    tin = build_tin(read_grid_geotiff(grid.path), max_error_m, max_triangles)
+def build_tin_stage(grid: ArtifactRef, max_error_m: float, max_triangles: int | None,
+                    focus: dict | None = None) -> ArtifactRef:
+    """ENU grid -> the conservative TIN of eqs. (17)-(24) (``max_triangles`` None: stop at the error alone;
+    ``focus`` {"segments_m": [[x0, y0, x1, y1], ...], "radius_m": r}: follow the DEM only near those, terrain.focus)."""
+    enu = read_grid_geotiff(grid.path)
+    mask = None if focus is None else focus_mask(enu, np.asarray(focus["segments_m"]), focus["radius_m"])
+    tin = build_tin(enu, max_error_m, max_triangles, focus=mask)
     tmp = scratch_path(".npz")
     save_tin(tin, tmp)
     return commit(tmp, "tin")

@@ -35,6 +35,7 @@ from scipy import sparse
 from scipy.optimize import linprog
 
 from .errors import TerrainInputError
+from .focus import envelope_outside
 from .grid import TerrainGrid
 
 LIFT_MODES = ("vertex", "uniform")
@@ -49,7 +50,9 @@ class Tin:
     ``lift_m`` (m,) is how much each vertex was raised [m]. ``max_error_m`` is the largest
     |TIN - grid| over all grid nodes before the lift, ``max_below_m`` / ``max_above_m`` the largest
     amount the final TIN lies below / above the grid [m]. ``stop_reason`` is ``"max_error"`` or
-    ``"max_triangles"``.
+    ``"max_triangles"``. A TIN built with a focus (terrain.focus) measures ``max_error_m`` against the
+    surface it was fitted to (the DEM in the focus, an envelope above it elsewhere) and
+    ``max_above_focus_m`` inside the focus.
     """
 
     vertices_m: np.ndarray
@@ -59,6 +62,8 @@ class Tin:
     max_below_m: float
     max_above_m: float
     stop_reason: str
+    #: the largest amount the TIN lies above the grid inside its focus (terrain.focus; the whole box without one) [m]
+    max_above_focus_m: float | None = None
 
     @property
     def n_vertices(self) -> int:
@@ -92,6 +97,7 @@ class Tin:
         return {"vertices": self.n_vertices, "triangles": self.n_triangles,
                 "max_error_m": self.max_error_m, "max_lift_m": self.max_lift_m,
                 "max_below_m": self.max_below_m, "max_above_m": self.max_above_m,
+                "max_above_focus_m": self.max_above_m if self.max_above_focus_m is None else self.max_above_focus_m,
                 "stop_reason": self.stop_reason}
 
 
@@ -123,7 +129,7 @@ def _greedy_insertion(values: np.ndarray, max_error_m: float, max_triangles: int
 
 
 def build_tin(grid: TerrainGrid, max_error_m: float = 10.0, max_triangles: int | None = None, *,
-              conservative: bool = True, lift: str = "vertex") -> Tin:
+              conservative: bool = True, lift: str = "vertex", focus: np.ndarray | None = None) -> Tin:
     """Greedy-insertion Delaunay TIN of ``grid.z_m`` over the grid's whole box.
 
     Parameters
@@ -132,6 +138,9 @@ def build_tin(grid: TerrainGrid, max_error_m: float = 10.0, max_triangles: int |
     max_triangles : stop before the TIN would have more triangles than this (at least 2)
     conservative : lift the TIN so it is nowhere below a grid node
     lift : ``"vertex"`` (least per-vertex lift, by LP) or ``"uniform"``
+    focus : a boolean mask of the grid's nodes where the TIN must follow the DEM
+        (terrain.focus.focus_mask); elsewhere it is fitted to an envelope above the DEM
+        (terrain.focus.envelope_outside), so it needs few triangles there and stays conservative
     """
     if not (math.isfinite(max_error_m) and max_error_m > 0):
         raise TerrainInputError(f"max_error_m {max_error_m!r} must be a positive number of metres")
@@ -139,28 +148,33 @@ def build_tin(grid: TerrainGrid, max_error_m: float = 10.0, max_triangles: int |
         raise TerrainInputError(f"max_triangles {max_triangles!r} must be at least 2 (the box's two triangles)")
     if lift not in LIFT_MODES:
         raise TerrainInputError(f"lift {lift!r} is not one of {LIFT_MODES}")
-    iy, ix, triangles = _greedy_insertion(grid.z_m, max_error_m, max_triangles)
+    if focus is not None and np.shape(focus) != grid.shape:
+        raise TerrainInputError(f"focus has shape {np.shape(focus)}, the grid {grid.shape}")
+    fitted = grid.z_m if focus is None else envelope_outside(grid, np.asarray(focus, dtype=bool))
+    iy, ix, triangles = _greedy_insertion(fitted, max_error_m, max_triangles)
     xy = np.column_stack([grid.x_m[ix], grid.y_m[iy]])
-    h = grid.z_m[iy, ix].astype(float)
+    h = fitted[iy, ix].astype(float)
     triangles = _counter_clockwise(xy, triangles)
 
     tri_idx = _rasterize(iy, ix, triangles, grid.shape)
     if (tri_idx < 0).any():
         raise RuntimeError(f"TIN leaves {int((tri_idx < 0).sum())} grid nodes uncovered")
     surface = _surface(iy, ix, triangles, h, tri_idx)
-    max_error = float(np.max(np.abs(surface - grid.z_m)))
+    max_error = float(np.max(np.abs(surface - fitted)))
     stop = "max_error" if max_error <= max_error_m + 1e-6 else "max_triangles"
 
     lift_m = np.zeros(len(h))
     below_m = float(np.max(grid.z_m - surface))
-    if conservative:
-        lift_m, edge_below_m = _conservative_lift(grid.z_m, iy, ix, triangles, h, tri_idx, xy, surface, lift)
+    if conservative:  # over the fitted surface, which is nowhere below the DEM
+        lift_m, edge_below_m = _conservative_lift(fitted, iy, ix, triangles, h, tri_idx, xy, surface, lift)
         surface = _surface(iy, ix, triangles, h + lift_m, tri_idx)
         below_m = max(float(np.max(grid.z_m - surface)), edge_below_m)
     vertices = np.column_stack([xy, h + lift_m])
+    above = surface - grid.z_m
     return Tin(vertices_m=vertices, triangles=triangles, lift_m=lift_m, max_error_m=max_error,
-               max_below_m=float(max(0.0, below_m)),
-               max_above_m=float(max(0.0, np.max(surface - grid.z_m))), stop_reason=stop)
+               max_below_m=float(max(0.0, below_m)), max_above_m=float(max(0.0, np.max(above))), stop_reason=stop,
+               max_above_focus_m=None if focus is None else float(max(0.0, np.max(above[np.asarray(focus, bool)],
+                                                                                   initial=0.0))))
 
 
 #: rounds of the vertex lift's LP, each adding the edge points where the lifted TIN is still below.

@@ -94,9 +94,12 @@ def run_check(args: argparse.Namespace) -> int:
     print(f"  {found['vehicles']} UAVs, {found['tasks']} tasks, {found['base_stations']} base station(s), "
           f"N = {found['steps']} steps")
     print(f"  terrain {found['dem']}: grid {found['grid_nodes'][0]} x {found['grid_nodes'][1]}, TIN "
-          f"{found['tin_triangles']} triangles (lift up to {found['tin_max_lift_m']:.0f} m); every start, waypoint "
-          f"and landing clears it")
-    print(f"  model: about {found['estimated_binaries']:,} binaries (limit {found['max_binaries']:,})")
+          f"{found['tin_triangles']} triangles (lift up to {found['tin_max_lift_m']:.0f} m, up to "
+          f"{found['tin_max_above_dem_m']:.0f} m above the DEM"
+          + (f", {found['tin_max_above_dem_in_focus_m']:.0f} m within tin.focus_m" if found["tin_focus_m"] else "")
+          + "); every start, waypoint and landing clears it")
+    print(f"  model: about {found['estimated_binaries']:,} binaries, {found['terrain_binaries']:,} of them the "
+          f"terrain's (limit {found['max_binaries']:,})")
     if "free_space_reach_m" in found:
         print(f"  radio: L_max is met by free space up to {found['free_space_reach_m']:.0f} m "
               f"(R_con starts at {found['r_con_initial_m']:g} m)")

@@ -7,7 +7,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from planner.model.build import check_horizon, check_size, estimated_binaries
+from planner.model.build import check_horizon, check_size, estimated_binaries, terrain_binaries
 from planner.model.data import PlannerData
 from planner.scenario.clearance import check_clearance, check_ground
 from planner.scenario.schema import Scenario, ScenarioError, free_space_range_m
@@ -36,8 +36,10 @@ def check_scenario(scenario: Scenario, directory: str | Path, dem=None, origin=N
            "base_stations": len(scenario.base_stations), "steps": data.n, "dem": str(dem_path),
            "origin": [grid.frame.lat_deg, grid.frame.lon_deg, grid.frame.h_m],
            "geoid_undulation_m": grid.frame.geoid_undulation_m, "grid_nodes": list(grid.shape[::-1]),
-           "tin_triangles": tin.n_triangles, "tin_max_lift_m": tin.max_lift_m,
-           "estimated_binaries": estimated_binaries(data), "max_binaries": scenario.solver.max_binaries}
+           "tin_triangles": tin.n_triangles, "tin_max_lift_m": tin.max_lift_m, "tin_max_above_dem_m": tin.max_above_m,
+           "tin_max_above_dem_in_focus_m": tin.summary()["max_above_focus_m"], "tin_focus_m": scenario.tin.focus_m,
+           "estimated_binaries": estimated_binaries(data), "terrain_binaries": terrain_binaries(data),
+           "max_binaries": scenario.solver.max_binaries}
     if scenario.communication is not None:
         out["free_space_reach_m"] = free_space_range_m(scenario.communication.l_max_db, scenario.radio.f_mhz)
         out["r_con_initial_m"] = scenario.communication.r_con_initial_m

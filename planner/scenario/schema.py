@@ -223,6 +223,10 @@ class TinOptions(_Strict):
     """the TIN's error target"""
     cell_m: float = Field(10.0, gt=0)
     """the ENU grid's cell"""
+    focus_m: float | None = Field(None, gt=0)
+    """half-width of the corridor around the mission's ways (its lines, and from every start, task end and landing to every task end) where the TIN follows the DEM; elsewhere it may lie higher (fewer triangles; None: the whole box)"""
+    max_above_m: float | None = Field(None, gt=0)
+    """with "auto": go on halving the error target until the TIN lies at most this far above the DEM in the focus (or the whole box)"""
 
     @field_validator("max_triangles")
     @classmethod

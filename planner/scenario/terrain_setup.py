@@ -6,6 +6,7 @@ from pathlib import Path
 
 from planner.scenario.schema import Scenario, ScenarioError, TerrainSource
 from planner.scenario.tin_budget import scenario_tin
+from planner.scenario.tin_focus import scenario_focus
 from terrain import BUILTIN_FRAME, Box, EnuFrame, TerrainGrid, Tin, build_tin, builtin_dem_path, load_terrain
 from terrain.builtin import RELIEFS, relief_named
 from terrain.samples import JACKSBORO_FRAME, jacksboro_dem_path
@@ -17,8 +18,9 @@ def scenario_terrain(scenario: Scenario, dem_path: str | Path, frame: EnuFrame, 
     lim = scenario.limits
     grid = load_terrain(dem_path, frame, Box(lim.x_min_m, lim.x_max_m, lim.y_min_m, lim.y_max_m),
                         scenario.tin.cell_m, **ingest)
+    focus = scenario_focus(scenario, grid)
     return grid, scenario_tin(scenario, lambda budget, max_error_m=None: build_tin(
-        grid, scenario.tin.max_error_m if max_error_m is None else max_error_m, budget))
+        grid, scenario.tin.max_error_m if max_error_m is None else max_error_m, budget, focus=focus))
 
 
 def scenario_dem(scenario: Scenario, directory: str | Path, dem: str | Path | None = None,

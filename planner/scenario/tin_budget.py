@@ -7,7 +7,8 @@ vehicle and step (planner.model.terrain_sets).
 point clears; where none does (a large or rugged box, a line flown low above the ground), it halves
 the error target from the last budget's error, with no budget, until every point clears (a TIN of
 about as many triangles as the relief needs, however large the box), at most down to
-``tin.max_error_m`` and AUTO_MAX_TRIANGLES. A fixed budget whose TIN fails the check is refused with
+``tin.max_error_m`` and AUTO_MAX_TRIANGLES. With ``tin.max_above_m`` it goes on until the TIN also
+lies at most that far above the DEM in its focus (``tin.focus_m``, planner.scenario.tin_focus). A fixed budget whose TIN fails the check is refused with
 the smallest budget that would do (or with the check's reason alone where none would).
 """
 
@@ -49,15 +50,11 @@ def scenario_tin(scenario: Scenario, build: Callable[..., Tin]) -> Tin:
         tin = None
         for budget in TIN_BUDGETS:
             tin = build(budget)
-            if clearance_problem(scenario, tin) is None or tin.stop_reason != "max_triangles":
-                return tin  # clears, or more triangles would not change it
-        error_m = tin.max_error_m / 2
-        while error_m >= scenario.tin.max_error_m and tin.n_triangles < AUTO_MAX_TRIANGLES:
-            tin = build(None, error_m)
-            if clearance_problem(scenario, tin) is None:
-                break
-            error_m /= 2
-        return tin
+            if tin.stop_reason != "max_triangles":
+                return tin  # more triangles would not change it
+            if clearance_problem(scenario, tin) is None and _close_enough(scenario, tin):
+                return tin
+        return _halving(scenario, build, tin)
     tin = build(wanted)
     problem = clearance_problem(scenario, tin)
     if problem is None or tin.stop_reason != "max_triangles":
@@ -70,4 +67,23 @@ def scenario_tin(scenario: Scenario, build: Callable[..., Tin]) -> Tin:
                                 f"or \"auto\"", field=problem.field, value=problem.value)
         if larger.stop_reason != "max_triangles":
             break
+    return tin
+
+
+def _close_enough(scenario: Scenario, tin: Tin) -> bool:
+    """Whether the TIN lies within ``tin.max_above_m`` of the DEM in its focus (always, without the option)."""
+    limit = scenario.tin.max_above_m
+    return limit is None or tin.summary()["max_above_focus_m"] <= limit
+
+
+def _halving(scenario: Scenario, build: Callable[..., Tin], tin: Tin) -> Tin:
+    """"auto" past the ladder: the error target halved from ``tin``'s error, with no budget, until
+    every point clears and the TIN is close enough (:func:`_close_enough`), at most down to
+    ``tin.max_error_m`` and AUTO_MAX_TRIANGLES."""
+    error_m = tin.max_error_m / 2
+    while error_m >= scenario.tin.max_error_m and tin.n_triangles < AUTO_MAX_TRIANGLES:
+        tin = build(None, error_m)
+        if clearance_problem(scenario, tin) is None and _close_enough(scenario, tin):
+            break
+        error_m /= 2
     return tin

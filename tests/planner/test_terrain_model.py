@@ -107,3 +107,30 @@ def test_a_fine_tin_flies_150_m_above_rugged_ground_that_a_coarse_one_refuses():
     traj = result.plan.trajectory
     agl = traj.z_m.to_numpy() - grid.height_at(traj.x_m.to_numpy(), traj.y_m.to_numpy())
     assert agl.min() >= sc.terrain_clearance_m - 1e-3
+
+
+def test_auto_with_a_focus_follows_the_dem_near_the_mission_within_max_above_m(jacksboro_tif):
+    """tin.focus_m and tin.max_above_m over the real DEM: "auto" goes on until the TIN lies within
+    max_above_m of the DEM along the mission's ways, with fewer triangles than a TIN as close everywhere."""
+    from planner.scenario.tin_budget import scenario_tin
+    from planner.scenario.tin_focus import mission_segments_m, scenario_focus
+    from terrain import Box, load_terrain
+
+    grid = load_terrain(jacksboro_tif, EnuFrame(36.59, -84.25, 0.0), Box(0, 6000, 0, 6000), cell_m=90)
+    ground = lambda x, y: float(grid.height_at([x], [y])[0])  # noqa: E731
+    line = [(600.0, 600.0), (2400.0, 1900.0), (4200.0, 3500.0)]
+    tin_options = {"max_triangles": "auto", "max_error_m": 1.0, "cell_m": 90.0, "focus_m": 300.0, "max_above_m": 25.0}
+    sc = scenario(limits=dict(x_min_m=0, x_max_m=6000, y_min_m=0, y_max_m=6000, z_min_m=0, z_max_m=1500),
+                  vehicles=[dict(name="uav1", initial_position_m=[400.0, 400.0, ground(400, 400) + 150.0])],
+                  landing_m=[400.0, 400.0, ground(400, 400) + 150.0], horizon_s=300.0, tin=tin_options,
+                  tasks=[dict(name="A", waypoints_m=[[x, y, ground(x, y) + 150.0] for x, y in line])])
+    segments = mission_segments_m(sc)
+    assert any(np.allclose(s, [600.0, 600.0, 2400.0, 1900.0]) for s in segments)  # along the line
+    assert any(np.allclose(s, [400.0, 400.0, 600.0, 600.0]) for s in segments)  # start to the line's end
+    focus = scenario_focus(sc, grid)
+    focused = scenario_tin(sc, lambda budget, max_error_m=None: build_tin(grid, max_error_m or 1.0, budget, focus=focus))
+    assert focused.max_above_focus_m <= 25.0
+    everywhere = scenario_tin(sc.model_copy(update={"tin": sc.tin.model_copy(update={"focus_m": None})}),
+                              lambda budget, max_error_m=None: build_tin(grid, max_error_m or 1.0, budget))
+    assert everywhere.max_above_m <= 25.0
+    assert focused.n_triangles < everywhere.n_triangles

@@ -38,7 +38,7 @@ from planner.reporting.manifest import (
 from planner.scenario.checks import require_communication
 from planner.scenario.terrain_setup import scenario_dem
 from planner.scenario.tin_budget import scenario_tin
-from planner.scenario.tin_focus import mission_segments_m
+from planner.scenario.tin_focus import between_steps_m, mission_segments_m
 from tasks.caching import code_version
 from tasks.settings import artifacts_root
 from tasks.stages import (
@@ -150,7 +150,7 @@ def _terrain_stages(run: _Run, local_metric: bool) -> tuple[ArtifactRef, Artifac
     def tin_of(budget: int | None, max_error_m: float | None = None):
         error_m = sc.tin.max_error_m if max_error_m is None else max_error_m
         ref, stage_hit = run_stage(build_tin_stage, "build-tin", grid=grid, max_error_m=error_m, max_triangles=budget,
-                                   focus=focus)
+                                   focus=focus, between_steps_m=between_steps_m(sc))
         built_tins[budget, error_m] = (ref, stage_hit, load_tin(ref.path))
         return built_tins[budget, error_m][2]
 

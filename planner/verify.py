@@ -184,6 +184,30 @@ def _check_terrain(rep, s, pos, tin, grid, tol):
             short = p[1:, 2] - ground - s.terrain_clearance_m
             for i in np.nonzero(~(short >= -tol))[0]:
                 rep.add("terrain", "clearance_dem", name, i + 1, short[i], 0.0, "below d_TIN over the full DEM")
+            if s.tin.between_steps:
+                for i, worst in _between_steps(p, grid, s.terrain_clearance_m, tol):
+                    rep.add("terrain", "clearance_between_steps", name, i + 1, worst, 0.0,
+                            "below d_TIN over the full DEM on the way from the step before (tin.between_steps)")
+
+
+def between_steps_clearance_m(positions_m: np.ndarray, grid) -> np.ndarray:
+    """The least height above the DEM [m] on each straight way between consecutive positions (N + 1, 3),
+    sampled at a quarter of the grid's cell, the ends included: (N,)."""
+    cell_m = float(min(np.diff(grid.x_m).min(), np.diff(grid.y_m).min()))
+    out = np.empty(len(positions_m) - 1)
+    for i, (a, b) in enumerate(zip(positions_m[:-1], positions_m[1:])):
+        n = max(2, int(np.ceil(np.hypot(*(b[:2] - a[:2])) / (cell_m / 4))) + 1)
+        t = np.linspace(0.0, 1.0, n)[:, None]
+        way = a[None] + t * (b - a)[None]
+        out[i] = float(np.min(way[:, 2] - grid.height_at(way[:, 0], way[:, 1])))
+    return out
+
+
+def _between_steps(p, grid, clearance_m, tol):
+    least = between_steps_clearance_m(p, grid) - clearance_m
+    # from step 1 on: the way from the start (whose height the scenario gives, one climb below) is the
+    # model's as little as the start itself
+    return [(i, least[i]) for i in np.nonzero(~(least >= -tol))[0] if i > 0]
 
 
 def _check_nofly(rep, zone, pos, tol):

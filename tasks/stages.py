@@ -104,12 +104,13 @@ def ingest_dem(dem: ArtifactRef, frame: dict, box_m: tuple, cell_m: float, local
 
 @task(name="build-tin", persist_result=True)
 def build_tin_stage(grid: ArtifactRef, max_error_m: float, max_triangles: int | None,
-                    focus: dict | None = None) -> ArtifactRef:
+                    focus: dict | None = None, between_steps_m: float = 0.0) -> ArtifactRef:
     """ENU grid -> the conservative TIN of eqs. (17)-(24) (``max_triangles`` None: stop at the error alone;
-    ``focus`` {"segments_m": [[x0, y0, x1, y1], ...], "radius_m": r}: follow the DEM only near those, terrain.focus)."""
+    ``focus`` {"segments_m": [[x0, y0, x1, y1], ...], "radius_m": r}: follow the DEM only near those, terrain.focus;
+    ``between_steps_m``: above the DEM's highest point within that distance, terrain.focus.dilated)."""
     enu = read_grid_geotiff(grid.path)
     mask = None if focus is None else focus_mask(enu, np.asarray(focus["segments_m"]), focus["radius_m"])
-    tin = build_tin(enu, max_error_m, max_triangles, focus=mask)
+    tin = build_tin(enu, max_error_m, max_triangles, focus=mask, between_steps_m=between_steps_m)
     tmp = scratch_path(".npz")
     save_tin(tin, tmp)
     return commit(tmp, "tin")

@@ -55,3 +55,18 @@ def envelope_outside(grid: TerrainGrid, mask: np.ndarray, window_m: float = 600.
     distance_m = ndimage.distance_transform_edt(~mask) * cell_m if mask.any() else np.full(z.shape, np.inf)
     weight = np.clip(distance_m / ramp_m, 0.0, 1.0)
     return z + weight * (upper - z)
+
+
+def dilated(grid: TerrainGrid, radius_m: float) -> np.ndarray:
+    """The DEM's highest node within ``radius_m`` [m] (plus two cells' diagonals, for the bilinear
+    surfaces between the nodes at both ends) of each node: a TIN nowhere below it keeps a UAV that clears it by d at two
+    sample times at most ``radius_m`` apart horizontally d above the DEM along the straight way
+    between them (every point of the way is within ``radius_m`` of both ends, and the way's height
+    is between the ends' heights)."""
+    z = grid.z_m
+    dx = float(np.diff(grid.x_m).min())
+    dy = float(np.diff(grid.y_m).min())
+    reach_m = radius_m + 2 * float(np.hypot(dx, dy))  # the cells around both ends
+    kx, ky = int(np.ceil(reach_m / dx)), int(np.ceil(reach_m / dy))
+    ox, oy = np.meshgrid(np.arange(-kx, kx + 1) * dx, np.arange(-ky, ky + 1) * dy)
+    return ndimage.maximum_filter(z, footprint=np.hypot(ox, oy) <= reach_m, mode="nearest")

@@ -25,7 +25,7 @@ raises the whole TIN by its largest shortfall.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from functools import cached_property
 
 import numpy as np
@@ -35,7 +35,7 @@ from scipy import sparse
 from scipy.optimize import linprog
 
 from .errors import TerrainInputError
-from .focus import envelope_outside
+from .focus import dilated, envelope_outside
 from .grid import TerrainGrid
 
 LIFT_MODES = ("vertex", "uniform")
@@ -129,7 +129,8 @@ def _greedy_insertion(values: np.ndarray, max_error_m: float, max_triangles: int
 
 
 def build_tin(grid: TerrainGrid, max_error_m: float = 10.0, max_triangles: int | None = None, *,
-              conservative: bool = True, lift: str = "vertex", focus: np.ndarray | None = None) -> Tin:
+              conservative: bool = True, lift: str = "vertex", focus: np.ndarray | None = None,
+              between_steps_m: float = 0.0) -> Tin:
     """Greedy-insertion Delaunay TIN of ``grid.z_m`` over the grid's whole box.
 
     Parameters
@@ -141,6 +142,8 @@ def build_tin(grid: TerrainGrid, max_error_m: float = 10.0, max_triangles: int |
     focus : a boolean mask of the grid's nodes where the TIN must follow the DEM
         (terrain.focus.focus_mask); elsewhere it is fitted to an envelope above the DEM
         (terrain.focus.envelope_outside), so it needs few triangles there and stays conservative
+    between_steps_m : fit the TIN to the DEM's highest point within this distance [m] (terrain.focus.dilated),
+        so that clearance at two sample times this far apart holds along the straight way between them
     """
     if not (math.isfinite(max_error_m) and max_error_m > 0):
         raise TerrainInputError(f"max_error_m {max_error_m!r} must be a positive number of metres")
@@ -150,7 +153,10 @@ def build_tin(grid: TerrainGrid, max_error_m: float = 10.0, max_triangles: int |
         raise TerrainInputError(f"lift {lift!r} is not one of {LIFT_MODES}")
     if focus is not None and np.shape(focus) != grid.shape:
         raise TerrainInputError(f"focus has shape {np.shape(focus)}, the grid {grid.shape}")
-    fitted = grid.z_m if focus is None else envelope_outside(grid, np.asarray(focus, dtype=bool))
+    if not (math.isfinite(between_steps_m) and between_steps_m >= 0):
+        raise TerrainInputError(f"between_steps_m {between_steps_m!r} must be a distance of 0 m or more")
+    base = grid if between_steps_m == 0 else replace(grid, z_m=dilated(grid, between_steps_m))
+    fitted = base.z_m if focus is None else envelope_outside(base, np.asarray(focus, dtype=bool))
     iy, ix, triangles = _greedy_insertion(fitted, max_error_m, max_triangles)
     xy = np.column_stack([grid.x_m[ix], grid.y_m[iy]])
     h = fitted[iy, ix].astype(float)

@@ -225,6 +225,8 @@ class TinOptions(_Strict):
     """the ENU grid's cell"""
     focus_m: float | None = Field(None, gt=0)
     """half-width of the corridor around the mission's ways (its lines, and from every start, task end and landing to every task end) where the TIN follows the DEM; elsewhere it may lie higher (fewer triangles; None: the whole box)"""
+    between_steps: bool = False
+    """keep the clearance along the straight way between sample times too, not only at them: the TIN is fitted to the DEM's highest point within one step's flight (a narrow ridge cannot hide between two samples; the TIN lies higher on slopes)"""
     max_above_m: float | None = Field(None, gt=0)
     """with "auto": go on halving the error target until the TIN lies at most this far above the DEM in the focus (or the whole box)"""
 

@@ -6,7 +6,7 @@ from pathlib import Path
 
 from planner.scenario.schema import Scenario, ScenarioError, TerrainSource
 from planner.scenario.tin_budget import scenario_tin
-from planner.scenario.tin_focus import scenario_focus
+from planner.scenario.tin_focus import between_steps_m, scenario_focus
 from terrain import BUILTIN_FRAME, Box, EnuFrame, TerrainGrid, Tin, build_tin, builtin_dem_path, load_terrain
 from terrain.builtin import RELIEFS, relief_named
 from terrain.samples import JACKSBORO_FRAME, jacksboro_dem_path
@@ -19,8 +19,10 @@ def scenario_terrain(scenario: Scenario, dem_path: str | Path, frame: EnuFrame, 
     grid = load_terrain(dem_path, frame, Box(lim.x_min_m, lim.x_max_m, lim.y_min_m, lim.y_max_m),
                         scenario.tin.cell_m, **ingest)
     focus = scenario_focus(scenario, grid)
+    between = between_steps_m(scenario)
     return grid, scenario_tin(scenario, lambda budget, max_error_m=None: build_tin(
-        grid, scenario.tin.max_error_m if max_error_m is None else max_error_m, budget, focus=focus))
+        grid, scenario.tin.max_error_m if max_error_m is None else max_error_m, budget, focus=focus,
+        between_steps_m=between))
 
 
 def scenario_dem(scenario: Scenario, directory: str | Path, dem: str | Path | None = None,

@@ -1,12 +1,15 @@
 """Where a scenario's TIN must follow the DEM: a corridor of half-width ``tin.focus_m`` around the ways
 its plan can fly (terrain.focus): along each task's waypoints in order, and from every start, every
 task's first and last waypoint and the landing to every task's first and last waypoint. Elsewhere the
-TIN may lie above the DEM (fewer triangles; a plan that strays there flies higher, never lower)."""
+TIN may lie above the DEM (fewer triangles; a plan that strays there flies higher, never lower). With
+``tin.between_steps`` the TIN lies above the DEM's highest point within one step's flight
+(:func:`between_steps_m`, terrain.focus.dilated)."""
 
 from __future__ import annotations
 
 import numpy as np
 
+from planner.model.directions import polytope_factor, unit_directions
 from planner.scenario.schema import Scenario
 from terrain.focus import focus_mask
 from terrain.grid import TerrainGrid
@@ -33,3 +36,13 @@ def scenario_focus(scenario: Scenario, grid: TerrainGrid) -> np.ndarray | None:
     if scenario.tin.focus_m is None:
         return None
     return focus_mask(grid, mission_segments_m(scenario), scenario.tin.focus_m)
+
+
+def between_steps_m(scenario: Scenario) -> float:
+    """How far apart horizontally two sample times can be [m] where ``tin.between_steps`` asks for the
+    clearance between them (the fastest vehicle's step at V_max, its speed polytope's corners (2)
+    included), else 0."""
+    if not scenario.tin.between_steps:
+        return 0.0
+    factor = polytope_factor(unit_directions(scenario.d_vel))
+    return max(v.v_max_mps for v in scenario.vehicles) * scenario.dt_s * factor

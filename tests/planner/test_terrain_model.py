@@ -9,6 +9,7 @@ import pytest
 
 from planner import FormulationOptions, PlannerData, SolveOptions, build_model, plan_once
 from planner.model.build import terrain_binaries
+from planner.model.directions import polytope_factor, unit_directions
 from planner.model.terrain_sets import morton_order, triangles_meeting
 from planner.scenario.schema import ScenarioError
 from terrain import EnuFrame, TerrainGrid, build_tin
@@ -17,6 +18,7 @@ from terrain.tin import locate
 from .tiny import ridge_grid, ridge_height_m, scenario
 
 EXACT = SolveOptions(time_limit_s=60.0, mip_gap=1e-6, progress=False)
+ROUGH = SolveOptions(time_limit_s=30.0, mip_gap=0.05, progress=False)
 PAPER = FormulationOptions(terrain_encoding="one-hot", terrain_local_triangles=False)
 
 
@@ -134,3 +136,31 @@ def test_auto_with_a_focus_follows_the_dem_near_the_mission_within_max_above_m(j
                               lambda budget, max_error_m=None: build_tin(grid, max_error_m or 1.0, budget))
     assert everywhere.max_above_m <= 25.0
     assert focused.n_triangles < everywhere.n_triangles
+
+
+def test_a_ridge_narrower_than_a_step_is_cleared_between_the_steps_with_between_steps(ridge):
+    """The ridge of tiny.ridge_grid is 300 m wide at its foot, about two steps of flight: at the sample
+    times alone a plan clears it while its straight way from one sample to the next cuts through the
+    ridge (the per-step check misses it). With tin.between_steps the TIN lies above the DEM's highest
+    point within a step's flight, and the plan clears the DEM along every way between the samples."""
+    from planner.verify import between_steps_clearance_m
+
+    grid, tin = ridge
+    per_step = plan_once(over_the_ridge(), tin, grid=grid, solve_options=ROUGH)
+    assert per_step.checker_ok  # every sample time clears: the checker of the model as the paper has it
+    pos = per_step.plan.trajectory.sort_values("step")[["x_m", "y_m", "z_m"]].to_numpy()
+    assert between_steps_clearance_m(pos, grid)[1:].min() < 100.0 - 1.0, "its way cuts the ridge"
+
+    sc = over_the_ridge(tin={"max_triangles": 64, "max_error_m": 0.5, "between_steps": True})
+    from planner.scenario.tin_focus import between_steps_m
+    safe_tin = build_tin(grid, max_error_m=0.5, max_triangles=64, between_steps_m=between_steps_m(sc))
+    assert between_steps_m(sc) == pytest.approx(28.0 * 5.0 * polytope_factor(unit_directions(8)))  # V_max dt, corners
+    safe = plan_once(sc, safe_tin, grid=grid, solve_options=ROUGH)
+    assert safe.checker_ok  # the checker now checks the ways between the samples too
+    pos = safe.plan.trajectory.sort_values("step")[["x_m", "y_m", "z_m"]].to_numpy()
+    assert between_steps_clearance_m(pos, grid)[1:].min() >= 100.0 - 1e-3
+    assert safe.plan.trajectory.z_m.max() >= 320.0 - 1e-3  # over the ridge's top
+    # and the checker catches the per-step plan's way through the ridge once the scenario asks for it
+    from planner import verify_plan
+    caught = verify_plan(sc, per_step.plan, grid=grid)
+    assert "clearance_between_steps" in set(caught.check)

@@ -17,8 +17,8 @@ difference terrain - TIN is bilinear, so linear along every axis-parallel line a
 piece's boundary: at a node, where a TIN edge crosses a grid line, or at the top of the parabola
 that the difference follows along a TIN edge inside one cell (:func:`_edge_points`). The lift holds
 the TIN above the terrain at all of these. ``lift="vertex"`` lifts each vertex by its own amount: the
-largest lift as small as it can be, then the least added volume with no lift above that (two linear
-programmes, solved by HiGHS through SciPy), so never more than the uniform lift; ``lift="uniform"``
+largest lift as small as it can be (the largest shortfall), then the least added volume with no lift
+above that (a linear programme, solved by HiGHS through SciPy), so never more than the uniform lift; ``lift="uniform"``
 raises the whole TIN by its largest shortfall.
 """
 
@@ -366,26 +366,19 @@ def _counter_clockwise(xy: np.ndarray, triangles: np.ndarray) -> np.ndarray:
 
 
 def _least_lift(xy, triangles, corner, bary, shortfall) -> np.ndarray:
-    """Per-vertex lifts >= 0 with TIN + lift >= grid at the given nodes, the largest lift least, and
-    among those the least added volume (two LPs, HiGHS through SciPy).
+    """Per-vertex lifts >= 0 with TIN + lift >= grid at the given nodes, the largest lift least (the
+    largest shortfall), and among those the least added volume (an LP, HiGHS through SciPy).
 
     ``corner`` (n, 3), ``bary`` (n, 3) and ``shortfall`` (n,) describe the nodes the TIN is below.
-    The uniform lift by the largest shortfall is a solution of the first LP (the barycentric
-    coordinates sum to 1), so the largest lift found is never above it.
     """
     n = len(xy)
     if len(shortfall) == 0:
         return np.zeros(n)
     rows = np.repeat(np.arange(len(shortfall)), 3)
     A = sparse.csr_matrix((-bary.ravel(), (rows, corner.ravel())), shape=(len(shortfall), n))
-    # first: the least largest lift t (variables: the lifts, then t; lift_l - t <= 0)
-    cap = sparse.hstack([sparse.identity(n, format="csr"), -np.ones((n, 1))], format="csr")
-    first = linprog(np.r_[np.zeros(n), 1.0], A_ub=sparse.vstack([sparse.hstack([A, sparse.csr_matrix((len(shortfall), 1))]),
-                                                               cap], format="csr"),
-                    b_ub=np.r_[-shortfall, np.zeros(n)], bounds=(0, None), method="highs")
-    if first.status != 0:
-        raise RuntimeError(f"TIN lift LP (largest lift) failed: {first.message}")
-    largest = float(first.x[-1])
+    # the least largest lift is the largest shortfall: every point's lift is a mix of its corners' lifts,
+    # so one of them is at least its shortfall, and the uniform lift by the largest shortfall holds all
+    largest = float(shortfall.max())
     # then: the least added volume with no lift above it
     a, b, c = xy[triangles[:, 0]], xy[triangles[:, 1]], xy[triangles[:, 2]]
     area = 0.5 * np.abs((b[:, 0] - a[:, 0]) * (c[:, 1] - a[:, 1]) - (c[:, 0] - a[:, 0]) * (b[:, 1] - a[:, 1]))
@@ -394,7 +387,7 @@ def _least_lift(xy, triangles, corner, bary, shortfall) -> np.ndarray:
     res = linprog(weight / weight.sum(), A_ub=A, b_ub=-shortfall,
                   bounds=(0, largest * (1 + 1e-9) + 1e-9), method="highs")
     if res.status != 0:
-        raise RuntimeError(f"TIN lift LP (volume) failed: {res.message}")
+        raise RuntimeError(f"TIN lift LP failed: {res.message}")
     lift = np.maximum(res.x, 0.0)
     residual = shortfall - (bary * lift[corner]).sum(axis=1)
     return lift + max(0.0, float(residual.max()))

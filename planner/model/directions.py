@@ -7,6 +7,8 @@ the duplicate poles dropped: for D = 8 that is 26 distinct directions.
 
 from __future__ import annotations
 
+from functools import lru_cache
+
 import numpy as np
 
 
@@ -46,4 +48,13 @@ def polytope_factor(directions: np.ndarray) -> float:
     The speed constraint (2) bounds the polytope, not the sphere: a plan may fly this factor faster
     than V_max (1.1589 for D = 8).
     """
+    directions = np.ascontiguousarray(directions, dtype=float)
+    return _factor_of(directions.tobytes(), directions.shape)
+
+
+@lru_cache(maxsize=32)
+def _factor_of(raw: bytes, shape: tuple) -> float:
+    """:func:`polytope_factor` of the directions held in ``raw`` (the corners' enumeration takes 0.2 s
+    for D = 8, and every model build, check and start asks for it)."""
+    directions = np.frombuffer(raw, dtype=float).reshape(shape)
     return max(1.0, float(np.linalg.norm(polytope_vertices(directions), axis=1).max()))

@@ -108,3 +108,17 @@ def test_every_bad_input_of_the_table_is_refused_by_check_and_run_naming_file_an
     assert main(["scenario", "check", str(tmp_path / "binary.toml")]) == 2
     assert f"{tmp_path / 'binary.toml'}: is not a text file" in capsys.readouterr().err
     assert not (tmp_path / "artifacts" / "runs").exists()  # refused before a run folder was made
+
+
+def test_the_line_scale_example_is_accepted_with_a_small_terrain_model(tmp_path, monkeypatch, capsys):
+    """jacksboro-line: a 12 km line in four spans (adjacent spans share their tower) over the real DEM,
+    every waypoint 150 m above the ground: the check accepts it, the TIN lies within tin.max_above_m of
+    the DEM along the mission, and the terrain's binaries stay at ceil(log2 T) per UAV and step."""
+    import math
+
+    monkeypatch.setenv("DTNPLAN_ARTIFACTS", str(tmp_path))
+    assert main(["scenario", "check", "jacksboro-line", "--json"]) == 0
+    found = json.loads(capsys.readouterr().out)
+    assert found["vehicles"] == 3 and found["tasks"] == 4 and found["steps"] == 120
+    assert found["tin_max_above_dem_in_focus_m"] <= 25.0 < found["tin_max_above_dem_m"]
+    assert found["terrain_binaries"] <= 3 * 120 * math.ceil(math.log2(found["tin_triangles"])) <= 10_000

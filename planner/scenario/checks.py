@@ -10,6 +10,7 @@ from pathlib import Path
 from planner.model.build import check_horizon, check_size, estimated_binaries, terrain_binaries
 from planner.model.data import PlannerData
 from planner.scenario.clearance import check_clearance, check_ground
+from planner.scenario.geographic import as_written
 from planner.scenario.schema import Scenario, ScenarioError, free_space_range_m
 from planner.scenario.terrain_setup import scenario_dem, scenario_terrain
 
@@ -24,7 +25,15 @@ def require_communication(scenario: Scenario, source: str | None = None) -> None
 
 def check_scenario(scenario: Scenario, directory: str | Path, dem=None, origin=None, **ingest) -> dict:
     """Run every check; the summary of what was found (raises ScenarioError, or the terrain's errors
-    for a DEM that cannot be read, at the first failure)."""
+    for a DEM that cannot be read, at the first failure). An error on a position the user wrote in
+    geographic form or in a GIS file also names it as written (planner.scenario.geographic.as_written)."""
+    try:
+        return _check_scenario(scenario, directory, dem, origin, **ingest)
+    except ScenarioError as exc:
+        raise as_written(scenario, exc) from None
+
+
+def _check_scenario(scenario: Scenario, directory, dem, origin, **ingest) -> dict:
     dem_path, frame = scenario_dem(scenario, directory, dem, origin)
     grid, tin = scenario_terrain(scenario, dem_path, frame, **ingest)
     data = PlannerData(scenario, tin)

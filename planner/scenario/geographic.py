@@ -35,7 +35,7 @@ from pathlib import Path
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
-from planner.scenario.gis_import import read_task_sources
+from planner.scenario.gis_import import ORIGIN_KEY, read_task_sources
 from planner.scenario.schema import ScenarioError, TerrainSource, validated
 from planner.scenario.terrain_setup import dem_and_frame
 from terrain.errors import TerrainError
@@ -269,5 +269,40 @@ def resolve_geographic(data: dict, path=None, dem_directory=None) -> dict:
                if isinstance(x, dict)]
         out["tasks"] = list(out.get("tasks", [])) + read_task_sources(data["tasks_from"], dem, path, own)
     out["geographic"] = {"frame": dem.frame.as_dict(), "dem": dem_name, "vertical_datum": dem.datum,
-                         "fields": record}
+                         "fields": record, "written_as": _written_as(out, record)}
     return out
+
+
+def _written_as(out: dict, record: dict) -> dict:
+    """ENU field -> how the user wrote it: the geographic field and its value, or the GIS file and
+    feature with its lat/lon (the GIS entries' ORIGIN_KEY is popped here)."""
+    written = {}
+    for name, geo_key, enu_key in ITEM_FIELDS:
+        for i, item in enumerate(out.get(name) or []):
+            if not isinstance(item, dict):
+                continue
+            if ORIGIN_KEY in item:
+                for j, text in enumerate(item.pop(ORIGIN_KEY)):
+                    written[f"{name}[{i}].{enu_key}[{j}]"] = text
+                continue
+            raw = record.get(f"{name}[{i}].{geo_key}")
+            if raw is None:
+                continue
+            if name == "tasks":
+                for j, r in enumerate(raw):
+                    written[f"{name}[{i}].{enu_key}[{j}]"] = f"{name}[{i}].{geo_key}[{j}] = {r}"
+            else:
+                written[f"{name}[{i}].{enu_key}"] = f"{name}[{i}].{geo_key} = {raw}"
+    if "landing" in record:
+        written["landing_m"] = f"landing = {record['landing']}"
+    return written
+
+
+def as_written(scenario, exc: ScenarioError) -> ScenarioError:
+    """``exc`` with the field as the user wrote it (a geographic field, or a GIS file's feature, with its
+    lat/lon) beside the ENU one, where the scenario was written in geographic form; else ``exc``."""
+    geo = getattr(scenario, "geographic", None) or {}
+    written = (geo.get("written_as") or {}).get(exc.field or "")
+    if written is None:
+        return exc
+    return ScenarioError(f"{exc.message} [written as {written}]", path=exc.path, field=exc.field, value=exc.value)

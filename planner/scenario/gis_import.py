@@ -172,9 +172,14 @@ def _unique(name: str, taken: set[str]) -> str:
     return out
 
 
+#: the key of a task entry that holds, per waypoint, where the user wrote it (popped by planner.scenario.geographic)
+ORIGIN_KEY = "_written_as"
+
+
 def read_tasks_from(source: TasksFrom, dem: DemPoints, scenario_path=None, field: str = "tasks_from[0]",
                     taken: set[str] | None = None) -> list[dict]:
-    """The tasks of one source as scenario entries ``{name, waypoints_m}`` (ENU [m])."""
+    """The tasks of one source as scenario entries ``{name, waypoints_m}`` (ENU [m]), each with, under
+    ORIGIN_KEY, where each waypoint was written (file, feature or row, lat/lon)."""
     file = Path(source.file)
     if not file.is_absolute() and scenario_path is not None:
         file = Path(scenario_path).parent / file
@@ -187,6 +192,7 @@ def read_tasks_from(source: TasksFrom, dem: DemPoints, scenario_path=None, field
     frame = dem.frame
     tasks: list[tuple[str | None, np.ndarray, np.ndarray]] = []  # (name, lat, lon) of each task's waypoints
     groups: dict[str, int] = {}
+    sources: list[list[str]] = []  # per task, per waypoint: the feature it came from, as the user wrote it
     for kind, lon, lat, name, key, where in _read(source, file, field, scenario_path):
         if kind == "LineString":
             plane = dem.plane_xy(lat, lon)
@@ -200,13 +206,16 @@ def read_tasks_from(source: TasksFrom, dem: DemPoints, scenario_path=None, field
             xy = line_waypoints(plane, source.spacing_m)
             lat_w, lon_w, _ = frame.enu_to_geodetic(xy[:, 0], xy[:, 1], np.zeros(len(xy)))
             tasks.append((name, np.atleast_1d(lat_w), np.atleast_1d(lon_w)))
+            sources.append([f"{where} of {file.name}, waypoint {j} along it" for j in range(len(xy))])
         elif key is not None and key in groups:
             k = groups[key]
             tasks[k] = (tasks[k][0], np.append(tasks[k][1], lat), np.append(tasks[k][2], lon))
+            sources[k].append(f"{where} of {file.name}")
         else:
             if key is not None:
                 groups[key] = len(tasks)
             tasks.append((name if key is None else (name or key), lat, lon))
+            sources.append([f"{where} of {file.name}"])
     out = []
     for k, (name, lat, lon) in enumerate(tasks):
         inside = dem.covers(lat, lon)
@@ -220,8 +229,10 @@ def read_tasks_from(source: TasksFrom, dem: DemPoints, scenario_path=None, field
             raise ScenarioError(f"task {k + 1} of {file.name}: {exc}", path=scenario_path, field=f"{field}.file",
                                 value=str(file)) from None
         enu = dem.to_enu(lat, lon, height)
+        written = [f"{field}: {src} (lat {a:.6f}, lon {b:.6f}, {source.standoff_agl_m:g} m above the ground)"
+                   for src, a, b in zip(sources[k], lat, lon)]
         out.append({"name": _unique(name or f"{file.stem}-{k + 1}", taken),
-                    "waypoints_m": [[float(v) for v in row] for row in enu]})
+                    "waypoints_m": [[float(v) for v in row] for row in enu], ORIGIN_KEY: written})
     return out
 
 

@@ -7,7 +7,8 @@ from pathlib import Path
 from planner.scenario.schema import Scenario, ScenarioError, TerrainSource
 from planner.scenario.tin_budget import scenario_tin
 from planner.scenario.tin_focus import between_steps_m, scenario_focus
-from terrain import BUILTIN_FRAME, Box, EnuFrame, TerrainGrid, Tin, build_tin, builtin_dem_path, load_terrain
+from terrain import (BUILTIN_FRAME, Box, DemCoverageError, EnuFrame, TerrainGrid, Tin, build_tin, builtin_dem_path,
+                     load_terrain)
 from terrain.builtin import RELIEFS, relief_named
 from terrain.samples import JACKSBORO_FRAME, jacksboro_dem_path
 
@@ -16,8 +17,14 @@ def scenario_terrain(scenario: Scenario, dem_path: str | Path, frame: EnuFrame, 
     """Ingest ``dem_path`` over the scenario's box (10)-(11) and build the TIN its ``tin`` options ask for
     (planner.scenario.tin_budget.scenario_tin: "auto" picks the budget; a budget too small is refused)."""
     lim = scenario.limits
-    grid = load_terrain(dem_path, frame, Box(lim.x_min_m, lim.x_max_m, lim.y_min_m, lim.y_max_m),
-                        scenario.tin.cell_m, **ingest)
+    box = Box(lim.x_min_m, lim.x_max_m, lim.y_min_m, lim.y_max_m)
+    try:
+        grid = load_terrain(dem_path, frame, box, scenario.tin.cell_m, **ingest)
+    except DemCoverageError as exc:  # the box is the scenario's: name it
+        raise ScenarioError(f"the flight box x [{box.x_min_m:.0f}, {box.x_max_m:.0f}] m, y [{box.y_min_m:.0f}, "
+                            f"{box.y_max_m:.0f}] m around the origin ({frame.lat_deg:.6f}, {frame.lon_deg:.6f}) "
+                            f"reaches beyond the DEM {dem_path}: {exc}; shrink limits or give a DEM that covers it",
+                            field="limits", value=box.as_tuple()) from None
     focus = scenario_focus(scenario, grid)
     between = between_steps_m(scenario)
     return grid, scenario_tin(scenario, lambda budget, max_error_m=None: build_tin(

@@ -122,3 +122,14 @@ def test_the_line_scale_example_is_accepted_with_a_small_terrain_model(tmp_path,
     assert found["vehicles"] == 3 and found["tasks"] == 4 and found["steps"] == 120
     assert found["tin_max_above_dem_in_focus_m"] <= 25.0 < found["tin_max_above_dem_m"]
     assert found["terrain_binaries"] <= 3 * 120 * math.ceil(math.log2(found["tin_triangles"])) <= 10_000
+
+
+def test_a_flight_box_beyond_the_dem_names_the_scenario_and_limits(tmp_path, monkeypatch, capsys):
+    monkeypatch.setenv("DTNPLAN_ARTIFACTS", str(tmp_path))
+    path = tmp_path / "wide.toml"
+    text = find_scenario("ridge-valley").read_text()
+    assert "x_max_m = 2400.0" in text
+    path.write_text(text.replace("x_max_m = 2400.0", "x_max_m = 40000.0", 1))  # 25 km past the DEM's east edge
+    assert main(["scenario", "check", str(path)]) == 2
+    err = capsys.readouterr().err
+    assert str(path) in err and ": limits:" in err and "reaches beyond the DEM" in err and "Traceback" not in err

@@ -307,3 +307,21 @@ def test_a_spacing_far_too_small_names_spacing_m_at_once(tmp_path):
     (tmp_path / "line.kml").write_text(KML.format(coords=coords))
     err = _gis_error(tmp_path, "line.kml", "spacing_m = 0.05\n")
     assert err.field == "tasks_from[0].spacing_m" and "raise spacing_m to at least" in str(err)
+
+
+@pytest.mark.parametrize("edit, field, written", [
+    (("standoff_agl_m = 160.0", "standoff_agl_m = 60.0"), "tasks[0].waypoints_m[0]",
+     "tasks_from[0]: feature 0 ('west-line') of line.geojson, waypoint 0 along it (lat 36.607209, lon -84.245529, "
+     "60 m above the ground)"),
+    (("alt_agl_m = 170.0}}\n\n[terrain]".replace("}}", "}"), "alt_agl_m = 30.0}\n\n[terrain]"), "landing_m",
+     "landing = {'lat_deg': 36.6045052, 'lon_deg': -84.2388231, 'alt_agl_m': 30.0}"),
+], ids=["gis-feature", "geographic-field"])
+def test_an_error_after_the_conversion_names_the_position_as_written(geo_dir, capsys, edit, field, written):
+    """A waypoint of a GIS line, or the landing written in lat/lon, too low to clear the terrain: the
+    error names the ENU field and, beside it, the feature or field the user wrote, with its lat/lon."""
+    text = SCENARIO.replace(*edit)
+    assert text != SCENARIO
+    (geo_dir / "low.toml").write_text(text)
+    assert cli.main(["scenario", "check", str(geo_dir / "low.toml")]) == 2
+    err = capsys.readouterr().err
+    assert f"{field}:" in err and f"[written as {written}]" in err and "Traceback" not in err

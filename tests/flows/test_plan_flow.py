@@ -284,3 +284,35 @@ def test_a_run_killed_holding_a_stage_lock_blocks_no_later_run(artifacts, monkey
     assert done.get("result") == (42, False), "the run after the killed one hung on its lock"
     assert probe_flow() == (42, True)  # committed this time: the next run reads it from the cache
     assert not list((artifacts / "locks").glob("*.lock"))
+
+
+def test_a_stored_artefact_whose_bytes_changed_is_recomputed_not_used(artifacts):
+    """A cached stage whose stored file was altered (a disk error, a hand edit): its sha256 no longer
+    matches, so the stage runs again and stores the right bytes; the altered ones are never returned."""
+    from prefect import flow, task
+
+    from flows.pipeline import run_stage
+    from tasks.store import store_bytes
+
+    calls = []
+
+    @task(name="store-probe", persist_result=True)
+    def probe(text: str):
+        calls.append(text)
+        return store_bytes(text.encode() * 100, ".txt", "probe")
+
+    @flow(name="store-probe-flow")
+    def probe_flow():
+        return run_stage(probe, "store-probe", text="the right bytes")
+
+    first, hit = probe_flow()
+    assert not hit and len(calls) == 1
+    again, hit = probe_flow()
+    assert hit and len(calls) == 1 and again.path == first.path  # read from the cache
+    path = Path(first.path)
+    path.chmod(0o644)
+    path.write_bytes(b"the wrong bytes" * 100)
+    assert not first.verify()
+    fixed, hit = probe_flow()
+    assert not hit and len(calls) == 2, "the altered artefact was used"
+    assert fixed.verify() and Path(fixed.path).read_bytes() == b"the right bytes" * 100

@@ -32,33 +32,22 @@ DTNPLAN = [sys.executable, "-m", "flows.cli"]
 
 def run_command(args, artifacts: Path, kill_at_s: float | None = None) -> dict:
     env = {**os.environ, "DTNPLAN_ARTIFACTS": str(artifacts), "PYTHONUNBUFFERED": "1"}
+    artifacts.mkdir(parents=True, exist_ok=True)
+    log = artifacts.parent / f"{artifacts.name}-{time.monotonic_ns()}.log"
     t0 = time.perf_counter()
-    proc = subprocess.Popen([*DTNPLAN, *args], cwd=ROOT, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
-                            text=True, start_new_session=True)
-    lines = []
-    if kill_at_s is None:
-        out, _ = proc.communicate()
-        lines = out.splitlines()
-    else:
-        os.set_blocking(proc.stdout.fileno(), False)
-        while proc.poll() is None and time.perf_counter() - t0 < kill_at_s:
-            chunk = proc.stdout.read()
-            if chunk:
-                lines += chunk.splitlines()
-            time.sleep(0.05)
-        if proc.poll() is None:
-            os.kill(proc.pid, signal.SIGKILL)  # the run itself, not its children: as a crash would
-        proc.wait()
+    with open(log, "w") as out:
+        proc = subprocess.Popen([*DTNPLAN, *args], cwd=ROOT, env=env, stdout=out, stderr=subprocess.STDOUT,
+                                start_new_session=True)
         try:
-            rest = proc.stdout.read()
-        except (BlockingIOError, TypeError):
-            rest = None
-        lines += (rest or "").splitlines()
+            proc.wait(timeout=kill_at_s)
+        except subprocess.TimeoutExpired:
+            os.kill(proc.pid, signal.SIGKILL)  # the run itself, not its children: as a crash would
+            proc.wait()
     try:  # the orphans (a temporary Prefect server) of a killed run
         os.killpg(proc.pid, signal.SIGKILL)
     except ProcessLookupError:
         pass
-    return {"rc": proc.returncode, "s": time.perf_counter() - t0, "lines": lines}
+    return {"rc": proc.returncode, "s": time.perf_counter() - t0, "lines": log.read_text(errors="replace").splitlines()}
 
 
 def final_plan(artifacts: Path) -> tuple[str | None, dict]:

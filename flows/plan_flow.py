@@ -53,7 +53,7 @@ from tasks.stages import (
     tighten_rcon,
     write_run_reports,
 )
-from tasks.store import ArtifactRef, store_file
+from tasks.store import ArtifactRef, store_file, sweep_scratch
 from terrain.atomic import atomic_path
 from terrain.tin_io import load_tin
 
@@ -112,6 +112,7 @@ def _open_run(scenario, terrain, origin, local_metric, max_iterations, time_limi
     stored, the solver options and the manifest's header."""
     sc = load_scenario(scenario)
     require_communication(sc, scenario)
+    sweep_scratch()  # what runs killed while writing left in the store
     run_id = run_id or f"{dt.datetime.now(dt.timezone.utc):%Y%m%dT%H%M%SZ}-{uuid.uuid4().hex[:6]}"
     run_dir = artifacts_root() / "runs" / run_id
     run_dir.mkdir(parents=True, exist_ok=True)

@@ -17,7 +17,8 @@ from terrain.atomic import sha256_file
 
 from .settings import artifacts_root
 
-__all__ = ["ArtifactRef", "commit", "scratch_path", "sha256_file", "store_bytes", "store_dir", "store_file"]
+__all__ = ["ArtifactRef", "commit", "scratch_path", "sha256_file", "store_bytes", "store_dir", "store_file",
+           "sweep_scratch"]
 
 
 class ArtifactRef(BaseModel):
@@ -36,6 +37,27 @@ class ArtifactRef(BaseModel):
 
 def store_dir() -> Path:
     return artifacts_root() / "store"
+
+
+#: a scratch file older than this [s] belongs to no live writer (a run killed while writing it)
+SCRATCH_MAX_AGE_S = 6 * 3600.0
+
+
+def sweep_scratch(max_age_s: float = SCRATCH_MAX_AGE_S) -> int:
+    """Remove the store's scratch files (``.incoming-*``) older than ``max_age_s``: those a killed run
+    left (no reader ever opens them; a live writer's are younger). Returns how many went."""
+    import time
+
+    gone = 0
+    now = time.time()
+    for path in store_dir().glob(".incoming-*") if store_dir().exists() else []:
+        try:
+            if now - path.stat().st_mtime > max_age_s:
+                path.unlink()
+                gone += 1
+        except FileNotFoundError:  # another run swept it first
+            continue
+    return gone
 
 
 def scratch_path(suffix: str) -> Path:

@@ -157,8 +157,8 @@ class Communication(_Strict):
     #: distance along the link at which its ITM loss meets L_max (planner.loop.tightening.tighten_r_con)
     tightening: Literal["paper", "itm"] = "paper"
     """"paper" (by r_con_step_m) or "itm" (to where the link meets L_max)"""
-    l_max_db: float = 98.0
-    """path-loss limit L_max of a data-carrying link"""
+    l_max_db: float = Field(98.0, gt=0, le=300)
+    """path-loss limit L_max of a data-carrying link (at most 300 dB: free space alone reaches it beyond the Moon at 2.4 GHz)"""
     paper_polytope: bool = False
     """R_con exactly as given, as the paper does: (57)'s polytope then allows links up to its corner factor
     longer than R_con (8 % for d_con = 8), past the distance where free space alone exceeds L_max. By

@@ -224,3 +224,15 @@ def test_a_path_loss_limit_below_free_space_at_any_separation_is_refused():
     assert err.value.field == "communication.l_max_db" and err.value.value == 40.0
     assert "needs at least 97.6 dB" in str(err.value)
     scenario(communication={"l_max_db": 80.0}, base_stations=BASE)  # reaches 99 m: usable, with a short R_con
+
+
+@pytest.mark.parametrize("l_max_db", [6266.0, -3.0, 0.0])
+def test_an_absurd_l_max_is_refused_naming_it_not_an_overflow(l_max_db):
+    # found by the fuzz test: 6266 dB overflowed the free-space reach (an OverflowError, not a named error)
+    from .tiny import relay_scenario
+
+    base = relay_scenario().model_dump()
+    base["communication"]["l_max_db"] = l_max_db
+    base.pop("geographic", None)
+    with pytest.raises(ScenarioError, match="l_max_db"):
+        parse_scenario(base)

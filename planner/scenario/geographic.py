@@ -265,8 +265,9 @@ def resolve_geographic(data: dict, path=None, dem_directory=None) -> dict:
         container[key] = [float(v) for v in enu[k]]
     if "tasks_from" in data:
         record["tasks_from"] = data["tasks_from"]
-        own = [x.get("name") for key in ("vehicles", "base_stations", "tasks") for x in out.get(key, [])
-               if isinstance(x, dict)]
+        own = [x.get("name") for key in ("vehicles", "base_stations", "tasks")
+               for x in (out[key] if isinstance(out.get(key), list) else [])
+               if isinstance(x, dict) and isinstance(x.get("name"), str)]  # a name not text: the schema names it
         out["tasks"] = list(out.get("tasks", [])) + read_task_sources(data["tasks_from"], dem, path, own)
     out["geographic"] = {"frame": dem.frame.as_dict(), "dem": dem_name, "vertical_datum": dem.datum,
                          "fields": record, "written_as": _written_as(out, record)}
@@ -278,7 +279,8 @@ def _written_as(out: dict, record: dict) -> dict:
     feature with its lat/lon (the GIS entries' ORIGIN_KEY is popped here)."""
     written = {}
     for name, geo_key, enu_key in ITEM_FIELDS:
-        for i, item in enumerate(out.get(name) or []):
+        items = out.get(name)
+        for i, item in enumerate(items if isinstance(items, list) else []):  # not a list: the schema names it
             if not isinstance(item, dict):
                 continue
             if ORIGIN_KEY in item:

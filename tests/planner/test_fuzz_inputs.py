@@ -109,8 +109,10 @@ def workspace(tmp_path_factory):
     return d
 
 
+#: CI's examples are the same on every run (a gate must not turn red by the draw); the benchmark mode
+#: (DTNPLAN_FUZZ_EXAMPLES) draws afresh each time, to find what the fixed ones do not
 SETTINGS = dict(deadline=DEADLINE_MS, suppress_health_check=[HealthCheck.too_slow, HealthCheck.function_scoped_fixture,
-                                                             HealthCheck.data_too_large])
+                                                             HealthCheck.data_too_large], derandomize=not EXAMPLES)
 
 
 @settings(max_examples=EXAMPLES or 150, **SETTINGS)

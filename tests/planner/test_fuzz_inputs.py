@@ -56,6 +56,8 @@ def _mutate(data: dict, draw) -> dict:
     out = copy.deepcopy(data)
     for _ in range(draw(st.integers(1, 3))):
         paths = [p for p in _paths(out) if p]
+        if not paths:  # every field removed already
+            break
         path = draw(st.sampled_from(paths))
         parent = out
         for key in path[:-1]:

@@ -65,11 +65,13 @@ def triangle_choice_for(m, data, positions_m, free=frozenset()) -> list:
     if not hasattr(m, "terrain__b"):  # a model built without the terrain group (diagnosis)
         return out
     tin = data.tin
-    for (p, i), s in data.terrain_sets.items():
-        if (p, i) in free:
-            continue
-        tri, _ = locate(tin.vertices_m[:, :2], tin.triangles, [positions_m[p, i, 0]], [positions_m[p, i, 1]])
-        where = np.flatnonzero(s.triangles == int(tri[0])) if tri[0] >= 0 else []
+    held = [(key, s) for key, s in data.terrain_sets.items() if key not in free]
+    if not held:
+        return out
+    xy = np.array([positions_m[p, i, :2] for (p, i), _ in held])
+    under, _ = locate(tin.vertices_m[:, :2], tin.triangles, xy[:, 0], xy[:, 1])  # one point location for all
+    for ((p, i), s), tri in zip(held, under):
+        where = np.flatnonzero(s.triangles == int(tri)) if tri >= 0 else []
         if len(where) == 0:
             continue
         k = int(where[0])

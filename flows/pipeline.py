@@ -6,6 +6,10 @@ from __future__ import annotations
 from tasks.caching import content_policy, result_storage
 from tasks.store import ArtifactRef
 
+from . import log_filters
+
+log_filters.install()  # a stage's named error is logged by Prefect without its traceback
+
 
 def _refs(value):
     if isinstance(value, ArtifactRef):

@@ -39,7 +39,7 @@ from planner.scenario.checks import require_communication
 from planner.scenario.terrain_setup import scenario_dem
 from planner.scenario.tin_budget import scenario_tin
 from planner.scenario.tin_focus import between_steps_m, mission_segments_m
-from tasks.caching import code_version
+from tasks.caching import code_version, sweep_partial_records
 from tasks.settings import artifacts_root
 from tasks.stages import (
     analyse_plan_links,
@@ -54,6 +54,7 @@ from tasks.stages import (
     write_run_reports,
 )
 from tasks.store import ArtifactRef, store_file, sweep_scratch
+from terrain.errors import DiskFullError
 from terrain.atomic import atomic_path
 from terrain.tin_io import load_tin
 
@@ -93,6 +94,24 @@ def plan_flow(scenario: str = "paper-s2", terrain: str | None = None, origin: li
     """Plan a scenario (name or file) over a DEM (default: the built-in terrain); returns the summary.
     ``deterministic`` (or the scenario's ``solver.deterministic``) counts every time limit in work
     (planner.model.clock): the same inputs give the same plans, and ``dtnplan audit --resolve`` checks it."""
+    run_id = run_id or f"{dt.datetime.now(dt.timezone.utc):%Y%m%dT%H%M%SZ}-{uuid.uuid4().hex[:6]}"
+    try:
+        return _plan(scenario, terrain, origin, local_metric, max_iterations, time_limit_s, deterministic, run_id)
+    except DiskFullError:
+        _leave_nothing_partial(artifacts_root() / "runs" / run_id)
+        raise
+
+
+def _leave_nothing_partial(run_dir: Path) -> None:
+    """After a write refused by a full disk: the run folder goes unless it holds a manifest (nothing
+    in it can be read as a run), and so do the cache records Prefect left half-written (the store's
+    own partial files were removed where they failed, tasks.store.scratch)."""
+    if not (run_dir / "manifest.json").exists():
+        shutil.rmtree(run_dir, ignore_errors=True)
+    sweep_partial_records(min_age_s=0.0)
+
+
+def _plan(scenario, terrain, origin, local_metric, max_iterations, time_limit_s, deterministic, run_id) -> dict:
     run = _open_run(scenario, terrain, origin, local_metric, max_iterations, time_limit_s, deterministic, run_id)
     grid, tin = _terrain_stages(run, local_metric)
     coverage, hit = run_stage(coverage_stage, "coverage-maps", scenario_json=run.scenario_json, grid=grid)
@@ -113,7 +132,7 @@ def _open_run(scenario, terrain, origin, local_metric, max_iterations, time_limi
     sc = load_scenario(scenario)
     require_communication(sc, scenario)
     sweep_scratch()  # what runs killed while writing left in the store
-    run_id = run_id or f"{dt.datetime.now(dt.timezone.utc):%Y%m%dT%H%M%SZ}-{uuid.uuid4().hex[:6]}"
+    sweep_partial_records()  # and in the cache records
     run_dir = artifacts_root() / "runs" / run_id
     run_dir.mkdir(parents=True, exist_ok=True)
     scenario_json = sc.model_dump_json()

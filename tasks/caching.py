@@ -70,3 +70,33 @@ def result_storage():
     path = artifacts_root() / "prefect-results"
     path.mkdir(parents=True, exist_ok=True)
     return path
+
+
+#: a cache record younger than this [s] may still be being written by a live run: never swept
+RECORD_MIN_AGE_S = 60.0
+
+
+def sweep_partial_records(min_age_s: float = RECORD_MIN_AGE_S) -> int:
+    """Remove the cache records (``artifacts/prefect-results``) that Prefect cannot read back: those a
+    run killed, or refused by a full disk, while writing them left half-written (Prefect writes them
+    in place). Prefect would take them for a miss and write them again; removed, no reader meets
+    them. A record younger than ``min_age_s`` is left to its writer. Returns how many went."""
+    import time
+
+    from prefect.filesystems import LocalFileSystem
+    from prefect.results import ResultStore
+
+    folder = artifacts_root() / "prefect-results"
+    if not folder.is_dir():
+        return 0
+    store = ResultStore(result_storage=LocalFileSystem(basepath=str(folder)))
+    gone = 0
+    now = time.time()
+    for path in folder.iterdir():
+        try:
+            if path.is_file() and now - path.stat().st_mtime >= min_age_s and not store.exists(path.name):
+                path.unlink()
+                gone += 1
+        except FileNotFoundError:  # another run swept it first
+            continue
+    return gone

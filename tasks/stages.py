@@ -30,7 +30,7 @@ from terrain.focus import focus_mask
 from terrain.frame import Box
 from terrain.tin_io import load_tin, save_tin
 
-from .store import ArtifactRef, commit, scratch_path, store_bytes
+from .store import ArtifactRef, commit, scratch, store_bytes
 
 PLAN_TABLES = ("trajectory", "visits", "flows", "buffers", "links")
 
@@ -97,8 +97,8 @@ def load_coverage(refs: dict | None) -> dict:
 def ingest_dem(dem: ArtifactRef, frame: dict, box_m: tuple, cell_m: float, local_metric: bool = False) -> ArtifactRef:
     """DEM file -> the ENU terrain grid (a 2-band GeoTIFF) over the scenario's box."""
     grid = load_terrain(dem.path, EnuFrame(**frame), Box(*box_m), cell_m, local_metric=local_metric)
-    tmp = scratch_path(".tif")
-    write_grid_geotiff(grid, tmp)
+    with scratch(".tif") as tmp:
+        write_grid_geotiff(grid, tmp)
     return commit(tmp, "terrain-grid")
 
 
@@ -111,8 +111,8 @@ def build_tin_stage(grid: ArtifactRef, max_error_m: float, max_triangles: int | 
     enu = read_grid_geotiff(grid.path)
     mask = None if focus is None else focus_mask(enu, np.asarray(focus["segments_m"]), focus["radius_m"])
     tin = build_tin(enu, max_error_m, max_triangles, focus=mask, between_steps_m=between_steps_m)
-    tmp = scratch_path(".npz")
-    save_tin(tin, tmp)
+    with scratch(".npz") as tmp:
+        save_tin(tin, tmp)
     return commit(tmp, "tin")
 
 
@@ -121,8 +121,8 @@ def coverage_stage(scenario_json: str, grid: ArtifactRef) -> dict:
     """Each base station's coverage over the box (planner.loop.shadows.coverage_maps): base -> a stored map."""
     refs = {}
     for name, cov in coverage_maps(scenario_of(scenario_json), read_grid_geotiff(grid.path)).items():
-        tmp = scratch_path(".npz")
-        cov.save(tmp)
+        with scratch(".npz") as tmp:
+            cov.save(tmp)
         refs[name] = commit(tmp, "coverage-map")
     return refs
 
@@ -133,8 +133,8 @@ def build_milp(scenario_json: str, tin: ArtifactRef, r_con: ArtifactRef | None, 
     data = PlannerData(scenario_of(scenario_json), load_tin(tin.path),
                        r_con_m=None if r_con is None else load_array(r_con), link_shadows=load_shadows(shadows))
     built = build_model(data)
-    tmp = scratch_path(".mps")
-    write_mps(built.model, tmp)
+    with scratch(".mps") as tmp:
+        write_mps(built.model, tmp)
     return {"mps": commit(tmp, "model-mps"), "size": built.size(), "build_s": built.build_s}
 
 

@@ -7,17 +7,18 @@ sees half a file, and two runs writing the same content write the same name.
 
 from __future__ import annotations
 
+import contextlib
 import os
 import tempfile
 from pathlib import Path
 
 from pydantic import BaseModel
 
-from terrain.atomic import sha256_file
+from terrain.atomic import removed_on_failure, sha256_file
 
 from .settings import artifacts_root
 
-__all__ = ["ArtifactRef", "commit", "scratch_path", "sha256_file", "store_bytes", "store_dir", "store_file",
+__all__ = ["ArtifactRef", "commit", "scratch", "sha256_file", "store_bytes", "store_dir", "store_file",
            "sweep_scratch"]
 
 
@@ -60,12 +61,15 @@ def sweep_scratch(max_age_s: float = SCRATCH_MAX_AGE_S) -> int:
     return gone
 
 
-def scratch_path(suffix: str) -> Path:
-    """A fresh temporary file inside the store (same filesystem, so the final rename is atomic)."""
+@contextlib.contextmanager
+def scratch(suffix: str):
+    """A fresh temporary file inside the store (same filesystem, so the final rename is atomic) for
+    the block to write; removed if the block fails (a disk that is full: terrain.errors.DiskFullError)."""
     store_dir().mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(prefix=".incoming-", suffix=suffix, dir=store_dir())
     os.close(fd)
-    return Path(tmp)
+    with removed_on_failure(Path(tmp), tmp) as path:
+        yield path
 
 
 def commit(tmp: Path, kind: str) -> ArtifactRef:
@@ -82,14 +86,13 @@ def commit(tmp: Path, kind: str) -> ArtifactRef:
 
 def store_file(path: str | Path, kind: str) -> ArtifactRef:
     """Copy an input file (a DEM, a scenario) into the store."""
-    tmp = scratch_path(Path(path).suffix or ".bin")
-    with open(path, "rb") as src, open(tmp, "wb") as dst:
+    with scratch(Path(path).suffix or ".bin") as tmp, open(path, "rb") as src, open(tmp, "wb") as dst:
         for block in iter(lambda: src.read(1 << 20), b""):
             dst.write(block)
     return commit(tmp, kind)
 
 
 def store_bytes(data: bytes, suffix: str, kind: str) -> ArtifactRef:
-    tmp = scratch_path(suffix)
-    tmp.write_bytes(data)
+    with scratch(suffix) as tmp:
+        tmp.write_bytes(data)
     return commit(tmp, kind)

@@ -19,6 +19,11 @@ class DtnplanError(Exception):
     a solve that cannot run): the message says what is wrong and where."""
 
 
+class DiskFullError(DtnplanError, OSError):
+    """A write that the file system refused for want of room (no space left, a file-size limit, a
+    quota): names the file and the folder's free space; the partial file was removed."""
+
+
 class TerrainError(DtnplanError):
     """Base class of every terrain-stage error."""
 

@@ -316,3 +316,30 @@ def test_a_stored_artefact_whose_bytes_changed_is_recomputed_not_used(artifacts)
     fixed, hit = probe_flow()
     assert not hit and len(calls) == 2, "the altered artefact was used"
     assert fixed.verify() and Path(fixed.path).read_bytes() == b"the right bytes" * 100
+
+
+def test_a_full_disk_is_a_named_error_that_leaves_nothing_partial_and_the_next_run_resumes(first, tmp_path, monkeypatch):
+    """A run whose writes the file system refuses (the kernel's file-size limit, EFBIG, as a full disk's
+    ENOSPC): one named error, no scratch file, no unreadable cache record, no run folder without a
+    manifest; with room again, the next run completes from the stages that had finished."""
+    from terrain.errors import DiskFullError
+
+    from ..terrain.test_atomic import file_size_limit
+
+    inputs, done = first
+    store = Path(manifest(done)["iterations"][0]["outputs"]["mps"]["path"]).parent.parent
+    sizes = {p.suffix: max(p.stat().st_size, 0) for p in sorted(store.rglob("*.*"), key=lambda p: p.stat().st_size)}
+    limit = sizes[".mps"] // 2  # the model's file is refused; the terrain grid, the TIN and the maps are smaller
+    assert all(size < limit for suffix, size in sizes.items() if suffix in (".tif", ".npz")), sizes
+    artifacts = tmp_path / "artifacts"
+    monkeypatch.setenv("DTNPLAN_ARTIFACTS", str(artifacts))
+    with file_size_limit(limit), pytest.raises(DiskFullError, match=r"\.mps: could not be written"):
+        run(inputs, "full-disk")
+    assert not list(artifacts.rglob(".incoming-*")), "a partial artefact was left in the store"
+    assert not (artifacts / "runs" / "full-disk").exists(), "a run folder without a manifest was left"
+    from tasks.caching import sweep_partial_records
+    assert sweep_partial_records(min_age_s=0.0) == 0, "an unreadable cache record was left"
+    again = run(inputs, "after-full-disk")
+    assert again["status"] == done["status"]
+    h = hits(manifest(again))
+    assert h["ingest-dem"] and h["build-tin"] and h["coverage-maps"], h

@@ -20,6 +20,7 @@ from planner.model.constraints.shadows import add_link_shadows
 from planner.model.constraints.tasks import add_tasks
 from planner.model.constraints.terrain import add_terrain
 from planner.model.constraints.vehicle import add_speed_limits, add_vehicle
+from planner.model.clock import build_work_s, clock
 from planner.model.data import PlannerData
 from planner.model.highs import HighsSession
 from planner.scenario.clearance import check_clearance
@@ -142,7 +143,12 @@ def build_model(data: PlannerData, skip_groups: tuple[str, ...] = ()) -> BuiltMo
         add(m, data)
         built.append(name)
     m.objective = pyo.Objective(expr=objective_expression(m, data), sense=pyo.minimize)
-    return BuiltModel(model=m, data=data, build_s=time.perf_counter() - t0, groups=tuple(built))
+    build_s = time.perf_counter() - t0
+    if clock().deterministic:  # the build is work too (planner.model.clock), counted by the model's size
+        components = sum(1 for _ in m.component_data_objects(pyo.Var)) + \
+            sum(1 for _ in m.component_data_objects(pyo.Constraint, active=True))
+        clock().charge(build_work_s(components), "build", build_s)
+    return BuiltModel(model=m, data=data, build_s=build_s, groups=tuple(built))
 
 
 def model_size(m) -> dict:

@@ -46,6 +46,10 @@ NONZERO_NODES_PER_S = 2.5e5
 #: nonzeros, 125 checks in 490 s; 1.3e5 in paper-s1's final solve; a completion with the positions
 #: held checks far faster, hence the floor below)
 NONZERO_ROOT_CHECKS_PER_S = 8e4
+#: variables and constraints of a Pyomo model built per work second (planner.model.build; measured below)
+BUILT_COMPONENTS_PER_S = 2.0e4
+#: nonzeros translated from Pyomo into HiGHS per work second (planner.model.pyomo_highs; measured below)
+TRANSLATED_NONZEROS_PER_S = 1.0e5
 #: a run with no plan yet is not stopped before this many root checks (completions and probes
 #: found their plans within 13 on the example scenarios)
 MIN_ROOT_CHECKS_WITHOUT_PLAN = 16
@@ -67,12 +71,16 @@ class WallClock:
     def now(self) -> float:
         return time.perf_counter()
 
-    def charge(self, work_s: float) -> None:
+    def charge(self, work_s: float, kind: str = "other", wall_s: float | None = None) -> None:
         """Work done outside the clock's sight: nothing to add, the wall clock has seen it."""
 
 
 class WorkClock:
-    """Work seconds: charged work plus ``QUERY_WORK_S`` per reading; the wall clock is never read."""
+    """Work seconds: charged work plus ``QUERY_WORK_S`` per reading; no limit ever reads the wall clock.
+
+    The :attr:`ledger` keeps, per kind of work (``"mip-root"``, ``"mip-nodes"``, ``"lp"``, ``"build"``,
+    ``"translate"``), the work charged and the wall seconds it took: statistics for calibrating the
+    rates above (benchmarks/determinism.py), never read by a decision."""
 
     deterministic = True
 
@@ -80,13 +88,29 @@ class WorkClock:
         self.work_s = 0.0
         self.queries = 0
         self.broken: str | None = None  # why the run is no longer deterministic (the safety limit hit)
+        self.ledger: dict[str, list[float]] = {}  # kind -> [work s, wall s, count]
+        self.started_wall = time.perf_counter()
 
     def now(self) -> float:
         self.queries += 1
         return self.work_s + self.queries * QUERY_WORK_S
 
-    def charge(self, work_s: float) -> None:
-        self.work_s += max(0.0, float(work_s))
+    def charge(self, work_s: float, kind: str = "other", wall_s: float | None = None) -> None:
+        work = max(0.0, float(work_s))
+        self.work_s += work
+        entry = self.ledger.setdefault(kind, [0.0, 0.0, 0])
+        entry[0] += work
+        entry[1] += 0.0 if wall_s is None else float(wall_s)
+        entry[2] += 1
+
+    def calibration(self) -> dict:
+        """Per kind: work s, wall s, count; ``"queries"``: the readings' work and the wall seconds no
+        charge accounts for (the Python searches between the solver's runs)."""
+        out = {kind: {"work_s": w, "wall_s": t, "count": int(n)} for kind, (w, t, n) in self.ledger.items()}
+        charged_wall = sum(t for _, t, _ in self.ledger.values())
+        out["queries"] = {"work_s": self.queries * QUERY_WORK_S,
+                          "wall_s": time.perf_counter() - self.started_wall - charged_wall, "count": self.queries}
+        return out
 
     def break_determinism(self, why: str) -> None:
         self.broken = self.broken or why
@@ -127,13 +151,23 @@ class WorkMeter:
         self.limit_s = float(limit_s)
         self.root_checks = 0
         self.nodes = 0
+        self.root_wall_s: float | None = None  # wall seconds to the first node (statistics only)
+        self._started = time.perf_counter()
+
+    def root_work_s(self) -> float:
+        return self.nonzeros * self.root_checks / NONZERO_ROOT_CHECKS_PER_S
+
+    def node_work_s(self) -> float:
+        return self.nonzeros * self.nodes / NONZERO_NODES_PER_S
 
     def work_s(self) -> float:
-        return self.nonzeros * (self.root_checks / NONZERO_ROOT_CHECKS_PER_S + self.nodes / NONZERO_NODES_PER_S)
+        return self.root_work_s() + self.node_work_s()
 
     def over(self, nodes: int, has_plan: bool) -> bool:
         """Called at each limit check with HiGHS's node count: True where the run must stop."""
         self.nodes = max(int(nodes), 0)
+        if self.nodes > 0 and self.root_wall_s is None:
+            self.root_wall_s = time.perf_counter() - self._started
         if self.nodes == 0:
             self.root_checks += 1
             if not has_plan and self.root_checks < MIN_ROOT_CHECKS_WITHOUT_PLAN:
@@ -146,6 +180,16 @@ def highs_work_s(nonzeros: int, iterations: int) -> float:
     ``iterations``."""
     n = max(int(nonzeros), 1)
     return n * max(int(iterations), 0) / NONZERO_ITERATIONS_PER_S + n / NONZEROS_PRESOLVED_PER_S
+
+
+def build_work_s(components: int) -> float:
+    """Work seconds of building a Pyomo model of ``components`` variables and constraints."""
+    return max(int(components), 0) / BUILT_COMPONENTS_PER_S
+
+
+def translation_work_s(nonzeros: int, columns: int) -> float:
+    """Work seconds of translating a model of ``nonzeros`` nonzeros and ``columns`` columns into HiGHS."""
+    return (max(int(nonzeros), 0) + max(int(columns), 0)) / TRANSLATED_NONZEROS_PER_S
 
 
 def safety_limit_s(work_s: float) -> float:

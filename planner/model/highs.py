@@ -241,8 +241,12 @@ def _use_start(model, start) -> bool:
 
 def _translate(model, t0: float):
     """Pyomo's HiGHS interface with the model translated: (interface, None), or (None, an error result)."""
+    wall = time.perf_counter()
     try:
         opt = pyomo_highs.translate(model)
+        highs = pyomo_highs.highs_of(opt)
+        clocks.clock().charge(clocks.translation_work_s(highs.getNumNz(), highs.getNumCol()), "translate",
+                              time.perf_counter() - wall)
     except pyomo_highs.PyomoInterfaceError:
         raise
     except Exception as exc:  # a model HiGHS cannot take is reported, not raised
@@ -287,10 +291,20 @@ def _run(opt, options: SolveOptions, t0: float, warm: bool) -> SolveResult:
         # the run's work, its seconds in deterministic mode: the meter's estimate, or its presolve
         # and iterations where more (a run that ended before the meter stopped it)
         elapsed = max(meter.work_s(), clocks.highs_work_s(progress.nonzeros, info.simplex_iteration_count))
-        clock.charge(elapsed)
+        _charge_mip(clock, meter, elapsed, time.perf_counter() - progress.t0)
     else:
         elapsed = time.perf_counter() - progress.t0
     return _read_result(opt, highs, res, options, progress, elapsed)
+
+
+def _charge_mip(clock, meter, work_s: float, wall_s: float) -> None:
+    """Charge a MIP run's work to the clock, its root node's and its nodes' apart (the ledger's kinds)."""
+    root_wall = wall_s if meter.root_wall_s is None else meter.root_wall_s
+    if meter.work_s() >= work_s:
+        clock.charge(meter.root_work_s(), "mip-root", root_wall)
+        clock.charge(meter.node_work_s(), "mip-nodes", wall_s - root_wall)
+    else:  # ended before the meter's estimate caught up with its presolve and iterations
+        clock.charge(work_s, "mip-iterations", wall_s)
 
 
 def _set_options(highs, options: SolveOptions, t0: float, clock):

@@ -26,6 +26,7 @@ again (sequential linear programming) lowers it further; each pass is a few mill
 
 from __future__ import annotations
 
+import time
 from dataclasses import dataclass, field
 
 import highspy
@@ -124,8 +125,10 @@ class _Lp:
         h = highspy.Highs()
         h.silent()
         h.passModel(lp)
+        wall = time.perf_counter()
         h.run()
-        clock().charge(highs_work_s(a.nnz, h.getInfo().simplex_iteration_count))  # deterministic mode's work
+        clock().charge(highs_work_s(a.nnz, h.getInfo().simplex_iteration_count), "lp",  # deterministic mode's work
+                       time.perf_counter() - wall)
         if h.getModelStatus() != highspy.HighsModelStatus.kOptimal:
             return None
         return np.array(h.getSolution().col_value)

@@ -63,7 +63,10 @@ def test_a_deterministic_highs_run_is_charged_its_work_and_stops_on_it():
     m = knapsack()
     with clocks.deterministic_clock() as work:
         result = solve_model(m, SolveOptions(time_limit_s=1e-3, mip_gap=0.0, progress=False))
-        assert result.solve_s > 0 and work.work_s == result.solve_s
+        # the solve's seconds are its translation into HiGHS and the run, both charged as work
+        assert set(work.ledger) >= {"translate"} and len(work.ledger) >= 2
+        assert result.solve_s > 0 and work.work_s == pytest.approx(sum(w for w, _, _ in work.ledger.values()))
+        assert result.solve_s <= work.work_s + 3 * clocks.QUERY_WORK_S
     assert result.status in ("feasible", "no_plan", "optimal")
     again = solve_model(knapsack(), SolveOptions(time_limit_s=1e-3, mip_gap=0.0, progress=False, deterministic=True))
     assert (again.status, again.objective, again.solve_s) == (result.status, result.objective, result.solve_s)

@@ -1,0 +1,87 @@
+"""Deterministic mode against the wall clock, side by side in one run: the same scenarios, the same
+limit, the default strategy, once under a wall-clock limit and once counted in work
+(planner.model.clock), then (``--repeat``) the deterministic solve again to check that it gives the
+same plan.
+
+    python benchmarks/determinism.py [--scenario NAME ...] [--time-limit 60] [--repeat]
+
+Per scenario: the wall-clock run's objective and wall seconds; the deterministic run's objective, its
+work and wall seconds, and its ratios to the wall-clock run (objective, wall seconds over the limit);
+the family's median, 90th percentile and worst of each ratio. Then the work clock's ledger summed over
+the deterministic runs: per kind of work (MIP root node, MIP nodes, LPs, the build, the translation into
+HiGHS, the clock's readings) the work charged, the wall seconds spent and their ratio: a rate of
+planner.model.clock is calibrated where its ratio is 1 (a work second takes a wall second on this
+machine). One JSON line per scenario follows.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import statistics
+import sys
+import tempfile
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+from milp import run  # noqa: E402
+
+SCENARIOS = ("paper-s0", "paper-s1", "paper-s2", "three-uav", "four-uav", "two-bases", "no-fly", "mixed-fleet",
+             "long-horizon")
+
+
+def quantiles(values):
+    v = sorted(x for x in values if x is not None)
+    if not v:
+        return "-"
+    p90 = v[min(len(v) - 1, int(round(0.9 * (len(v) - 1))))]
+    return f"median {statistics.median(v):.3f}, p90 {p90:.3f}, worst {v[-1]:.3f}"
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--scenario", action="append")
+    parser.add_argument("--time-limit", type=float, default=60.0)
+    parser.add_argument("--repeat", action="store_true", help="solve each deterministically twice")
+    args = parser.parse_args()
+    rows, ledger = [], {}
+    with tempfile.TemporaryDirectory() as tmp:
+        for name in args.scenario or SCENARIOS:
+            wall, _ = run(name, "strategy", args.time_limit, 1, False, tmp, False)
+            det, _ = run(name, "strategy", args.time_limit, 1, False, tmp, True)
+            again = run(name, "strategy", args.time_limit, 1, False, tmp, True)[0] if args.repeat else None
+            for kind, v in (det["calibration"] or {}).items():
+                acc = ledger.setdefault(kind, [0.0, 0.0, 0])
+                acc[0] += v["work_s"]
+                acc[1] += v["wall_s"]
+                acc[2] += v["count"]
+            row = {"scenario": name, "limit_s": args.time_limit, "wall_objective": wall["incumbent"],
+                   "wall_s": wall["total_s"], "det_objective": det["incumbent"], "det_work_s": det["work_s"],
+                   "det_wall_s": det["total_s"], "det_deterministic": det["deterministic"],
+                   "objective_ratio": (det["incumbent"] / wall["incumbent"]
+                                       if det["incumbent"] and wall["incumbent"] else None),
+                   "det_limit_share": det["total_s"] / args.time_limit, "wall_limit_share": wall["total_s"] / args.time_limit,
+                   "det_gap": det["gap"], "wall_gap": wall["gap"], "plan": det["plan_sha256"],
+                   "repeat_same_plan": None if again is None else again["plan_sha256"] == det["plan_sha256"]}
+            rows.append(row)
+            print(json.dumps(row), flush=True)
+    f = lambda v, spec: "-" if v is None else format(v, spec)  # noqa: E731
+    print(f"\n{'scenario':13} {'wall J':>9} {'wall s':>7} {'det J':>9} {'work s':>7} {'det s':>7} {'J ratio':>8} "
+          f"{'det/limit':>9} {'same':>5}")
+    for r in rows:
+        print(f"{r['scenario']:13} {f(r['wall_objective'], '9.1f')} {r['wall_s']:7.1f} {f(r['det_objective'], '9.1f')} "
+              f"{f(r['det_work_s'], '7.1f')} {r['det_wall_s']:7.1f} {f(r['objective_ratio'], '8.4f')} "
+              f"{r['det_limit_share']:9.2f} {'-' if r['repeat_same_plan'] is None else str(r['repeat_same_plan']):>5}")
+    print(f"\nobjective det / wall: {quantiles(r['objective_ratio'] for r in rows)}")
+    print(f"deterministic wall / limit: {quantiles(r['det_limit_share'] for r in rows)}")
+    print(f"wall-clock wall / limit: {quantiles(r['wall_limit_share'] for r in rows)}")
+    print(f"\n{'work kind':16} {'work s':>9} {'wall s':>9} {'wall/work':>9} {'count':>8}")
+    for kind, (w, t, n) in sorted(ledger.items()):
+        print(f"{kind:16} {w:9.1f} {t:9.1f} {t / w if w else float('nan'):9.3f} {n:8d}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -64,7 +64,9 @@ def main() -> int:
                                        if det["incumbent"] and wall["incumbent"] else None),
                    "det_limit_share": det["total_s"] / args.time_limit, "wall_limit_share": wall["total_s"] / args.time_limit,
                    "det_gap": det["gap"], "wall_gap": wall["gap"], "plan": det["plan_sha256"],
-                   "repeat_same_plan": None if again is None else again["plan_sha256"] == det["plan_sha256"]}
+                   "repeat_same_plan": None if again is None else again["plan_sha256"] == det["plan_sha256"],
+                   "ledger": {k: {"work_s": round(v["work_s"], 2), "wall_s": round(v["wall_s"], 2), "count": v["count"]}
+                              for k, v in (det["calibration"] or {}).items()}}
             rows.append(row)
             print(json.dumps(row), flush=True)
     f = lambda v, spec: "-" if v is None else format(v, spec)  # noqa: E731

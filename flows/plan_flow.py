@@ -90,7 +90,7 @@ class _Run:
 @flow(name="dtnplan-plan", log_prints=True)
 def plan_flow(scenario: str = "paper-s2", terrain: str | None = None, origin: list[float] | None = None,
               local_metric: bool = False, max_iterations: int = 6, time_limit_s: float | None = None,
-              deterministic: bool = False, run_id: str | None = None) -> dict:
+              deterministic: bool | None = None, run_id: str | None = None) -> dict:
     """Plan a scenario (name or file) over a DEM (default: the built-in terrain); returns the summary.
     ``deterministic`` (or the scenario's ``solver.deterministic``) counts every time limit in work
     (planner.model.clock): the same inputs give the same plans, and ``dtnplan audit --resolve`` checks it."""
@@ -142,7 +142,7 @@ def _open_run(scenario, terrain, origin, local_metric, max_iterations, time_limi
     dem = store_file(dem_path, "dem")
     solver = {"time_limit_s": time_limit_s or sc.solver.time_limit_s, "mip_gap": sc.solver.mip_gap,
               "threads": sc.solver.threads, "seed": sc.solver.seed, "progress": True,
-              "deterministic": bool(deterministic or sc.solver.deterministic)}
+              "deterministic": sc.solver.counts_work(deterministic)}
     manifest = RunManifest(run_id=run_id, created=dt.datetime.now(dt.timezone.utc).isoformat(), scenario=sc.name,
                            scenario_sha256=hashlib.sha256(scenario_json.encode()).hexdigest(),
                            inputs={"dem": {"path": str(dem_path), "sha256": dem.sha256, "frame": frame,
@@ -245,7 +245,8 @@ def _diagnose(run: _Run, k: int, tin, r_con, shadows) -> None:
     """Which constraint group, and which inputs, make iteration ``k``'s model infeasible (the manifest's
     ``diagnosis``)."""
     diagnosis, _ = run_stage(diagnose_milp, f"diagnose-milp [iteration {k}]", scenario_json=run.scenario_json,
-                             tin=tin, r_con=r_con, time_limit_s=DIAGNOSIS_UNIT_S, shadows=shadows)
+                             tin=tin, r_con=r_con, time_limit_s=DIAGNOSIS_UNIT_S, shadows=shadows,
+                             deterministic=run.solver["deterministic"])
     run.manifest.diagnosis = {"iteration": k, **diagnosis}
     for line in diagnosis["causes"]:
         run.say(f"likely cause: {line}")

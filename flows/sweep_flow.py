@@ -32,7 +32,7 @@ from terrain.atomic import atomic_path
 
 @task(name="plan-member", cache_policy=NO_CACHE)  # its stages cache themselves, by content
 def plan_member(scenario_path: str, terrain: str | None, origin: list[float] | None, local_metric: bool,
-                max_iterations: int, time_limit_s: float | None, deterministic: bool, run_id: str) -> dict:
+                max_iterations: int, time_limit_s: float | None, deterministic: bool | None, run_id: str) -> dict:
     """One member: the whole plan flow on the member's scenario file; its summary."""
     from flows.plan_flow import plan_flow
 
@@ -44,7 +44,7 @@ def plan_member(scenario_path: str, terrain: str | None, origin: list[float] | N
 @flow(name="dtnplan-sweep", log_prints=True)
 def sweep_flow(scenario: str, settings: list[str], terrain: str | None = None, origin: list[float] | None = None,
                local_metric: bool = False, max_iterations: int = 6, time_limit_s: float | None = None,
-               deterministic: bool = False, sweep_id: str | None = None) -> dict:
+               deterministic: bool | None = None, sweep_id: str | None = None) -> dict:
     """Plan every member of the sweep of ``scenario`` over ``settings`` (``dotted.path=v1,v2``); returns
     the sweep's folder and its table's path."""
     base = load_scenario(scenario)

@@ -60,7 +60,7 @@ def plan_once(scenario: Scenario, tin, *, r_con_m=None, grid=None, solve_options
     """
     options = solve_options or SolveOptions(time_limit_s=scenario.solver.time_limit_s, mip_gap=scenario.solver.mip_gap,
                                             threads=scenario.solver.threads, seed=scenario.solver.seed,
-                                            deterministic=scenario.solver.deterministic)
+                                            deterministic=scenario.solver.counts_work(default=False))
     if options.deterministic:
         options = replace(options, threads=1)  # one thread: the same search on every run
     wall_started = time.perf_counter()

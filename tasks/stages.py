@@ -160,13 +160,13 @@ def solve_milp(scenario_json: str, tin: ArtifactRef, grid: ArtifactRef, r_con: A
 
 @task(name="diagnose-milp", persist_result=True)
 def diagnose_milp(scenario_json: str, tin: ArtifactRef, r_con: ArtifactRef | None, time_limit_s: float,
-                  shadows: ArtifactRef | None = None) -> dict:
+                  shadows: ArtifactRef | None = None, deterministic: bool = False) -> dict:
     """Which constraint group makes an infeasible model so, and the scenario's inputs behind it
     (planner.model.diagnose): the table's rows and the lines that explain them."""
     scenario = scenario_of(scenario_json)
     data = PlannerData(scenario, load_tin(tin.path), r_con_m=None if r_con is None else load_array(r_con),
                        link_shadows=load_shadows(shadows))
-    table = diagnose_infeasibility(data, time_limit_s=time_limit_s)
+    table = diagnose_infeasibility(data, time_limit_s=time_limit_s, deterministic=deterministic)
     return {"table": json.loads(table.to_json(orient="records")), "causes": explain(table, scenario)}
 
 

@@ -14,8 +14,8 @@ def add_parser(sub) -> None:
     p.add_argument("run", help="run id (under artifacts/runs) or run folder")
     p.add_argument("--iteration", type=int, help="re-run this iteration from its recorded inputs (default: the last)")
     p.add_argument("--resolve", action="store_true",
-                   help="also re-solve the MILP: a run in deterministic mode (run --deterministic) must give the "
-                        "recorded plan byte for byte; a wall-clock-limited search need not")
+                   help="also re-solve the MILP: a run in deterministic mode (the default) must give the "
+                        "recorded plan byte for byte; a wall-clock-limited search (run --wall-clock) need not")
     p.set_defaults(handler=run)
 
 
@@ -67,7 +67,7 @@ def _resolve_verdict(m: dict, k: int, rows: pd.DataFrame) -> bool:
     it = next(i for i in m["iterations"] if i["iteration"] == k)
     if not m["solver"].get("deterministic"):
         print("the run was solved under a wall-clock time limit: a re-solve need not give the same plan "
-              "(run with --deterministic for a reproducible solve)")
+              "(it was run with --wall-clock or a scenario whose solver.deterministic is false; the default is reproducible)")
         return True
     if it.get("deterministic") is False:
         print(f"iteration {k} left deterministic mode (its solve hit the wall-clock safety limit): "

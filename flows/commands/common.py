@@ -23,10 +23,15 @@ def add_run_options(p) -> None:
 
 
 def add_deterministic(p) -> None:
-    p.add_argument("--deterministic", action="store_true",
+    """--deterministic and --wall-clock: unset, the scenario's solver.deterministic, else deterministic."""
+    g = p.add_mutually_exclusive_group()
+    g.add_argument("--deterministic", dest="deterministic", action="store_const", const=True, default=None,
                    help="count the time limit in work, not wall seconds (planner.model.clock), on one thread: the same "
-                        "inputs give the same plan, and `dtnplan audit --resolve` reproduces it (default: the "
-                        "scenario's solver.deterministic)")
+                        "inputs give the same plan, and `dtnplan audit --resolve` reproduces it (the default, unless "
+                        "the scenario's solver.deterministic is false)")
+    g.add_argument("--wall-clock", dest="deterministic", action="store_const", const=False,
+                   help="count the time limit in wall seconds instead: the whole limit on any machine and load, "
+                        "but a re-solve need not give the same plan")
 
 
 def checked_scenario(args):

@@ -43,7 +43,7 @@ def run(args: argparse.Namespace) -> int:
     options = SolveOptions(time_limit_s=args.time_limit or scenario.solver.time_limit_s,
                            mip_gap=scenario.solver.mip_gap, threads=args.threads or scenario.solver.threads,
                            seed=scenario.solver.seed, progress=not args.json,
-                           deterministic=args.deterministic or scenario.solver.deterministic)
+                           deterministic=scenario.solver.counts_work(args.deterministic))
     if not args.json:
         print(f"{scenario.name}: {len(scenario.vehicles)} UAVs, {len(scenario.tasks)} tasks, N = {scenario.n_steps}, "
               f"TIN {tin.n_triangles} triangles; solving (time limit {options.time_limit_s:g} s) ...", flush=True)

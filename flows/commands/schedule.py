@@ -29,7 +29,7 @@ def add_parser(sub) -> None:
 
 def deployment_parameters(scenario: str, terrain: str | None = None, origin=None, local_metric: bool = False,
                           max_iterations: int = 6, time_limit_s: float | None = None,
-                          deterministic: bool = False) -> dict:
+                          deterministic: bool | None = None) -> dict:
     """The plan flow's parameters for a scheduled run: what ``dtnplan run`` would pass, with the
     scenario (a name, or a file made absolute) and the DEM file as absolute paths."""
     from planner.scenario.files import find_scenario
@@ -44,7 +44,7 @@ def deployment_parameters(scenario: str, terrain: str | None = None, origin=None
     return {"scenario": name, "terrain": terrain if terrain is None or builtin else str(Path(terrain).resolve()),
             "origin": None if origin is None else [float(v) for v in origin], "local_metric": bool(local_metric),
             "max_iterations": int(max_iterations), "time_limit_s": None if time_limit_s is None else float(time_limit_s),
-            "deterministic": bool(deterministic)}
+            "deterministic": None if deterministic is None else bool(deterministic)}
 
 
 def build_deployment(scenario: str, cron: str, name: str | None = None, **inputs):

@@ -31,6 +31,7 @@ rates err on the side of using less wall time than the limit.
 from __future__ import annotations
 
 import contextvars
+import math
 import time
 from contextlib import contextmanager
 
@@ -60,6 +61,11 @@ QUERY_WORK_S = 5e-3
 SAFETY_FACTOR = 4.0
 #: ... plus this many seconds
 SAFETY_MARGIN_S = 60.0
+#: the promise of a deterministic solve's time limit: it ends within this many times its limit in wall
+#: seconds ...
+PROMISE_FACTOR = 1.25
+#: ... plus this many (a HiGHS run past it is stopped and the solve marked as no longer deterministic)
+PROMISE_MARGIN_S = 10.0
 
 
 class WallClock:
@@ -90,6 +96,18 @@ class WorkClock:
         self.broken: str | None = None  # why the run is no longer deterministic (the safety limit hit)
         self.ledger: dict[str, list[float]] = {}  # kind -> [work s, wall s, count]
         self.started_wall = time.perf_counter()
+        self.wall_deadline: float | None = None  # perf_counter of the time limit's promise (PROMISE_FACTOR)
+
+    def promise(self, limit_s: float | None) -> None:
+        """Hold the solve to its time limit's promise: its HiGHS runs stop by PROMISE_FACTOR x ``limit_s``
+        + PROMISE_MARGIN_S wall seconds after the clock started (the first limit given counts)."""
+        if limit_s is not None and self.wall_deadline is None:
+            self.wall_deadline = self.started_wall + PROMISE_FACTOR * float(limit_s) + PROMISE_MARGIN_S
+
+    def wall_left_s(self) -> float:
+        """Wall seconds left to the promise (inf where none was given): the one reading of the wall
+        clock, and only a HiGHS run's safety limit depends on it."""
+        return math.inf if self.wall_deadline is None else self.wall_deadline - time.perf_counter()
 
     def now(self) -> float:
         self.queries += 1
@@ -130,13 +148,18 @@ def now() -> float:
 
 
 @contextmanager
-def deterministic_clock(enabled: bool = True):
+def deterministic_clock(enabled: bool = True, limit_s: float | None = None):
     """Run the block on a fresh :class:`WorkClock`; on the clock in use where ``enabled`` is false or a
-    WorkClock already runs (a deterministic solve's phases count on its clock)."""
+    WorkClock already runs (a deterministic solve's phases count on its clock). ``limit_s``: the
+    solve's time limit, whose promise (:meth:`WorkClock.promise`) its HiGHS runs keep."""
     if not enabled or clock().deterministic:
+        if clock().deterministic:
+            clock().promise(limit_s)
         yield clock()
         return
-    token = _CLOCK.set(WorkClock())
+    fresh = WorkClock()
+    fresh.promise(limit_s)
+    token = _CLOCK.set(fresh)
     try:
         yield _CLOCK.get()
     finally:

@@ -77,13 +77,14 @@ def explain(table: pd.DataFrame, s: Scenario) -> list[str]:
     return lines
 
 
-def diagnose_infeasibility(data: PlannerData, time_limit_s: float = 10.0) -> pd.DataFrame:
+def diagnose_infeasibility(data: PlannerData, time_limit_s: float = 10.0, deterministic: bool = False) -> pd.DataFrame:
     """One row per droppable unit: ``group, equations, feasible_without`` (True, False or None if the
     solve did not finish), ``status`` and the ``inputs`` that shape it; plus a ``likely_cause`` column
-    marking the culprits. Each unit's solve gets ``time_limit_s``."""
+    marking the culprits. Each unit's solve gets ``time_limit_s`` (work seconds where ``deterministic``,
+    planner.model.clock: the same table on any machine and load)."""
     full = build_model(data)
     present = set(full.groups)
-    options = SolveOptions(time_limit_s=time_limit_s, mip_gap=1.0, progress=False,
+    options = SolveOptions(time_limit_s=time_limit_s, mip_gap=1.0, progress=False, deterministic=deterministic,
                            highs_options={"mip_max_improving_sols": 1})
     rows = []
     for label, groups, equations in UNITS:

@@ -171,7 +171,7 @@ def solve_model(model, options: SolveOptions = SolveOptions(), start: dict | _Mo
     ``start`` is a MIP start: a mapping of variable names to values, or :data:`MODEL_VALUES` for
     the values the model's variables hold now.
     """
-    with clocks.deterministic_clock(options.deterministic):
+    with clocks.deterministic_clock(options.deterministic, options.time_limit_s):
         t0 = clocks.now()
         warm = _use_start(model, start)
         opt, error = _translate(model, t0)
@@ -208,7 +208,7 @@ class HighsSession:
                                   math.inf if hi is None else hi)
 
     def solve(self, options: SolveOptions, hold=(), sync=(), start: dict | _ModelValues | None = None) -> SolveResult:
-        with clocks.deterministic_clock(options.deterministic):
+        with clocks.deterministic_clock(options.deterministic, options.time_limit_s):
             return self._solve(options, hold, sync, start)
 
     def _solve(self, options: SolveOptions, hold, sync, start) -> SolveResult:
@@ -287,6 +287,8 @@ def _run(opt, options: SolveOptions, t0: float, warm: bool) -> SolveResult:
         for callback, fn in subscriptions:
             callback.unsubscribe(fn)
     if clock.deterministic:
+        if highs.getModelStatus() == highspy.HighsModelStatus.kTimeLimit:  # HiGHS's own check of the safety limit
+            clock.break_determinism(f"a HiGHS run hit the wall-clock safety limit of {wall_limit_s:.0f} s")
         info = highs.getInfo()
         # the run's work, its seconds in deterministic mode: the meter's estimate, or its presolve
         # and iterations where more (a run that ended before the meter stopped it)
@@ -319,7 +321,7 @@ def _set_options(highs, options: SolveOptions, t0: float, clock):
     meter = None
     if clock.deterministic:
         # work, not time: the meter stops the run at a limit check; the wall clock only as a safety net
-        wall_limit_s = clocks.safety_limit_s(left_s)
+        wall_limit_s = max(min(clocks.safety_limit_s(left_s), clock.wall_left_s()), 0.0)
         meter = clocks.WorkMeter(highs.getNumNz(), left_s)
         highs.setOptionValue("time_limit", wall_limit_s)
     else:

@@ -254,9 +254,17 @@ class SolverOptions(_Strict):
     max_binaries: int = Field(200_000, gt=0)
     """the largest model (estimated binaries) built at all"""
     #: count every time limit in work, not wall seconds (planner.model.clock), on one thread: a re-solve of
-    #: the same inputs gives the same plan (``dtnplan audit --resolve`` checks it)
-    deterministic: bool = False
-    """count the time limit in work, not wall seconds, on one thread: reproducible plans"""
+    #: the same inputs gives the same plan (``dtnplan audit --resolve`` checks it). Unset: the ``dtnplan``
+    #: commands count work (their ``--wall-clock`` opts out), a library call (planner.plan_once) wall seconds
+    deterministic: bool | None = None
+    """count the time limit in work, not wall seconds, on one thread: reproducible plans (unset: the commands do)"""
+
+    def counts_work(self, requested: bool | None = None, default: bool = True) -> bool:
+        """Whether a solve counts work (deterministic mode): ``requested`` (a command's --deterministic or
+        --wall-clock) where given, else this table's ``deterministic``, else ``default`` (the commands': True)."""
+        if requested is not None:
+            return bool(requested)
+        return default if self.deterministic is None else bool(self.deterministic)
 
 
 class Scenario(_Strict):

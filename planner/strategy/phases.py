@@ -167,7 +167,7 @@ def solve_with_strategy(data: PlannerData, options: SolveOptions, strategy: Stra
     starts and their completions, the probes and the final solve. At the limit the best plan found so
     far comes back (status feasible, with its bound), or status no_plan. With
     ``options.deterministic`` the seconds are work seconds (planner.model.clock)."""
-    with deterministic_clock(options.deterministic):
+    with deterministic_clock(options.deterministic, options.time_limit_s):
         return _solve_with_strategy(data, options, strategy, built, started_at)
 
 

@@ -40,6 +40,7 @@ def run(inputs, run_id, **kw):
     from flows.plan_flow import plan_flow
 
     scenario, dem = inputs
+    kw.setdefault("deterministic", False)  # a wall-clock run unless the test asks for the default (None)
     return plan_flow(scenario=str(scenario), terrain=str(dem), origin=ORIGIN, local_metric=True, max_iterations=8,
                      run_id=run_id, **kw)
 
@@ -210,10 +211,10 @@ def audit(artifacts, *args):
 @pytest.fixture(scope="module")
 def deterministic(artifacts, tmp_path_factory):
     inputs = write_inputs(tmp_path_factory.mktemp("inputs-deterministic"), l_max_db=94.5)
-    return run(inputs, "deterministic", deterministic=True)
+    return run(inputs, "deterministic", deterministic=None)  # the default: neither --deterministic nor --wall-clock
 
 
-def test_audit_resolve_reproduces_a_deterministic_run_byte_for_byte(artifacts, deterministic):
+def test_audit_resolve_reproduces_a_default_run_byte_for_byte(artifacts, deterministic):
     m = manifest(deterministic)
     assert m["solver"]["deterministic"] is True and len(m["iterations"]) >= 2
     assert all(it["deterministic"] for it in m["iterations"])
@@ -246,7 +247,7 @@ def test_schedule_builds_a_cron_deployment():
     deployment = build_deployment("paper-s2", "0 5 * * *", time_limit_s=30, max_iterations=3)
     assert deployment.name == "replan-paper-s2"
     assert deployment.parameters == {"scenario": "paper-s2", "terrain": None, "origin": None, "local_metric": False,
-                                     "max_iterations": 3, "time_limit_s": 30.0, "deterministic": False}
+                                     "max_iterations": 3, "time_limit_s": 30.0, "deterministic": None}
     assert deployment.schedules[0].schedule.cron == "0 5 * * *"
 
 

@@ -74,6 +74,35 @@ def test_a_deterministic_highs_run_is_charged_its_work_and_stops_on_it():
     assert full.status == "optimal" and full.solve_s > result.solve_s
 
 
+def hard_mip(n=90, m=45):
+    """A random multi-dimensional 0/1 knapsack that takes HiGHS far longer than a second."""
+    import random
+
+    rng = random.Random(0)
+    model = pyo.ConcreteModel()
+    model.x = pyo.Var(range(n), domain=pyo.Binary)
+    model.objective = pyo.Objective(expr=-sum(rng.uniform(1, 10) * model.x[j] for j in range(n)))
+    model.rows = pyo.ConstraintList()
+    for _ in range(m):
+        a = [rng.uniform(1, 10) for _ in range(n)]
+        model.rows.add(sum(a[j] * model.x[j] for j in range(n)) <= sum(a) / 3)
+    return model
+
+
+def test_a_deterministic_solve_keeps_its_time_limits_promise_and_says_it_left_deterministic_mode():
+    # the work meter would let this run go on for 10^4 work seconds; the promise (PROMISE_FACTOR x the
+    # limit) stops it at the wall clock, and the clock records that the plan is no longer reproducible
+    with clocks.deterministic_clock() as work:
+        work.wall_deadline = time.perf_counter() + 1.0
+        started = time.perf_counter()
+        result = solve_model(hard_mip(), SolveOptions(time_limit_s=1e4, mip_gap=0.0, progress=False, deterministic=True))
+        assert time.perf_counter() - started < 5.0
+    assert result.status != "optimal"
+    assert work.broken is not None and "safety limit" in work.broken
+    with clocks.deterministic_clock(limit_s=100.0) as promised:
+        assert 100.0 * clocks.PROMISE_FACTOR < promised.wall_left_s() <= 100.0 * clocks.PROMISE_FACTOR + clocks.PROMISE_MARGIN_S
+
+
 def test_the_meter_stops_a_run_with_a_plan_at_its_work_and_one_without_after_the_floor():
     nonzeros = int(clocks.NONZERO_ROOT_CHECKS_PER_S)  # one root check is 1 work second
     meter = clocks.WorkMeter(nonzeros=nonzeros, limit_s=1.0)

@@ -53,10 +53,9 @@ def main() -> int:
             det, _ = run(name, "strategy", args.time_limit, 1, False, tmp, True)
             again = run(name, "strategy", args.time_limit, 1, False, tmp, True)[0] if args.repeat else None
             for kind, v in (det["calibration"] or {}).items():
-                acc = ledger.setdefault(kind, [0.0, 0.0, 0])
-                acc[0] += v["work_s"]
-                acc[1] += v["wall_s"]
-                acc[2] += v["count"]
+                acc = ledger.setdefault(kind, {})
+                for key, value in v.items():
+                    acc[key] = acc.get(key, 0.0) + value
             row = {"scenario": name, "limit_s": args.time_limit, "wall_objective": wall["incumbent"],
                    "wall_s": wall["total_s"], "det_objective": det["incumbent"], "det_work_s": det["work_s"],
                    "det_wall_s": det["total_s"], "det_deterministic": det["deterministic"],
@@ -65,8 +64,7 @@ def main() -> int:
                    "det_limit_share": det["total_s"] / args.time_limit, "wall_limit_share": wall["total_s"] / args.time_limit,
                    "det_gap": det["gap"], "wall_gap": wall["gap"], "plan": det["plan_sha256"],
                    "repeat_same_plan": None if again is None else again["plan_sha256"] == det["plan_sha256"],
-                   "ledger": {k: {"work_s": round(v["work_s"], 2), "wall_s": round(v["wall_s"], 2), "count": v["count"]}
-                              for k, v in (det["calibration"] or {}).items()}}
+                   "ledger": det["calibration"]}
             rows.append(row)
             print(json.dumps(row), flush=True)
     f = lambda v, spec: "-" if v is None else format(v, spec)  # noqa: E731
@@ -80,8 +78,9 @@ def main() -> int:
     print(f"deterministic wall / limit: {quantiles(r['det_limit_share'] for r in rows)}")
     print(f"wall-clock wall / limit: {quantiles(r['wall_limit_share'] for r in rows)}")
     print(f"\n{'work kind':16} {'work s':>9} {'wall s':>9} {'wall/work':>9} {'count':>8}")
-    for kind, (w, t, n) in sorted(ledger.items()):
-        print(f"{kind:16} {w:9.1f} {t:9.1f} {t / w if w else float('nan'):9.3f} {n:8d}")
+    for kind, v in sorted(ledger.items()):
+        w, t = v["work_s"], v["wall_s"]
+        print(f"{kind:16} {w:9.1f} {t:9.1f} {t / w if w else float('nan'):9.3f} {int(v['count']):8d}")
     return 0
 
 

@@ -147,7 +147,7 @@ def build_model(data: PlannerData, skip_groups: tuple[str, ...] = ()) -> BuiltMo
     if clock().deterministic:  # the build is work too (planner.model.clock), counted by the model's size
         components = sum(1 for _ in m.component_data_objects(pyo.Var)) + \
             sum(1 for _ in m.component_data_objects(pyo.Constraint, active=True))
-        clock().charge(build_work_s(components), "build", build_s)
+        clock().charge(build_work_s(components), "build", build_s, components=components)
     return BuiltModel(model=m, data=data, build_s=build_s, groups=tuple(built))
 
 

@@ -51,6 +51,13 @@ NONZERO_ROOT_CHECKS_PER_S = 8e4
 BUILT_COMPONENTS_PER_S = 2.0e4
 #: nonzeros translated from Pyomo into HiGHS per work second (planner.model.pyomo_highs; measured below)
 TRANSLATED_NONZEROS_PER_S = 1.0e5
+#: the strategy's LPs (planner.strategy.trajectory): nonzeros x simplex iterations per work second ...
+LP_NONZERO_ITERATIONS_PER_S = 2.2e8
+#: ... and nonzeros set up (the model passed to a fresh HiGHS and presolved) per work second
+LP_NONZEROS_SET_UP_PER_S = 3.3e4
+#: model columns whose values are moved between Pyomo and HiGHS per work second (a MIP start given,
+#: a plan read back; measured below)
+MODEL_IO_COLUMNS_PER_S = 2.0e4
 #: a run with no plan yet is not stopped before this many root checks (completions and probes
 #: found their plans within 13 on the example scenarios)
 MIN_ROOT_CHECKS_WITHOUT_PLAN = 16
@@ -77,7 +84,7 @@ class WallClock:
     def now(self) -> float:
         return time.perf_counter()
 
-    def charge(self, work_s: float, kind: str = "other", wall_s: float | None = None) -> None:
+    def charge(self, work_s: float, kind: str = "other", wall_s: float | None = None, **features: float) -> None:
         """Work done outside the clock's sight: nothing to add, the wall clock has seen it."""
 
 
@@ -94,7 +101,7 @@ class WorkClock:
         self.work_s = 0.0
         self.queries = 0
         self.broken: str | None = None  # why the run is no longer deterministic (the safety limit hit)
-        self.ledger: dict[str, list[float]] = {}  # kind -> [work s, wall s, count]
+        self.ledger: dict[str, dict[str, float]] = {}  # kind -> work_s, wall_s, count and the features charged
         self.started_wall = time.perf_counter()
         self.wall_deadline: float | None = None  # perf_counter of the time limit's promise (PROMISE_FACTOR)
 
@@ -113,19 +120,23 @@ class WorkClock:
         self.queries += 1
         return self.work_s + self.queries * QUERY_WORK_S
 
-    def charge(self, work_s: float, kind: str = "other", wall_s: float | None = None) -> None:
+    def charge(self, work_s: float, kind: str = "other", wall_s: float | None = None, **features: float) -> None:
+        """Add ``work_s``; the ledger adds it, ``wall_s`` and the ``features`` (what the rate multiplies:
+        nonzeros x iterations, ...) to ``kind``'s sums."""
         work = max(0.0, float(work_s))
         self.work_s += work
-        entry = self.ledger.setdefault(kind, [0.0, 0.0, 0])
-        entry[0] += work
-        entry[1] += 0.0 if wall_s is None else float(wall_s)
-        entry[2] += 1
+        entry = self.ledger.setdefault(kind, {"work_s": 0.0, "wall_s": 0.0, "count": 0})
+        entry["work_s"] += work
+        entry["wall_s"] += 0.0 if wall_s is None else float(wall_s)
+        entry["count"] += 1
+        for name, value in features.items():
+            entry[name] = entry.get(name, 0.0) + float(value)
 
     def calibration(self) -> dict:
-        """Per kind: work s, wall s, count; ``"queries"``: the readings' work and the wall seconds no
-        charge accounts for (the Python searches between the solver's runs)."""
-        out = {kind: {"work_s": w, "wall_s": t, "count": int(n)} for kind, (w, t, n) in self.ledger.items()}
-        charged_wall = sum(t for _, t, _ in self.ledger.values())
+        """The ledger, and ``"queries"``: the readings' work and the wall seconds no charge accounts
+        for (the Python searches between the solver's runs)."""
+        out = {kind: dict(entry) for kind, entry in self.ledger.items()}
+        charged_wall = sum(e["wall_s"] for e in self.ledger.values())
         out["queries"] = {"work_s": self.queries * QUERY_WORK_S,
                           "wall_s": time.perf_counter() - self.started_wall - charged_wall, "count": self.queries}
         return out
@@ -205,6 +216,13 @@ def highs_work_s(nonzeros: int, iterations: int) -> float:
     return n * max(int(iterations), 0) / NONZERO_ITERATIONS_PER_S + n / NONZEROS_PRESOLVED_PER_S
 
 
+def lp_work_s(nonzeros: int, iterations: int) -> float:
+    """Work seconds of one of the strategy's LPs (planner.strategy.trajectory): a fresh HiGHS set up on
+    ``nonzeros`` nonzeros, and its simplex ``iterations``."""
+    n = max(int(nonzeros), 1)
+    return n * max(int(iterations), 0) / LP_NONZERO_ITERATIONS_PER_S + n / LP_NONZEROS_SET_UP_PER_S
+
+
 def build_work_s(components: int) -> float:
     """Work seconds of building a Pyomo model of ``components`` variables and constraints."""
     return max(int(components), 0) / BUILT_COMPONENTS_PER_S
@@ -213,6 +231,11 @@ def build_work_s(components: int) -> float:
 def translation_work_s(nonzeros: int, columns: int) -> float:
     """Work seconds of translating a model of ``nonzeros`` nonzeros and ``columns`` columns into HiGHS."""
     return (max(int(nonzeros), 0) + max(int(columns), 0)) / TRANSLATED_NONZEROS_PER_S
+
+
+def model_io_work_s(columns: int) -> float:
+    """Work seconds of moving ``columns`` variable values between Pyomo and HiGHS."""
+    return max(int(columns), 0) / MODEL_IO_COLUMNS_PER_S
 
 
 def safety_limit_s(work_s: float) -> float:

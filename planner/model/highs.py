@@ -236,7 +236,12 @@ class HighsSession:
 def _use_start(model, start) -> bool:
     if start is MODEL_VALUES:
         return True
-    return bool(start) and apply_start(model, start) > 0
+    if not start:
+        return False
+    wall = time.perf_counter()
+    count = apply_start(model, start)
+    clocks.clock().charge(clocks.model_io_work_s(len(start)), "model-io", time.perf_counter() - wall, columns=len(start))
+    return count > 0
 
 
 def _translate(model, t0: float):
@@ -246,7 +251,7 @@ def _translate(model, t0: float):
         opt = pyomo_highs.translate(model)
         highs = pyomo_highs.highs_of(opt)
         clocks.clock().charge(clocks.translation_work_s(highs.getNumNz(), highs.getNumCol()), "translate",
-                              time.perf_counter() - wall)
+                              time.perf_counter() - wall, nonzeros_and_columns=highs.getNumNz() + highs.getNumCol())
     except pyomo_highs.PyomoInterfaceError:
         raise
     except Exception as exc:  # a model HiGHS cannot take is reported, not raised
@@ -268,8 +273,10 @@ def _run(opt, options: SolveOptions, t0: float, warm: bool) -> SolveResult:
     progress.nonzeros = highs.getNumNz()
     wall_limit_s, meter = _set_options(highs, options, t0, clock)
     _quiet_pyomo_on_interrupt()
+    io_wall = time.perf_counter()
     if warm:
         pyomo_highs.load_warm_start(opt)
+    io_wall = time.perf_counter() - io_wall
     subscriptions = _limit_callbacks(highs, progress, clock, wall_limit_s, meter)
     for callback, fn in subscriptions:
         callback.subscribe(fn)
@@ -280,12 +287,17 @@ def _run(opt, options: SolveOptions, t0: float, warm: bool) -> SolveResult:
         # ``threads`` then fails, so the pool is rebuilt for this run
         highspy.Highs.resetGlobalScheduler(True)
         highs.run()
+        read_wall = time.perf_counter()
         res = pyomo_highs.read_back(opt)
+        io_wall += time.perf_counter() - read_wall
     except Exception as exc:
         return SolveResult(ERROR, None, None, None, clocks.now() - t0, None, progress.trace, str(exc))
     finally:
         for callback, fn in subscriptions:
             callback.unsubscribe(fn)
+    # the start given to HiGHS and the plan read back into the model: work in the model's columns
+    columns = highs.getNumCol() * (2 if warm else 1)
+    clock.charge(clocks.model_io_work_s(columns), "model-io", io_wall, columns=columns)
     if clock.deterministic:
         if highs.getModelStatus() == highspy.HighsModelStatus.kTimeLimit:  # HiGHS's own check of the safety limit
             clock.break_determinism(f"a HiGHS run hit the wall-clock safety limit of {wall_limit_s:.0f} s")
@@ -293,20 +305,21 @@ def _run(opt, options: SolveOptions, t0: float, warm: bool) -> SolveResult:
         # the run's work, its seconds in deterministic mode: the meter's estimate, or its presolve
         # and iterations where more (a run that ended before the meter stopped it)
         elapsed = max(meter.work_s(), clocks.highs_work_s(progress.nonzeros, info.simplex_iteration_count))
-        _charge_mip(clock, meter, elapsed, time.perf_counter() - progress.t0)
+        _charge_mip(clock, meter, elapsed, read_wall - progress.t0, info.simplex_iteration_count)
     else:
         elapsed = time.perf_counter() - progress.t0
     return _read_result(opt, highs, res, options, progress, elapsed)
 
 
-def _charge_mip(clock, meter, work_s: float, wall_s: float) -> None:
+def _charge_mip(clock, meter, work_s: float, wall_s: float, iterations: int) -> None:
     """Charge a MIP run's work to the clock, its root node's and its nodes' apart (the ledger's kinds)."""
     root_wall = wall_s if meter.root_wall_s is None else meter.root_wall_s
     if meter.work_s() >= work_s:
-        clock.charge(meter.root_work_s(), "mip-root", root_wall)
-        clock.charge(meter.node_work_s(), "mip-nodes", wall_s - root_wall)
+        clock.charge(meter.root_work_s(), "mip-root", root_wall, nonzero_checks=meter.nonzeros * meter.root_checks)
+        clock.charge(meter.node_work_s(), "mip-nodes", wall_s - root_wall, nonzero_nodes=meter.nonzeros * meter.nodes)
     else:  # ended before the meter's estimate caught up with its presolve and iterations
-        clock.charge(work_s, "mip-iterations", wall_s)
+        clock.charge(work_s, "mip-iterations", wall_s, nonzero_iterations=meter.nonzeros * max(iterations, 0),
+                     nonzeros=meter.nonzeros)
 
 
 def _set_options(highs, options: SolveOptions, t0: float, clock):

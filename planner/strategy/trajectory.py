@@ -33,7 +33,7 @@ import highspy
 import numpy as np
 from scipy.sparse import coo_matrix
 
-from planner.model.clock import clock, highs_work_s
+from planner.model.clock import clock, lp_work_s
 from planner.model.constraints.nofly import zone_faces
 from planner.model.data import PlannerData
 from planner.strategy.geometry import box_bounds, pair_r_con_m, triangles_meeting_square
@@ -127,8 +127,9 @@ class _Lp:
         h.passModel(lp)
         wall = time.perf_counter()
         h.run()
-        clock().charge(highs_work_s(a.nnz, h.getInfo().simplex_iteration_count), "lp",  # deterministic mode's work
-                       time.perf_counter() - wall)
+        iterations = h.getInfo().simplex_iteration_count
+        clock().charge(lp_work_s(a.nnz, iterations), "lp", time.perf_counter() - wall,  # deterministic mode's work
+                       nonzero_iterations=a.nnz * max(iterations, 0), nonzeros=a.nnz)
         if h.getModelStatus() != highspy.HighsModelStatus.kOptimal:
             return None
         return np.array(h.getSolution().col_value)

@@ -65,7 +65,7 @@ def test_a_deterministic_highs_run_is_charged_its_work_and_stops_on_it():
         result = solve_model(m, SolveOptions(time_limit_s=1e-3, mip_gap=0.0, progress=False))
         # the solve's seconds are its translation into HiGHS and the run, both charged as work
         assert set(work.ledger) >= {"translate"} and len(work.ledger) >= 2
-        assert result.solve_s > 0 and work.work_s == pytest.approx(sum(w for w, _, _ in work.ledger.values()))
+        assert result.solve_s > 0 and work.work_s == pytest.approx(sum(e["work_s"] for e in work.ledger.values()))
         assert result.solve_s <= work.work_s + 3 * clocks.QUERY_WORK_S
     assert result.status in ("feasible", "no_plan", "optimal")
     again = solve_model(knapsack(), SolveOptions(time_limit_s=1e-3, mip_gap=0.0, progress=False, deterministic=True))

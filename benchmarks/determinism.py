@@ -40,6 +40,44 @@ def quantiles(values):
     return f"median {statistics.median(v):.3f}, p90 {p90:.3f}, worst {v[-1]:.3f}"
 
 
+#: per kind of work: the rates of planner.model.clock and the ledger's features they divide
+RATES = {"build": [("BUILT_COMPONENTS_PER_S", "components")],
+         "translate": [("TRANSLATED_NONZEROS_PER_S", "nonzeros_and_columns")],
+         "model-io": [("MODEL_IO_COLUMNS_PER_S", "columns")],
+         "mip-root": [("NONZERO_ROOT_CHECKS_PER_S", "nonzero_checks")],
+         "mip-nodes": [("NONZERO_NODES_PER_S", "nonzero_nodes")],
+         "lp": [("LP_NONZERO_ITERATIONS_PER_S", "nonzero_iterations"), ("LP_NONZEROS_SET_UP_PER_S", "nonzeros")],
+         "mip-iterations": [("NONZERO_ITERATIONS_PER_S", "nonzero_iterations"),
+                            ("NONZEROS_PRESOLVED_PER_S", "nonzeros")]}
+
+
+def fitted_rates(rows) -> dict:
+    """The rates under which each kind's work equals its wall seconds over the family: per kind, the
+    scenarios' (features, wall) fitted by non-negative least squares (one rate: the ratio of the sums);
+    ``QUERY_WORK_S`` the uncharged wall seconds per reading."""
+    import numpy as np
+    from scipy.optimize import nnls
+
+    from planner.model import clock as clocks
+
+    out = {}
+    for kind, rates in RATES.items():
+        samples = [r["ledger"][kind] for r in rows if kind in (r["ledger"] or {})]
+        if not samples:
+            continue
+        a = np.array([[s.get(feature, 0.0) for _, feature in rates] for s in samples])
+        b = np.array([s["wall_s"] for s in samples])
+        if not a.any() or b.sum() <= 0:
+            continue
+        secs, _ = nnls(a, b)  # wall seconds per unit of each feature
+        for (name, _), sec in zip(rates, secs):
+            out[name] = (getattr(clocks, name), 1.0 / sec if sec > 0 else float("inf"))
+    q = [r["ledger"]["queries"] for r in rows if "queries" in (r["ledger"] or {})]
+    if q:
+        out["QUERY_WORK_S"] = (clocks.QUERY_WORK_S, sum(s["wall_s"] for s in q) / max(sum(s["count"] for s in q), 1))
+    return out
+
+
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--scenario", action="append")
@@ -81,6 +119,9 @@ def main() -> int:
     for kind, v in sorted(ledger.items()):
         w, t = v["work_s"], v["wall_s"]
         print(f"{kind:16} {w:9.1f} {t:9.1f} {t / w if w else float('nan'):9.3f} {int(v['count']):8d}")
+    print("\nrates under which work = wall over this family (planner.model.clock: now -> fitted):")
+    for name, (now, fitted) in fitted_rates(rows).items():
+        print(f"  {name:28} {now:10.4g} -> {fitted:10.4g}")
     return 0
 
 

@@ -48,7 +48,7 @@ import numpy as np
 
 from planner.bounds.leg_floor import LegFloor
 from planner.bounds.mission import EXACT_STATES, assignment_bounds, progress_states, route_dp, tasks_of
-from planner.model.clock import clock
+from planner.model.clock import BOUND_STATE_WORK_S, clock, now
 from planner.model.data import PlannerData
 
 #: states one vehicle's search may visit for one deadline before its bound falls back to 0
@@ -87,7 +87,9 @@ class Leg:
 class TurnSearch:
     """Vehicle p's least (A1) for each set of tasks and landing deadline (memoised), over legs split
     in z where the terrain forces a climb (``terrain``; planner.bounds.leg_floor). A search that
-    would pass ``max_states`` states, or run past ``stop_at`` (perf_counter seconds), falls back to the
+    would pass ``max_states`` states, or run past ``stop_at`` (a reading of the solve's clock,
+    planner.model.clock: wall seconds, or work seconds in deterministic mode, where each state is
+    charged BOUND_STATE_WORK_S), falls back to the
     largest bound over the sets with one task fewer (dropping a task's visits leaves a valid bound),
     and to 0 for a single task."""
 
@@ -201,9 +203,9 @@ class TurnSearch:
         return None if not np.isfinite(cost) else (cost, steps)
 
     def late(self) -> bool:
-        """Past ``stop_at`` (wall seconds; never in deterministic mode, where only the state cap
-        holds, so that the bound does not depend on the machine's speed)."""
-        return not clock().deterministic and time.perf_counter() > self.stop_at
+        """Past ``stop_at`` on the solve's clock (in deterministic mode the states' work: the same
+        states on any machine)."""
+        return clock().peek() > self.stop_at
 
     def bound(self, mask: int, deadline: int) -> float:
         """Least (A1) for serving the tasks of ``mask`` and landing by step ``deadline`` [weighted
@@ -224,6 +226,8 @@ class TurnSearch:
                 value = self._go(progress, None, last, 0, deadline)
             except _SearchOverLimit:
                 value = self._fallback(mask, tasks, deadline)
+            finally:
+                self._charge_states(self._states % 1024)  # the states past the last charge
             self._go_memo = {}
         if self.floor is not None:  # a split can lose at the legs' ends what it gains inside (its
             plain = self.plain()      # blocks' bounds are taken one by one): the larger of the two
@@ -238,6 +242,14 @@ class TurnSearch:
         self.exact = False
         return max(self.bound(mask & ~(1 << t), deadline) for t in tasks) if len(tasks) > 1 else 0.0
 
+    def _charge_states(self, states: int) -> None:
+        """Charge ``states`` states' work to the clock (deterministic mode; the ledger's "bound-search")."""
+        wall = time.perf_counter()
+        last = getattr(self, "_charged_wall", None)
+        self._charged_wall = wall
+        clock().charge(states * BOUND_STATE_WORK_S, "bound-search", None if last is None else min(wall - last, 1.0),
+                       states=states)
+
     def _go(self, progress, into_key, last, t: int, deadline: int) -> float:
         """Least (A1) from visiting ``last`` at step t, arrived by the leg ``into_key`` ((from, to,
         steps), None at the start), to the landing. A visit merged into the one before it keeps that
@@ -247,7 +259,11 @@ class TurnSearch:
         if key in memo:
             return memo[key]
         self._states += 1
-        if self._states > self.max_states or (self._states % 1024 == 0 and self.late()):
+        if self._states % 1024 == 0:
+            self._charge_states(1024)
+            if self.late():
+                raise _SearchOverLimit
+        if self._states > self.max_states:
             raise _SearchOverLimit
         into = self.leg(*into_key) if into_key is not None else None
         best = _INF
@@ -290,7 +306,7 @@ def acceleration_lower_bound(data: PlannerData, eta_steps: int, searches=None,
         return exact_bounds[eta_steps], True
     s = data.scenario
     P = len(data.vehicles)
-    searches = searches or [TurnSearch(data, p, stop_at=time.perf_counter() + seconds) for p in data.vehicles]
+    searches = searches or [TurnSearch(data, p, stop_at=now() + seconds) for p in data.vehicles]
     ranking = assignment_bounds(data)
     if not ranking.exhaustive:
         return 0.0, False
@@ -325,7 +341,7 @@ def objective_lower_bound(data: PlannerData, least_eta_steps: int | None = None,
         return cache[least]
     t0 = time.perf_counter()
     gamma = data.scenario.gamma_finish
-    searches = [TurnSearch(data, p, stop_at=t0 + seconds) for p in data.vehicles]
+    searches = [TurnSearch(data, p, stop_at=now() + seconds) for p in data.vehicles]
     best, best_eta, best_acc, exact = _INF, least, 0.0, True
     for eta in range(least, data.n + 1):
         if gamma * eta >= best:

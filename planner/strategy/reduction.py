@@ -19,12 +19,12 @@ incumbent's 21-step mission leaves one assignment of 243.
 
 from __future__ import annotations
 
-import time
 from contextlib import contextmanager
 from dataclasses import dataclass
 
 from planner.bounds.mission import assignment_bounds, bounds_hold, visit_windows
 from planner.bounds.turns import acceleration_lower_bound
+from planner.model.clock import now
 from planner.model.data import PlannerData
 from planner.strategy.probes import window_holds
 
@@ -51,7 +51,7 @@ def longest_useful_mission(data: PlannerData, incumbent: float, least_steps: int
     """E: the largest mission of at least ``least_steps`` with gamma E + A(E) <= ``incumbent``; None
     where none has (the incumbent is below every plan's cost: a wrong input)."""
     gamma = data.scenario.gamma_finish
-    stop_at = time.perf_counter() + seconds  # for all the missions together; then only known bounds
+    stop_at = now() + seconds  # for all the missions together (the solve's clock); then only known bounds
     turns_bound = data.options.turn_bound_cut and bounds_hold(data)  # the turns' bound: no bound elsewhere
     best = None
     for eta in range(least_steps, data.n + 1):
@@ -59,7 +59,7 @@ def longest_useful_mission(data: PlannerData, incumbent: float, least_steps: int
             break
         turns = 0.0  # J_acc >= 0 always
         if turns_bound:
-            turns, _ = acceleration_lower_bound(data, eta, seconds=max(stop_at - time.perf_counter(), 0.0))
+            turns, _ = acceleration_lower_bound(data, eta, seconds=max(stop_at - now(), 0.0))
         if gamma * eta + turns <= incumbent:
             best = eta
     return best

@@ -10,22 +10,29 @@ counts *work* in seconds' worth of this machine's speed (``work s``) and never r
   thread): HiGHS's callbacks give no iteration count inside a MIP, so the meter estimates the work
   from the checks in the root node and the nodes, scaled by the model's nonzeros, and charges the
   run that estimate (or its presolve and simplex iterations, where more);
-- an LP of the strategy (planner.strategy.trajectory) is charged its simplex iterations;
+- an LP of the strategy (planner.strategy.trajectory) is charged its set-up and simplex iterations;
+- building the Pyomo model, translating it into HiGHS, moving a MIP start in and a plan out are
+  charged by the model's size, each state of the turn-bound searches (planner.bounds.turns) by a
+  fixed cost;
 - every reading of the clock costs ``QUERY_WORK_S``, so a Python search that checks its budget now
   and then runs out of it after a fixed number of checks.
 
 The same inputs then take the same path and give the same plan, byte for byte, on any machine, at
-any load. A wall-clock safety limit (:func:`safety_limit_s`) stops a run that takes far longer than
-its work suggests; a run it stops is marked as no longer deterministic (``WorkClock.broken``).
+any load. The time limit's promise holds as well: a deterministic solve's HiGHS runs are stopped by
+``PROMISE_FACTOR`` x its limit + ``PROMISE_MARGIN_S`` wall seconds (and each by
+:func:`safety_limit_s`); a solve so stopped is marked as no longer deterministic
+(``WorkClock.broken``), and the manifest and ``dtnplan audit`` say so.
 
-The rates were measured on the development machine (2 cores, one thread); they set how long a work
-second takes in real time, not what the plan is: changing one may change the plans deterministic
-mode gives (the code version, recorded in every manifest, covers it). Building the model is not
-counted. Measured with benchmarks/milp.py --deterministic at 120 s: wall 0.36-0.78 s per work second
-on six scenarios. The rates scaled by 1.25 gave the same six plans, but three-uav and long-horizon
-then took 1.19 and 2.11 times their limit in wall seconds: HiGHS stops only at its limit checks,
-and a root separation round between two of them can take tens of seconds on a large model, so the
-rates err on the side of using less wall time than the limit.
+The rates are fitted on the development machine (2 cores, one thread) so that a work second takes a
+wall second: ``python benchmarks/determinism.py`` solves the example scenarios both ways side by side,
+keeps per kind of work (:attr:`WorkClock.ledger`) the work charged, the wall seconds and the features
+each rate multiplies, and prints the rates under which each kind's work equals its wall time over
+the family. They set how long a work second takes in real time, not what the plan is: changing one
+may change the plans deterministic mode gives (the code version, recorded in every manifest, covers
+it). Before the fit a deterministic solve used 0.31-0.73 of its limit in wall seconds (the LPs' and
+presolves' charges were 20-40 times their wall time), after it docs/running.md gives the figures.
+HiGHS stops only at its limit checks, and a root separation round between two of them can take tens
+of seconds on a large model: the promise bounds what that costs.
 """
 
 from __future__ import annotations
@@ -37,35 +44,35 @@ from contextlib import contextmanager
 
 #: nonzeros x simplex iterations per work second: an LP iteration's cost grows with the model's
 #: nonzeros (measured: 0.72 ms per iteration at 156 161 nonzeros, three-uav's MIP)
-NONZERO_ITERATIONS_PER_S = 1.0e8
+NONZERO_ITERATIONS_PER_S = 2.3e8
 #: nonzeros presolved per work second (measured: 2.3 s for paper-s2's 76 430, 5.0 s for 156 161)
-NONZEROS_PRESOLVED_PER_S = 1.25e6
+NONZEROS_PRESOLVED_PER_S = 1.0e7
 #: nonzeros x branch-and-bound nodes per work second, a node's LP iterations included (measured:
 #: 131 nodes with 115 396 iterations in 43.9 s, paper-s2's final solve, 76 430 nonzeros)
-NONZERO_NODES_PER_S = 2.5e5
+NONZERO_NODES_PER_S = 4.7e5
 #: nonzeros x root-node limit checks per work second (measured: 4e4 in three-uav's root, 156 161
 #: nonzeros, 125 checks in 490 s; 1.3e5 in paper-s1's final solve; a completion with the positions
 #: held checks far faster, hence the floor below)
-NONZERO_ROOT_CHECKS_PER_S = 1.5e5
+NONZERO_ROOT_CHECKS_PER_S = 3.1e5
 #: variables and constraints of a Pyomo model built per work second (planner.model.build; measured below)
-BUILT_COMPONENTS_PER_S = 2.0e4
+BUILT_COMPONENTS_PER_S = 2.3e4
 #: nonzeros translated from Pyomo into HiGHS per work second (planner.model.pyomo_highs; measured below)
-TRANSLATED_NONZEROS_PER_S = 5.0e4
+TRANSLATED_NONZEROS_PER_S = 6.9e4
 #: the strategy's LPs (planner.strategy.trajectory): nonzeros x simplex iterations per work second ...
-LP_NONZERO_ITERATIONS_PER_S = 5.9e8
+LP_NONZERO_ITERATIONS_PER_S = 4.6e8
 #: ... and nonzeros set up (the model passed to a fresh HiGHS and presolved) per work second
-LP_NONZEROS_SET_UP_PER_S = 1.6e6
+LP_NONZEROS_SET_UP_PER_S = 2.6e6
 #: work seconds of one state of the turn-bound searches (planner.bounds.turns; measured below)
-BOUND_STATE_WORK_S = 2.7e-4
+BOUND_STATE_WORK_S = 1.3e-4
 #: model columns whose values are moved between Pyomo and HiGHS per work second (a MIP start given,
 #: a plan read back; measured below)
-MODEL_IO_COLUMNS_PER_S = 2.5e6
+MODEL_IO_COLUMNS_PER_S = 2.7e6
 #: a run with no plan yet is not stopped before this many root checks (completions and probes
 #: found their plans within 13 on the example scenarios)
 MIN_ROOT_CHECKS_WITHOUT_PLAN = 16
 #: work seconds charged for each reading of the clock (a Python search checking its budget;
 #: measured: 1 057 readings in 19 s of three-uav's searches, build and bound)
-QUERY_WORK_S = 2.4e-2
+QUERY_WORK_S = 5.3e-2
 #: wall seconds after which a deterministic run is stopped anyway: this many times its work limit ...
 SAFETY_FACTOR = 4.0
 #: ... plus this many seconds

@@ -205,7 +205,7 @@ class TurnSearch:
     def late(self) -> bool:
         """Past ``stop_at`` on the solve's clock (in deterministic mode the states' work: the same
         states on any machine)."""
-        return clock().peek() > self.stop_at
+        return clock().peek() > self.stop_at or clock().past_promise()
 
     def bound(self, mask: int, deadline: int) -> float:
         """Least (A1) for serving the tasks of ``mask`` and landing by step ``deadline`` [weighted

@@ -44,35 +44,35 @@ from contextlib import contextmanager
 
 #: nonzeros x simplex iterations per work second: an LP iteration's cost grows with the model's
 #: nonzeros (measured: 0.72 ms per iteration at 156 161 nonzeros, three-uav's MIP)
-NONZERO_ITERATIONS_PER_S = 2.3e8
+NONZERO_ITERATIONS_PER_S = 1.0e8
 #: nonzeros presolved per work second (measured: 2.3 s for paper-s2's 76 430, 5.0 s for 156 161)
-NONZEROS_PRESOLVED_PER_S = 1.0e7
+NONZEROS_PRESOLVED_PER_S = 1.25e6
 #: nonzeros x branch-and-bound nodes per work second, a node's LP iterations included (measured:
 #: 131 nodes with 115 396 iterations in 43.9 s, paper-s2's final solve, 76 430 nonzeros)
-NONZERO_NODES_PER_S = 4.7e5
+NONZERO_NODES_PER_S = 2.5e5
 #: nonzeros x root-node limit checks per work second (measured: 4e4 in three-uav's root, 156 161
 #: nonzeros, 125 checks in 490 s; 1.3e5 in paper-s1's final solve; a completion with the positions
 #: held checks far faster, hence the floor below)
-NONZERO_ROOT_CHECKS_PER_S = 3.1e5
+NONZERO_ROOT_CHECKS_PER_S = 1.5e5
 #: variables and constraints of a Pyomo model built per work second (planner.model.build; measured below)
-BUILT_COMPONENTS_PER_S = 2.3e4
+BUILT_COMPONENTS_PER_S = 2.0e4
 #: nonzeros translated from Pyomo into HiGHS per work second (planner.model.pyomo_highs; measured below)
-TRANSLATED_NONZEROS_PER_S = 6.9e4
+TRANSLATED_NONZEROS_PER_S = 5.0e4
 #: the strategy's LPs (planner.strategy.trajectory): nonzeros x simplex iterations per work second ...
-LP_NONZERO_ITERATIONS_PER_S = 4.6e8
+LP_NONZERO_ITERATIONS_PER_S = 5.9e8
 #: ... and nonzeros set up (the model passed to a fresh HiGHS and presolved) per work second
-LP_NONZEROS_SET_UP_PER_S = 2.6e6
+LP_NONZEROS_SET_UP_PER_S = 1.6e6
 #: work seconds of one state of the turn-bound searches (planner.bounds.turns; measured below)
-BOUND_STATE_WORK_S = 1.3e-4
+BOUND_STATE_WORK_S = 2.7e-4
 #: model columns whose values are moved between Pyomo and HiGHS per work second (a MIP start given,
 #: a plan read back; measured below)
-MODEL_IO_COLUMNS_PER_S = 2.7e6
+MODEL_IO_COLUMNS_PER_S = 2.5e6
 #: a run with no plan yet is not stopped before this many root checks (completions and probes
 #: found their plans within 13 on the example scenarios)
 MIN_ROOT_CHECKS_WITHOUT_PLAN = 16
 #: work seconds charged for each reading of the clock (a Python search checking its budget;
 #: measured: 1 057 readings in 19 s of three-uav's searches, build and bound)
-QUERY_WORK_S = 5.3e-2
+QUERY_WORK_S = 2.4e-2
 #: wall seconds after which a deterministic run is stopped anyway: this many times its work limit ...
 SAFETY_FACTOR = 4.0
 #: ... plus this many seconds
@@ -96,6 +96,10 @@ class WallClock:
     def peek(self) -> float:
         """The reading, as :meth:`now` (a wall clock costs nothing to read)."""
         return time.perf_counter()
+
+    def past_promise(self) -> bool:
+        """A wall-clock solve's budgets are wall seconds already: nothing more to keep."""
+        return False
 
     def charge(self, work_s: float, kind: str = "other", wall_s: float | None = None, **features: float) -> None:
         """Work done outside the clock's sight: nothing to add, the wall clock has seen it."""
@@ -132,6 +136,14 @@ class WorkClock:
     def now(self) -> float:
         self.queries += 1
         return self.work_s + self.queries * QUERY_WORK_S
+
+    def past_promise(self) -> bool:
+        """Whether the solve ran past its time limit's promise in wall seconds (:meth:`promise`): then
+        every budget is spent (planner.strategy.budget), and the solve is no longer deterministic."""
+        if self.wall_deadline is not None and time.perf_counter() > self.wall_deadline:
+            self.break_determinism("the solve ran past its time limit's promise in wall seconds")
+            return True
+        return False
 
     def peek(self) -> float:
         """The reading without counting as one (a search that charges its own work checks its budget so)."""

@@ -11,7 +11,7 @@ from __future__ import annotations
 import sys
 from contextlib import contextmanager
 
-from planner.model.clock import now
+from planner.model.clock import clock, now
 
 
 class Budget:
@@ -36,7 +36,8 @@ class Budget:
         return now() - self.t0
 
     def left(self) -> float:
-        return self.deadline - now()
+        """Seconds left; none once a deterministic solve ran past its promise (planner.model.clock)."""
+        return 0.0 if clock().past_promise() else self.deadline - now()
 
     def elapsed_share(self) -> float:
         """The share of this budget (from its start or, for a sub-budget, its creation) spent."""

@@ -99,6 +99,13 @@ def test_a_deterministic_solve_keeps_its_time_limits_promise_and_says_it_left_de
         assert time.perf_counter() - started < 5.0
     assert result.status != "optimal"
     assert work.broken is not None and "safety limit" in work.broken
+    from planner.strategy.budget import Budget
+
+    with clocks.deterministic_clock() as late:  # past the promise every budget of the solve is spent
+        budget = Budget(1e4)
+        assert budget.left() > 0 and late.broken is None
+        late.wall_deadline = time.perf_counter() - 1.0
+        assert budget.left() == 0.0 and budget.expired() and late.broken is not None
     with clocks.deterministic_clock(limit_s=100.0) as promised:
         assert 100.0 * clocks.PROMISE_FACTOR < promised.wall_left_s() <= 100.0 * clocks.PROMISE_FACTOR + clocks.PROMISE_MARGIN_S
 

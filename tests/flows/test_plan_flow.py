@@ -219,7 +219,7 @@ def test_audit_resolve_reproduces_a_default_run_byte_for_byte(artifacts, determi
     assert m["solver"]["deterministic"] is True and len(m["iterations"]) >= 2
     assert all(it["deterministic"] for it in m["iterations"])
     assert m["iterations"][-1]["started_from"] != "afresh"  # the resume of the previous plan is reproduced too
-    for k in (1, len(m["iterations"])):
+    for k in range(1, len(m["iterations"]) + 1):  # every iteration of the default run
         code, text = audit(artifacts, "deterministic", "--resolve", "--iteration", str(k))
         assert code == 0, text
         assert "reproduces the recorded plan byte for byte" in text and "every recorded output reproduces" in text

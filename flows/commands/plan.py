@@ -46,7 +46,8 @@ def run(args: argparse.Namespace) -> int:
                            deterministic=scenario.solver.counts_work(args.deterministic))
     if not args.json:
         print(f"{scenario.name}: {len(scenario.vehicles)} UAVs, {len(scenario.tasks)} tasks, N = {scenario.n_steps}, "
-              f"TIN {tin.n_triangles} triangles; solving (time limit {options.time_limit_s:g} s) ...", flush=True)
+              f"TIN {tin.n_triangles} triangles; solving (time limit {options.time_limit_s:g} s, "
+              f"{'counted in work: reproducible' if options.deterministic else 'wall clock'}) ...", flush=True)
     result = plan_once(scenario, tin, grid=grid, solve_options=options,
                        strategy=StrategyOptions.plain() if args.plain else None)
     if args.mps:
@@ -56,7 +57,8 @@ def run(args: argparse.Namespace) -> int:
         if not args.json:
             print(f"the model is infeasible; diagnosing (each constraint group left out in turn, "
                   f"{args.diagnose_time:g} s each) ...", flush=True)
-        table = diagnose_infeasibility(result.built.data, time_limit_s=args.diagnose_time)
+        table = diagnose_infeasibility(result.built.data, time_limit_s=args.diagnose_time,
+                                       deterministic=options.deterministic)
         causes = explain(table, scenario)
     s = result.solve
     summary = {"scenario": scenario.name, **result.built.size(), "status": s.status, "objective": s.objective,

@@ -16,7 +16,7 @@ from prefect.cache_policies import CacheKeyFnPolicy
 
 from .locks import ProcessLockManager
 from .settings import PROJECT_ROOT, artifacts_root, settings
-from .store import ArtifactRef
+from .store import ArtifactRef, remove_old_files
 
 CODE_PACKAGES = ("terrain", "propagation", "planner", "tasks")
 
@@ -81,8 +81,6 @@ def sweep_partial_records(min_age_s: float = RECORD_MIN_AGE_S) -> int:
     run killed, or refused by a full disk, while writing them left half-written (Prefect writes them
     in place). Prefect would take them for a miss and write them again; removed, no reader meets
     them. A record younger than ``min_age_s`` is left to its writer. Returns how many went."""
-    import time
-
     from prefect.filesystems import LocalFileSystem
     from prefect.results import ResultStore
 
@@ -90,13 +88,4 @@ def sweep_partial_records(min_age_s: float = RECORD_MIN_AGE_S) -> int:
     if not folder.is_dir():
         return 0
     store = ResultStore(result_storage=LocalFileSystem(basepath=str(folder)))
-    gone = 0
-    now = time.time()
-    for path in folder.iterdir():
-        try:
-            if path.is_file() and now - path.stat().st_mtime >= min_age_s and not store.exists(path.name):
-                path.unlink()
-                gone += 1
-        except FileNotFoundError:  # another run swept it first
-            continue
-    return gone
+    return remove_old_files(folder.iterdir(), min_age_s, lambda path: not store.exists(path.name))

@@ -44,21 +44,27 @@ def store_dir() -> Path:
 SCRATCH_MAX_AGE_S = 6 * 3600.0
 
 
-def sweep_scratch(max_age_s: float = SCRATCH_MAX_AGE_S) -> int:
-    """Remove the store's scratch files (``.incoming-*``) older than ``max_age_s``: those a killed run
-    left (no reader ever opens them; a live writer's are younger). Returns how many went."""
+def remove_old_files(paths, min_age_s: float, unwanted=lambda path: True) -> int:
+    """Remove the files of ``paths`` at least ``min_age_s`` old (by mtime) that are ``unwanted``;
+    one another run removed first is skipped. Returns how many went."""
     import time
 
     gone = 0
     now = time.time()
-    for path in store_dir().glob(".incoming-*") if store_dir().exists() else []:
+    for path in paths:
         try:
-            if now - path.stat().st_mtime > max_age_s:
+            if path.is_file() and now - path.stat().st_mtime >= min_age_s and unwanted(path):
                 path.unlink()
                 gone += 1
         except FileNotFoundError:  # another run swept it first
             continue
     return gone
+
+
+def sweep_scratch(max_age_s: float = SCRATCH_MAX_AGE_S) -> int:
+    """Remove the store's scratch files (``.incoming-*``) older than ``max_age_s``: those a killed run
+    left (no reader ever opens them; a live writer's are younger). Returns how many went."""
+    return remove_old_files(store_dir().glob(".incoming-*") if store_dir().exists() else [], max_age_s)
 
 
 @contextlib.contextmanager

@@ -111,6 +111,7 @@ class TurnSearch:
         self._memo: dict = {}
         self._go_memo: dict = {}
         self._states = 0
+        self._charged_wall: float | None = None  # when states were last charged (the ledger's wall seconds)
         self.exact = True
 
     def plain(self) -> "TurnSearch":
@@ -244,8 +245,7 @@ class TurnSearch:
 
     def _charge_states(self, states: int) -> None:
         """Charge ``states`` states' work to the clock (deterministic mode; the ledger's "bound-search")."""
-        wall = time.perf_counter()
-        last = getattr(self, "_charged_wall", None)
+        wall, last = time.perf_counter(), self._charged_wall
         self._charged_wall = wall
         clock().charge(states * BOUND_STATE_WORK_S, "bound-search", None if last is None else min(wall - last, 1.0),
                        states=states)

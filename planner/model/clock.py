@@ -106,7 +106,9 @@ class WallClock:
 
 
 class WorkClock:
-    """Work seconds: charged work plus ``QUERY_WORK_S`` per reading; no limit ever reads the wall clock.
+    """Work seconds: charged work plus ``QUERY_WORK_S`` per reading. No work limit reads the wall
+    clock; only the time limit's promise does (:meth:`promise`), and a solve held to it is no longer
+    deterministic.
 
     The :attr:`ledger` keeps, per kind of work (``"mip-root"``, ``"mip-nodes"``, ``"lp"``, ``"build"``,
     ``"translate"``), the work charged and the wall seconds it took: statistics for calibrating the
@@ -129,13 +131,12 @@ class WorkClock:
             self.wall_deadline = self.started_wall + PROMISE_FACTOR * float(limit_s) + PROMISE_MARGIN_S
 
     def wall_left_s(self) -> float:
-        """Wall seconds left to the promise (inf where none was given): the one reading of the wall
-        clock, and only a HiGHS run's safety limit depends on it."""
+        """Wall seconds left to the promise (inf where none was given): a HiGHS run's safety limit."""
         return math.inf if self.wall_deadline is None else self.wall_deadline - time.perf_counter()
 
     def now(self) -> float:
         self.queries += 1
-        return self.work_s + self.queries * QUERY_WORK_S
+        return self.peek()
 
     def past_promise(self) -> bool:
         """Whether the solve ran past its time limit's promise in wall seconds (:meth:`promise`): then

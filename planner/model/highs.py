@@ -250,8 +250,9 @@ def _translate(model, t0: float):
     try:
         opt = pyomo_highs.translate(model)
         highs = pyomo_highs.highs_of(opt)
-        clocks.clock().charge(clocks.translation_work_s(highs.getNumNz(), highs.getNumCol()), "translate",
-                              time.perf_counter() - wall, nonzeros_and_columns=highs.getNumNz() + highs.getNumCol())
+        nonzeros, columns = highs.getNumNz(), highs.getNumCol()
+        clocks.clock().charge(clocks.translation_work_s(nonzeros, columns), "translate", time.perf_counter() - wall,
+                              nonzeros_and_columns=nonzeros + columns)
     except pyomo_highs.PyomoInterfaceError:
         raise
     except Exception as exc:  # a model HiGHS cannot take is reported, not raised

@@ -1,12 +1,21 @@
-"""Does the radio loop converge, run after run? The real flow (flows.plan_flow), repeated on each
-scenario in a fresh artefacts folder (no cache), as a user runs `dtnplan run`.
+"""Does the radio loop converge, run after run and whatever its first plan? The real flow
+(flows.plan_flow), repeated on each scenario in a fresh artefacts folder (no cache), as a user runs
+`dtnplan run`.
 
     python benchmarks/convergence.py [--scenario paper-s1 --scenario paper-s2] [--runs 5] [--time-limit 120]
-                                     [--max-iterations 6] [--max-allowed 3]
+                                     [--max-iterations 6] [--max-allowed 3] [--vary seed|none]
+    python benchmarks/convergence.py --family small --seeds 20 [--first-seed 0] --max-allowed 4 --runs 1
 
-Per run: status, iterations, the mission of each iteration, the links it tightened (R_con rule) and
-those it found in a base station's shadow, and the last iteration's violated data-carrying links. The
-summary per scenario: runs converged, within ``--max-allowed`` iterations, the final missions. Exit
+A default run counts work (reproducible), so repeating it repeats its first plan. ``--vary seed``
+(the default) gives run k HiGHS's random seed k (``solver.seed``), so each run starts the loop from
+the first plan that seed's solve found; ``--vary none`` repeats the scenario as written. ``--family``
+runs the loop once on each scenario of a generated family (planner.scenario.generator; the seeds
+``--first-seed`` on), over the built-in terrain and sample:jacksboro as the family draws them.
+
+Per run: status, iterations, the first plan's objective, the mission of each iteration, the links
+it tightened (R_con rule) and those it found in a base station's shadow, the last iteration's
+violated data-carrying links, and what the loop's stop says kept failing. The summary per scenario
+(and per family): runs converged, within ``--max-allowed`` iterations, the final missions. Exit
 status 1 when any run did not converge within ``--max-allowed`` iterations: a guard to run before
 every change of the strategy or the loop.
 """
@@ -20,36 +29,76 @@ import sys
 import tempfile
 from pathlib import Path
 
+import yaml
+
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 
-def one_run(scenario: str, run_id: str, time_limit_s: float, max_iterations: int) -> dict:
+def seeded_file(name: str, seed: int, directory: Path) -> Path:
+    """Scenario ``name`` with HiGHS's random seed ``seed``, as a file (its terrain and name kept)."""
+    from planner import load_scenario
+
+    data = load_scenario(name).model_dump(mode="json")
+    data["solver"]["seed"] = seed
+    path = directory / f"{data['name']}-seed{seed}.yaml"
+    path.write_text(yaml.safe_dump(data))
+    return path
+
+
+def one_run(scenario: str, label: str, run_id: str, time_limit_s: float, max_iterations: int) -> dict:
     from flows.plan_flow import plan_flow
 
     result = plan_flow(scenario=scenario, max_iterations=max_iterations, time_limit_s=time_limit_s, run_id=run_id)
     m = json.loads((Path(result["run_dir"]) / "manifest.json").read_text())
     its = m["iterations"]
-    return {"scenario": scenario, "run": run_id, "status": m["status"], "iterations": len(its),
+    return {"scenario": label, "run": run_id, "status": m["status"], "iterations": len(its),
+            "first_objective": its[0].get("objective") if its else None,
             "missions_s": [it.get("mission_s") for it in its], "gaps": [it.get("gap") for it in its],
             "rcon_changes": [it.get("n_rcon_changes") for it in its],
             "shadow_links": [it.get("n_shadow_links", 0) for it in its],
-            "last_violated": len(its[-1].get("r_con_changes") or []) if its else None}
+            "last_violated": its[-1].get("n_violated_links") if its else None,
+            "kept_failing": m.get("stop_reason")}
+
+
+def runs_wanted(args, directory: Path) -> list[tuple[str, str]]:
+    """(scenario file or name, label) of every run."""
+    if args.family:
+        from planner.scenario.generator import GenerationError, generate
+
+        out = []
+        for seed in range(args.first_seed, args.first_seed + args.seeds):
+            try:
+                made = generate(args.family, seed, directory / args.family, dem_directory=directory / "dem")
+            except GenerationError as exc:
+                print(f"seed {seed}: {exc}", flush=True)
+                continue
+            out += [(str(made.path), made.name)] * args.runs
+        return out
+    out = []
+    for name in args.scenario or ("paper-s1", "paper-s2"):
+        for k in range(args.runs):
+            out.append((str(seeded_file(name, k, directory)) if args.vary == "seed" else name, name))
+    return out
 
 
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--scenario", action="append")
+    parser.add_argument("--family")
+    parser.add_argument("--seeds", type=int, default=20)
+    parser.add_argument("--first-seed", type=int, default=0)
     parser.add_argument("--runs", type=int, default=5)
+    parser.add_argument("--vary", choices=("seed", "none"), default="seed")
     parser.add_argument("--time-limit", type=float, default=120.0)
     parser.add_argument("--max-iterations", type=int, default=6)
     parser.add_argument("--max-allowed", type=int, default=3)
     args = parser.parse_args()
     rows = []
-    for name in args.scenario or ("paper-s1", "paper-s2"):
-        for k in range(args.runs):
+    with tempfile.TemporaryDirectory() as files:
+        for k, (scenario, label) in enumerate(runs_wanted(args, Path(files))):
             with tempfile.TemporaryDirectory() as tmp:
                 os.environ["DTNPLAN_ARTIFACTS"] = tmp
-                row = one_run(name, f"{name}-{k}", args.time_limit, args.max_iterations)
+                row = one_run(scenario, label, f"{label}-{k}", args.time_limit, args.max_iterations)
             rows.append(row)
             print(json.dumps(row), flush=True)
     failed = 0
@@ -59,8 +108,13 @@ def main() -> int:
         ok = [r for r in mine if r["status"] == "converged" and r["iterations"] <= args.max_allowed]
         failed += len(mine) - len(ok)
         print(f"{name}: converged within {args.max_allowed} iterations in {len(ok)} of {len(mine)} runs; iterations "
-              f"{[r['iterations'] for r in mine]}; final missions {[r['missions_s'][-1] for r in mine]} s; statuses "
+              f"{[r['iterations'] for r in mine]}; first objectives {[r['first_objective'] for r in mine]}; final "
+              f"missions {[r['missions_s'][-1] if r['missions_s'] else None for r in mine]} s; statuses "
               f"{[r['status'] for r in mine]}")
+    ok = sum(r["status"] == "converged" and r["iterations"] <= args.max_allowed for r in rows)
+    planned = [r for r in rows if r["iterations"] and r["status"] != "no_plan"]
+    print(f"all: {ok} of {len(rows)} runs converged within {args.max_allowed} iterations"
+          + (f" ({ok} of {len(planned)} with a first plan)" if len(planned) != len(rows) else ""))
     return 1 if failed else 0
 
 

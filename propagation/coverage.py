@@ -2,21 +2,24 @@
 SPLAT! draws a station's coverage.
 
 For a base station at ``node_m`` and ENU heights ``z_m``, :func:`coverage_map` evaluates max(ITM, free
-space) (:func:`propagation.links.link_losses`, one batched ITM call per height) for a transmitter at
-every lattice point (x, y, z) and the receiver at the station: the direction data flows, vehicle to
-base (ITM is not reciprocal). A point less than ITM's least antenna height above the ground gets
+space) (:func:`propagation.links.link_losses`, one batched ITM call per height, the terrain profile of
+each lattice column sampled once for all heights) for a transmitter at every lattice point (x, y, z)
+and the receiver at the station: the direction data flows, vehicle to base (ITM is not reciprocal). A point less than ITM's least antenna height above the ground gets
 NaN: nothing flies there. Whether a point is covered is ``loss_db <= L_max``; the shadows are the
 rest.
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
 
 from terrain import TerrainGrid
+from terrain.profiles import terrain_profiles
 
+from .itm import free_space_loss_db
 from .links import MAX_AGL_M, MIN_AGL_M, LinkInputError, RadioConfig, link_losses
 
 
@@ -57,9 +60,14 @@ class CoverageMap:
             return cls(d["node_m"], d["x_m"], d["y_m"], d["z_m"], d["loss_db"])
 
 
-def coverage_map(grid: TerrainGrid, node_m, x_m, y_m, z_m, config: RadioConfig = RadioConfig()) -> CoverageMap:
+def coverage_map(grid: TerrainGrid, node_m, x_m, y_m, z_m, config: RadioConfig = RadioConfig(),
+                 max_range_m: float = math.inf) -> CoverageMap:
     """The coverage of the fixed node at ``node_m`` (ENU [m]) over the lattice ``x_m`` x ``y_m`` [m] at
-    each ENU height of ``z_m`` [m]: a vehicle's link to the node from each point."""
+    each ENU height of ``z_m`` [m]: a vehicle's link to the node from each point.
+
+    Points farther than ``max_range_m`` [m] (3-D) from the node get free space's loss alone, without
+    ITM: the caller's free-space reach of L_max, beyond which max(ITM, free space) exceeds L_max
+    whatever the terrain."""
     node = np.asarray(node_m, dtype=float)
     xs, ys, zs = (np.asarray(a, dtype=float) for a in (x_m, y_m, z_m))
     node_agl = float(node[2] - grid.height_at(node[0], node[1], "z"))
@@ -68,14 +76,27 @@ def coverage_map(grid: TerrainGrid, node_m, x_m, y_m, z_m, config: RadioConfig =
                              f"{MIN_AGL_M}-{MAX_AGL_M:.0f} m")
     gx, gy = np.meshgrid(xs, ys)
     ground = grid.height_at(gx, gy, "z")
+    agl = zs[:, None, None] - ground[None]
+    fly = (agl >= MIN_AGL_M) & (agl <= MAX_AGL_M)  # (level, y, x)
+    distance = np.sqrt((gx - node[0]) ** 2 + (gy - node[1]) ** 2 + (zs[:, None, None] - node[2]) ** 2)
+    itm = fly & (distance <= max_range_m)
     loss = np.full((len(zs), len(ys), len(xs)), np.nan)
-    for k, z in enumerate(zs):
-        agl = z - ground
-        fly = (agl >= MIN_AGL_M) & (agl <= MAX_AGL_M)
-        if not fly.any():
-            continue
-        start = np.column_stack([gx[fly], gy[fly], np.full(int(fly.sum()), z)])
-        losses = link_losses(grid, start, np.repeat(node[None], len(start), axis=0), agl[fly],
-                             np.full(len(start), node_agl), config)
-        loss[k][fly] = losses.loss_db
+    far = fly & ~itm
+    loss[far] = free_space_loss_db(distance[far], config.f_mhz)
+    column = itm.any(axis=0)
+    if column.any():
+        # the ground under a link does not depend on its height: one profile per lattice column
+        index = np.full(column.shape, -1, dtype=np.int64)
+        index[column] = np.arange(int(column.sum()))
+        starts = np.column_stack([gx[column], gy[column], ground[column]])
+        profiles = terrain_profiles(grid, starts, np.repeat(node[None], len(starts), axis=0),
+                                    config.profile_spacing_m, quantity="elevation")
+        for k, z in enumerate(zs):  # a level at a time: the profiles taken stay a level's size
+            j, i = np.nonzero(itm[k])
+            if not len(j):
+                continue
+            start = np.column_stack([gx[j, i], gy[j, i], np.full(len(j), z)])
+            losses = link_losses(grid, start, np.repeat(node[None], len(j), axis=0), agl[k, j, i],
+                                 np.full(len(j), node_agl), config, profiles=profiles.take(index[j, i]))
+            loss[k, j, i] = losses.loss_db
     return CoverageMap(node, xs, ys, zs, loss)

@@ -98,9 +98,13 @@ class LinkLosses:
 
 
 def link_losses(grid: TerrainGrid, start_m: np.ndarray, end_m: np.ndarray, tx_agl_m: np.ndarray,
-                rx_agl_m: np.ndarray, config: RadioConfig) -> LinkLosses:
+                rx_agl_m: np.ndarray, config: RadioConfig, profiles=None) -> LinkLosses:
     """max(ITM, free space) over the terrain for links from ``start_m`` to ``end_m`` (ENU, (n, 3) [m])
-    with the antennas ``tx_agl_m`` and ``rx_agl_m`` [m] above the ground: one batched ITM call."""
+    with the antennas ``tx_agl_m`` and ``rx_agl_m`` [m] above the ground: one batched ITM call.
+
+    ``profiles``: the links' terrain profiles (``terrain.Profiles``, one per link, in the DEM's datum
+    at ``config.profile_spacing_m``) where the caller has them already (links over the same ground at
+    several heights share them: propagation.coverage); sampled here otherwise."""
     start, end = np.asarray(start_m, dtype=float), np.asarray(end_m, dtype=float)
     ground_distance = np.hypot(end[:, 0] - start[:, 0], end[:, 1] - start[:, 1])
     distance = np.linalg.norm(end - start, axis=1)
@@ -110,7 +114,8 @@ def link_losses(grid: TerrainGrid, start_m: np.ndarray, end_m: np.ndarray, tx_ag
     mode = np.zeros(len(distance), dtype=np.int64)
     use = ground_distance >= MIN_ITM_DISTANCE_M
     if use.any():
-        prof = terrain_profiles(grid, start[use], end[use], config.profile_spacing_m, quantity="elevation")
+        prof = (terrain_profiles(grid, start[use], end[use], config.profile_spacing_m, quantity="elevation")
+                if profiles is None else profiles.take(np.flatnonzero(use)))
         res = p2p_loss(prof, np.asarray(tx_agl_m)[use], np.asarray(rx_agl_m)[use], **config.itm_parameters())
         itm[use], warnings[use], mode[use] = res.loss_db, res.warnings, res.mode
     loss = np.where(np.isnan(itm), fspl, np.maximum(itm, fspl))

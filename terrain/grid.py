@@ -95,7 +95,15 @@ class TerrainGrid:
 
 
 def _cell_index(axis: np.ndarray, coord: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Index of the cell left of ``coord`` on ``axis`` and the fraction [0, 1] across it."""
-    idx = np.clip(np.searchsorted(axis, coord, side="right") - 1, 0, len(axis) - 2)
+    """Index of the cell left of ``coord`` on ``axis`` and the fraction [0, 1] across it.
+
+    On a uniform axis (every grid a DEM gives) the index is arithmetic, a few times faster than the
+    binary search a non-uniform axis needs; a point on a node may fall on either side of it, which
+    changes nothing (the fraction is then 0 or 1 and the surface continuous)."""
+    step = (axis[-1] - axis[0]) / (len(axis) - 1)
+    if np.allclose(np.diff(axis), step, rtol=0.0, atol=1e-9 * max(abs(step), 1.0)):
+        idx = np.clip(np.floor((coord - axis[0]) / step).astype(np.int64), 0, len(axis) - 2)
+    else:
+        idx = np.clip(np.searchsorted(axis, coord, side="right") - 1, 0, len(axis) - 2)
     frac = np.clip((coord - axis[idx]) / (axis[idx + 1] - axis[idx]), 0.0, 1.0)
     return idx, frac

@@ -37,6 +37,17 @@ class Profiles:
     def heights(self, k: int) -> np.ndarray:
         return self.heights_m[self.offsets[k]:self.offsets[k + 1]]
 
+    def take(self, links) -> "Profiles":
+        """The profiles of ``links`` (indices, repeats allowed), in that order."""
+        links = np.asarray(links, dtype=np.int64)
+        lengths = np.diff(self.offsets)[links]
+        offsets = np.concatenate([[0], np.cumsum(lengths)])
+        within = np.arange(offsets[-1]) - np.repeat(offsets[:-1], lengths)
+        heights = self.heights_m[np.repeat(self.offsets[links], lengths) + within]
+        return Profiles(offsets=offsets, heights_m=heights, spacing_m=self.spacing_m[links],
+                        distance_m=self.distance_m[links], start_agl_m=self.start_agl_m[links],
+                        end_agl_m=self.end_agl_m[links])
+
     def pfl(self, k: int) -> list[float]:
         """Link ``k`` as ITM's ``pfl`` list: [intervals, spacing m, elevations m ...]."""
         return [float(self.n_intervals[k]), float(self.spacing_m[k]), *map(float, self.heights(k))]

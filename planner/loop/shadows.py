@@ -29,8 +29,11 @@ from propagation.coverage import CoverageMap, coverage_map
 from propagation.links import RadioConfig
 
 #: the lattice of the coverage maps [m] and their levels' spacing in height [m]
-COVERAGE_CELL_M = 20.0
+COVERAGE_CELL_M = 10.0
 COVERAGE_LEVEL_M = 50.0
+#: a box of more lattice columns than this at COVERAGE_CELL_M gets a coarser lattice (a line-scale
+#: box of 12 x 5 km would hold 600 000 columns at 10 m; the paper's box holds 31 500)
+MAX_COVERAGE_COLUMNS = 40_000
 #: how far from a violated link's end the shadow taken from the map reaches [m]
 SHADOW_WINDOW_M = 500.0
 #: a hull of more vertices is replaced by the least rectangle around it (fewer faces, binaries)
@@ -47,13 +50,25 @@ def coverage_levels_m(scenario: Scenario) -> np.ndarray:
     return np.arange(low, lim.z_max_m + 1e-6, COVERAGE_LEVEL_M)
 
 
-def coverage_maps(scenario: Scenario, grid, cell_m: float = COVERAGE_CELL_M) -> dict[str, CoverageMap]:
-    """Each base station's coverage over the scenario's box at :func:`coverage_levels_m`."""
+def coverage_cell_m(scenario: Scenario) -> float:
+    """The coverage lattice's cell [m]: COVERAGE_CELL_M, or the cell that keeps the box within
+    MAX_COVERAGE_COLUMNS columns, rounded up to a whole metre."""
     lim = scenario.limits
+    area_m2 = (lim.x_max_m - lim.x_min_m) * (lim.y_max_m - lim.y_min_m)
+    return max(COVERAGE_CELL_M, float(math.ceil(math.sqrt(area_m2 / MAX_COVERAGE_COLUMNS))))
+
+
+def coverage_maps(scenario: Scenario, grid, cell_m: float | None = None) -> dict[str, CoverageMap]:
+    """Each base station's coverage over the scenario's box at :func:`coverage_levels_m`, on a lattice
+    of ``cell_m`` [m] (default :func:`coverage_cell_m`). Beyond free space's reach of L_max from a
+    station (where no terrain can bring a link back within it) the map holds free space's loss alone."""
+    lim = scenario.limits
+    cell_m = coverage_cell_m(scenario) if cell_m is None else cell_m
     xs = np.arange(lim.x_min_m + cell_m / 2, lim.x_max_m, cell_m)
     ys = np.arange(lim.y_min_m + cell_m / 2, lim.y_max_m, cell_m)
     config = RadioConfig(scenario.radio, l_max_db=scenario.communication.l_max_db)
-    return {b.name: coverage_map(grid, b.position_m, xs, ys, coverage_levels_m(scenario), config)
+    reach_m = free_space_range_m(scenario.communication.l_max_db, scenario.radio.f_mhz)
+    return {b.name: coverage_map(grid, b.position_m, xs, ys, coverage_levels_m(scenario), config, max_range_m=reach_m)
             for b in scenario.base_stations}
 
 

@@ -99,3 +99,29 @@ def test_points_inside_the_ground_get_no_loss_and_the_map_round_trips(tmp_path):
     again = type(cov).load(tmp_path / "c.npz")
     np.testing.assert_array_equal(again.loss_db, cov.loss_db)
     assert again.cell_m == pytest.approx(100.0)
+
+
+def test_the_map_is_the_link_analysis_of_each_point_and_free_space_beyond_reach():
+    """The profiles sampled once per column for all heights give what one link at a time gives
+    (propagation.links.link_losses on each point); beyond ``max_range_m`` the map holds free space."""
+    from propagation.links import RadioConfig, link_losses
+
+    grid = wall_grid(cell_m=10.0)
+    xs, ys, zs = np.arange(300.0, 1500.0, 150.0), np.array([-120.0, 0.0, 90.0]), np.array([60.0, 150.0, 400.0])
+    config = RadioConfig()
+    reach_m = 1000.0
+    cov = coverage_map(grid, BASE, xs, ys, zs, config, max_range_m=reach_m)
+    for k, z in enumerate(zs):
+        for j, y in enumerate(ys):
+            for i, x in enumerate(xs):
+                agl = z - float(grid.height_at(x, y))
+                if agl < 0.5:
+                    assert np.isnan(cov.loss_db[k, j, i])
+                    continue
+                d = float(np.linalg.norm(np.array([x, y, z]) - BASE))
+                if d > reach_m:
+                    assert cov.loss_db[k, j, i] == pytest.approx(float(free_space_loss_db(d, config.f_mhz)))
+                    continue
+                one = link_losses(grid, np.array([[x, y, z]]), BASE[None], np.array([agl]), np.array([BASE[2]]), config)
+                assert cov.loss_db[k, j, i] == pytest.approx(float(one.loss_db[0]), abs=1e-9)
+    assert np.isfinite(cov.loss_db).sum() > 40

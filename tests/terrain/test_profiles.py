@@ -65,3 +65,33 @@ def test_bad_profile_input():
         terrain_profiles(grid, [[0, 0]], [[1, 1]], 10.0)
     with pytest.raises(TerrainQueryError):
         terrain_profiles(grid, [[0, 0, 0]], [[2000, 1, 1]], 10.0)
+
+
+def test_take_gives_the_profiles_of_the_links_named_in_that_order():
+    grid = plane_grid()
+    rng = np.random.default_rng(5)
+    starts = np.column_stack([rng.uniform(0, 1000, 6), rng.uniform(0, 800, 6), rng.uniform(100, 300, 6)])
+    ends = np.column_stack([rng.uniform(0, 1000, 6), rng.uniform(0, 800, 6), rng.uniform(100, 300, 6)])
+    prof = terrain_profiles(grid, starts, ends, 25.0)
+    links = [4, 0, 4, 2]
+    taken = prof.take(links)
+    assert len(taken) == 4
+    for k, link in enumerate(links):
+        assert np.array_equal(taken.heights(k), prof.heights(link))
+        assert taken.pfl(k) == prof.pfl(link)
+    assert np.array_equal(taken.end_agl_m, prof.end_agl_m[links])
+
+
+def test_a_uniform_axis_and_a_non_uniform_one_give_the_same_heights():
+    """The arithmetic cell index of a uniform axis against the binary search (an axis that differs
+    from uniform by a hair takes the search)."""
+    grid = plane_grid()
+    rng = np.random.default_rng(8)
+    z = rng.normal(100.0, 30.0, grid.z_m.shape)
+    uniform = TerrainGrid(x_m=grid.x_m, y_m=grid.y_m, z_m=z, elevation_m=z, frame=grid.frame)
+    xs = grid.x_m.copy()
+    xs[1:-1] += rng.uniform(-1e-6, 1e-6, len(xs) - 2)
+    searched = TerrainGrid(x_m=xs, y_m=grid.y_m, z_m=z, elevation_m=z, frame=grid.frame)
+    x = np.concatenate([rng.uniform(0, 1000, 2000), grid.x_m, [0.0, 1000.0]])
+    y = np.concatenate([rng.uniform(0, 800, 2000), np.full(len(grid.x_m), 400.0), [800.0, 0.0]])
+    np.testing.assert_allclose(uniform.height_at(x, y), searched.height_at(x, y), atol=1e-4)

@@ -22,7 +22,7 @@ from prefect.artifacts import create_markdown_artifact, create_table_artifact
 
 import terrain as terrain_lib
 from planner import load_scenario
-from planner.loop.stopping import loop_status, no_plan_status
+from planner.loop.stopping import kept_failing, kept_failing_text, loop_status, no_plan_status
 from planner.model.data import initial_r_con_m
 from planner.reporting.exports.contacts import node_numbers
 from planner.reporting.manifest import (
@@ -120,7 +120,8 @@ def _plan(scenario, terrain, origin, local_metric, max_iterations, time_limit_s,
     status, results = _radio_loop(run, grid, tin, coverage, max_iterations)
     manifest = run.manifest
     manifest.status = status
-    manifest.reports = write_run_reports(str(run.run_dir), run.scenario_json, results, grid, manifest.as_dict())
+    manifest.reports = write_run_reports(str(run.run_dir), run.scenario_json, results, grid, manifest.as_dict(),
+                                         coverage=coverage)
     manifest.write(run.run_dir)
     create_markdown_artifact(key="run-summary", markdown=manifest.summary_markdown(), description=run.run_id)
     return {"run_id": run.run_id, "run_dir": str(run.run_dir), "status": status, "iterations": len(manifest.iterations)}
@@ -218,9 +219,20 @@ def _radio_loop(run: _Run, grid: ArtifactRef, tin: ArtifactRef, coverage: dict, 
                 run.manifest.oscillation = back = decision.oscillation
                 run.say(f"iteration {k}: {len(back)} violation(s) fixed earlier came back, e.g. "
                         f"{back[0]['node_a']}-{back[0]['node_b']} at step {back[0]['step']}: stopping")
+            if decision.status != "converged":
+                _record_kept_failing(run, results)
             return decision.status, results
         r_con, start, shadows = tight["r_con"], solved["solution"], tight["shadows"] or shadows
+    _record_kept_failing(run, results)
     return "iteration_limit", results
+
+
+def _record_kept_failing(run: _Run, results: list) -> None:
+    """The pairs and regions a loop that stopped without converging kept failing on (the manifest's
+    ``kept_failing``), and one line of it on the console."""
+    rows = kept_failing([r["changes"] for r in results], fixed_nodes={b.name for b in run.sc.base_stations})
+    run.manifest.kept_failing = rows
+    run.say(kept_failing_text(rows))
 
 
 def _solve_iteration(run: _Run, k: int, record: dict, tin, grid, r_con, start, shadows) -> dict:

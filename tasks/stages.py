@@ -195,7 +195,7 @@ def tighten_rcon(scenario_json: str, links: ArtifactRef, r_con: ArtifactRef, pla
 
 @task(name="write-reports", cache_policy=NO_CACHE)  # cheap, and its outputs are the run folder's own
 def write_run_reports(run_dir: str, scenario_json: str, results: list[dict], grid: ArtifactRef,
-                      manifest: dict | None = None) -> dict:
+                      manifest: dict | None = None, coverage: dict | None = None) -> dict:
     """The run's tables, figures and, given the ``manifest``, report.html (planner.reporting.tables.write_reports)
     from every iteration's stored outputs: ``results`` holds per iteration its number, the solve
     stage's output, the link table and the R_con changes. Returns each report file's sha256."""
@@ -207,4 +207,5 @@ def write_run_reports(run_dir: str, scenario_json: str, results: list[dict], gri
             plan=None if solved["plan"] is None else load_plan(solved["plan"]),
             links=None if r["links"] is None else pd.read_parquet(r["links"].path), changes=r["changes"],
             mission_s=solved.get("mission_s"), n_checker_violations=solved.get("n_checker_violations")))
-    return write_reports(run_dir, scenario_of(scenario_json), read_grid_geotiff(grid.path), iterations, manifest)
+    return write_reports(run_dir, scenario_of(scenario_json), read_grid_geotiff(grid.path), iterations, manifest,
+                         coverage=load_coverage(coverage))

@@ -96,4 +96,14 @@ def tighten_plan_links(scenario: Scenario, links: pd.DataFrame, r_con_m: np.ndar
     new, changes = tighten_r_con(scenario, rest, r_con_m, meet)
     if shadow_rows:
         changes = pd.concat([changes, pd.DataFrame(shadow_rows, columns=changes.columns)], ignore_index=True)
+    if plan is not None and len(changes):  # where each end was: the region a link kept failing in
+        positions = node_positions(scenario, plan)
+        for end in ("a", "b"):
+            changes[f"position_{end}_m"] = [_at(positions[name], int(step))
+                                            for name, step in zip(changes[f"node_{end}"], changes.step)]
     return new, changes, tuple(found)
+
+
+def _at(track_m: np.ndarray, step: int) -> list[float]:
+    """A node's ENU position [m] at ``step`` (a base station's at every step)."""
+    return [round(float(c), 2) for c in (track_m if track_m.ndim == 1 else track_m[step])]

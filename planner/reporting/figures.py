@@ -18,7 +18,7 @@ VEHICLE_COLOURS = ("tab:red", "tab:green", "tab:blue", "tab:orange", "tab:purple
                    "tab:olive", "tab:cyan", "tab:gray")
 
 
-def _save(fig, path: Path) -> Path:
+def save_figure(fig, path: Path) -> Path:
     path.parent.mkdir(parents=True, exist_ok=True)
     with atomic_path(path, suffix=".png") as tmp:
         fig.savefig(tmp, dpi=110, format="png")
@@ -163,26 +163,26 @@ def write_figures(out_dir, scenario, grid, plans: dict, frames: dict, traces: di
     out_dir = Path(out_dir)
     paths = []
     for k, plan in plans.items():
-        paths.append(_save(top_view(scenario, grid, plan, f"{scenario.name}: top view, iteration {k}"),
+        paths.append(save_figure(top_view(scenario, grid, plan, f"{scenario.name}: top view, iteration {k}"),
                            out_dir / f"top_view_iteration_{k}.png"))
     if plans:
         k = max(plans)
         traj = next(f for f in frames["trajectory"] if int(f.iteration.iloc[0]) == k)
         links = [f for f in frames["links"] if len(f) and int(f.iteration.iloc[0]) == k]
         if links:
-            paths.append(_save(path_loss(links[0], traj, f"{scenario.name}: path loss, iteration {k}"),
+            paths.append(save_figure(path_loss(links[0], traj, f"{scenario.name}: path loss, iteration {k}"),
                                out_dir / "path_loss.png"))
-            paths.append(_save(distance_vs_rcon(links[0], traj, f"{scenario.name}: distance and R_con, iteration {k}"),
+            paths.append(save_figure(distance_vs_rcon(links[0], traj, f"{scenario.name}: distance and R_con, iteration {k}"),
                                out_dir / "distance_r_con.png"))
-        paths.append(_save(altitude(scenario, traj, f"{scenario.name}: altitude, iteration {k}"), out_dir / "altitude.png"))
-        paths.append(_save(buffers(plans[k].buffers, scenario.dt_s, f"{scenario.name}: stored data, iteration {k}"),
+        paths.append(save_figure(altitude(scenario, traj, f"{scenario.name}: altitude, iteration {k}"), out_dir / "altitude.png"))
+        paths.append(save_figure(buffers(plans[k].buffers, scenario.dt_s, f"{scenario.name}: stored data, iteration {k}"),
                            out_dir / "buffers.png"))
     if plans:
         missions = {k: float(plans[k].mission_s) for k in plans}
-        paths.append(_save(top_views_sheet(scenario, grid, plans, missions), out_dir / "top_views_all_iterations.png"))
+        paths.append(save_figure(top_views_sheet(scenario, grid, plans, missions), out_dir / "top_views_all_iterations.png"))
     links_all = [f for f in frames["links"] if len(f)]
     if links_all:
-        paths.append(_save(r_con_per_iteration(pd.concat(links_all), f"{scenario.name}: R_con per pair and iteration"),
+        paths.append(save_figure(r_con_per_iteration(pd.concat(links_all), f"{scenario.name}: R_con per pair and iteration"),
                            out_dir / "r_con_per_iteration.png"))
-    paths.append(_save(solver_trace(traces, f"{scenario.name}: solver incumbent and bound"), out_dir / "solver_trace.png"))
+    paths.append(save_figure(solver_trace(traces, f"{scenario.name}: solver incumbent and bound"), out_dir / "solver_trace.png"))
     return paths

@@ -91,11 +91,21 @@ def write_report_html(run_dir: Path, manifest: dict, links_by_iteration: dict) -
     if manifest.get("oscillation"):
         parts += ["<h2 class='bad'>Violations that came back</h2>",
                   _table(manifest["oscillation"], ["node_a", "node_b", "step", "tightened_in", "fixed_in", "back_in"])]
+    if manifest.get("kept_failing"):
+        parts += ["<h2 class='bad'>What the loop kept failing on</h2>",
+                  _table([{"pair": f"{r['node_a']}-{r['node_b']}", "iterations": r["iterations"], "steps": r["steps"],
+                           "rules": ", ".join(r["rules"]), "region_m": _region(r["region_m"])}
+                          for r in manifest["kept_failing"]], ["pair", "iterations", "steps", "rules", "region_m"])]
+    covers = sorted((run_dir / "figures").glob("coverage_*.png"))
+    if covers:
+        parts.append("<h2>Coverage of the base stations</h2><p>Where a vehicle's link to each base station is "
+                     "within L_max (max(ITM, free space), propagation.coverage), at the level nearest the final "
+                     "plan's median height; the violated links above are marked. Every level is in "
+                     "coverage/&lt;base&gt;.geojson.</p>")
+        parts += [_figure(png) for png in covers]
     parts.append("<h2>Figures</h2>")
-    for png in sorted((run_dir / "figures").glob("*.png")):
-        data = base64.b64encode(png.read_bytes()).decode("ascii")
-        parts.append(f"<h3>{html.escape(png.stem.replace('_', ' '))}</h3>"
-                     f"<img class='figure' alt='{html.escape(png.name)}' src='data:image/png;base64,{data}'>")
+    for png in sorted(set((run_dir / "figures").glob("*.png")) - set(covers)):
+        parts.append(_figure(png))
     files = sorted(p.relative_to(run_dir).as_posix() for p in run_dir.rglob("*")
                    if p.is_file() and p.suffix in (".parquet", ".json", ".tif", ".kml", ".geojson", ".plan",
                                                    ".waypoints", ".ionrc", ".csv"))
@@ -107,3 +117,17 @@ def write_report_html(run_dir: Path, manifest: dict, links_by_iteration: dict) -
     with atomic_path(path, suffix=".html") as tmp:
         Path(tmp).write_text(page, encoding="utf-8")
     return path
+
+
+def _region(region: dict | None) -> str:
+    """x, y, z ranges [m] of a region, as text."""
+    if not region:
+        return "-"
+    return ", ".join(f"{axis[0]} {lo:.0f}..{hi:.0f}" for axis, (lo, hi) in region.items())
+
+
+def _figure(png: Path) -> str:
+    """A PNG figure inline, under its name."""
+    data = base64.b64encode(png.read_bytes()).decode("ascii")
+    return (f"<h3>{html.escape(png.stem.replace('_', ' '))}</h3>"
+            f"<img class='figure' alt='{html.escape(png.name)}' src='data:image/png;base64,{data}'>")

@@ -72,6 +72,7 @@ class RunManifest(BaseModel):
     status: str | None = None
     diagnosis: dict | None = None                    # why an iteration had no plan (planner.model.diagnose)
     oscillation: list[dict] | None = None            # the violations that came back (planner.loop.stopping)
+    kept_failing: list[dict] | None = None           # a loop that did not converge: pairs and regions (planner.loop.stopping)
     reports: dict | None = None                      # report file -> sha256
 
     def record_stage(self, name: str, cache_hit: bool, output: dict) -> None:

@@ -67,11 +67,12 @@ class IterationOutputs:
 
 
 def write_reports(run_dir: str | Path, scenario, grid, iterations: list[IterationOutputs],
-                  manifest: dict | None = None) -> dict[str, str]:
+                  manifest: dict | None = None, coverage: dict | None = None) -> dict[str, str]:
     """The run's tables (one Parquet file each, all iterations) and figures (planner.reporting.figures) into
-    ``run_dir``, and with the run's ``manifest`` (as written so far) its ``report.html``
-    (planner.reporting.html); returns each written file (and the run's scenario.json and terrain.tif)
-    with its sha256."""
+    ``run_dir``, each base station's coverage (``coverage``: base -> propagation.coverage.CoverageMap) as a
+    figure and a GeoJSON layer (planner.reporting.coverage), and with the run's ``manifest`` (as written so
+    far) its ``report.html`` (planner.reporting.html); returns each written file (and the run's
+    scenario.json and terrain.tif) with its sha256."""
     from planner.reporting.figures import write_figures
     from planner.reporting.html import write_report_html
 
@@ -100,6 +101,13 @@ def write_reports(run_dir: str | Path, scenario, grid, iterations: list[Iteratio
     traces = {it.iteration: it.trace for it in iterations}
     for path in write_figures(run_dir / "figures", scenario, grid, plans, frames, traces):
         out[f"figures/{path.name}"] = sha256_file(path)
+    if coverage:
+        from planner.reporting.coverage import write_coverage_reports
+
+        final = plans[max(plans)] if plans else None
+        for path in write_coverage_reports(run_dir, scenario, grid, coverage, final,
+                                           {it.iteration: it.changes for it in iterations}):
+            out[path.relative_to(run_dir).as_posix()] = sha256_file(path)
     for name in ("scenario.json", "terrain.tif"):
         out[name] = sha256_file(run_dir / name)
     if manifest is not None:

@@ -41,8 +41,8 @@ def run(inputs, run_id, **kw):
 
     scenario, dem = inputs
     kw.setdefault("deterministic", False)  # a wall-clock run unless the test asks for the default (None)
-    return plan_flow(scenario=str(scenario), terrain=str(dem), origin=ORIGIN, local_metric=True, max_iterations=8,
-                     run_id=run_id, **kw)
+    kw.setdefault("max_iterations", 8)
+    return plan_flow(scenario=str(scenario), terrain=str(dem), origin=ORIGIN, local_metric=True, run_id=run_id, **kw)
 
 
 def manifest(result):
@@ -91,6 +91,13 @@ def test_loop_iterates_and_reports_read_back(first):
     assert sheet.shape[1] == round(4.6 * result["iterations"] * 110)  # one top view per iteration
     assert mpimg.imread(d / "figures" / "r_con_per_iteration.png").shape[0] > 0
     m = manifest(result)
+    # the base station's coverage: a figure and a GIS layer (GeoJSON, read back by OGR), both in the reports
+    import pyogrio
+
+    assert mpimg.imread(d / "figures" / "coverage_base.png").shape[0] > 0
+    assert m["reports"]["coverage/base.geojson"] == sha256_file(d / "coverage" / "base.geojson")
+    assert pyogrio.read_info(d / "coverage" / "base.geojson")["features"] >= 1
+    assert "kept_failing" not in m  # converged: nothing kept failing
     assert m["node_numbers"] == {"base": 1, "uav1": 2, "uav2": 3}  # stable ipn numbers for the contact plans
     for key in ("run_id", "created", "scenario_sha256", "code_version", "versions", "solver", "inputs"):
         assert key in m
@@ -136,6 +143,23 @@ def test_report_html_opens_in_headless_chromium_with_every_figure(first):
         assert f"<h3>Iteration {it['iteration']}</h3>" in text
     assert "uav1 -&gt; uav2" in text or "uav2 -&gt; uav1" in text  # the link that forced the first tightening
     assert "href='trajectory.parquet'" in text and "href='manifest.json'" in text
+    assert "Coverage of the base stations" in text and "href='coverage/base.geojson'" in text
+
+
+def test_a_loop_stopped_by_its_iteration_limit_says_which_link_kept_failing_and_where(first):
+    inputs, result = first
+    stopped = run(inputs, "one-iteration", max_iterations=1)
+    assert stopped["status"] == "iteration_limit"
+    m = manifest(stopped)
+    first_changes = manifest(result)["iterations"][0]["r_con_changes"]
+    pairs = {(c["node_a"], c["node_b"]) for c in first_changes}
+    assert {(r["node_a"], r["node_b"]) for r in m["kept_failing"]} == pairs
+    for r in m["kept_failing"]:
+        mine = [c for c in first_changes if (c["node_a"], c["node_b"]) == (r["node_a"], r["node_b"])]
+        assert r["iterations"] == [1] and r["steps"] == sorted({c["step"] for c in mine})
+        xs = [c[f"position_{e}_m"][0] for c in mine for e in "ab" if c[f"node_{e}"] != "base"]
+        assert r["region_m"]["x_m"] == [pytest.approx(min(xs), abs=0.1), pytest.approx(max(xs), abs=0.1)]
+    assert "What the loop kept failing on" in (Path(stopped["run_dir"]) / "report.html").read_text()
 
 
 def test_second_run_executes_no_task(first):

@@ -3,12 +3,15 @@
 `dtnplan run`.
 
     python benchmarks/convergence.py [--scenario paper-s1 --scenario paper-s2] [--runs 5] [--time-limit 120]
-                                     [--max-iterations 6] [--max-allowed 3] [--vary seed|none]
+                                     [--max-iterations 6] [--max-allowed 3] [--vary time-limit|seed|none]
     python benchmarks/convergence.py --family small --seeds 20 [--first-seed 0] --max-allowed 4 --runs 1
 
-A default run counts work (reproducible), so repeating it repeats its first plan. ``--vary seed``
-(the default) gives run k HiGHS's random seed k (``solver.seed``), so each run starts the loop from
-the first plan that seed's solve found; ``--vary none`` repeats the scenario as written. ``--family``
+A default run counts work (reproducible), so repeating it repeats its first plan. ``--vary
+time-limit`` (the default) gives the runs of a scenario time limits spread from half to one and a
+half times ``--time-limit`` (0.5, 0.75, 1, 1.25, 1.5 for five runs), so each starts the loop from
+the first plan that budget found; ``--vary seed`` gives run k HiGHS's random seed k
+(``solver.seed``; on the paper's scenarios the starts find the same first plan whatever the seed);
+``--vary none`` repeats the scenario as written. ``--family``
 runs the loop once on each scenario of a generated family (planner.scenario.generator; the seeds
 ``--first-seed`` on), over the built-in terrain and sample:jacksboro as the family draws them.
 
@@ -57,11 +60,18 @@ def one_run(scenario: str, label: str, run_id: str, time_limit_s: float, max_ite
             "rcon_changes": [it.get("n_rcon_changes") for it in its],
             "shadow_links": [it.get("n_shadow_links", 0) for it in its],
             "last_violated": its[-1].get("n_violated_links") if its else None,
-            "kept_failing": m.get("stop_reason")}
+            "time_limit_s": time_limit_s, "kept_failing": m.get("kept_failing")}
 
 
-def runs_wanted(args, directory: Path) -> list[tuple[str, str]]:
-    """(scenario file or name, label) of every run."""
+def time_limits(base_s: float, runs: int, vary: str) -> list[float]:
+    """Each run's time limit [s]: spread over [0.5, 1.5] x ``base_s`` with ``vary`` time-limit."""
+    if vary != "time-limit" or runs == 1:
+        return [base_s] * runs
+    return [round(base_s * (0.5 + k / (runs - 1)), 1) for k in range(runs)]
+
+
+def runs_wanted(args, directory: Path) -> list[tuple[str, str, float]]:
+    """(scenario file or name, label, time limit [s]) of every run."""
     if args.family:
         from planner.scenario.generator import GenerationError, generate
 
@@ -72,12 +82,12 @@ def runs_wanted(args, directory: Path) -> list[tuple[str, str]]:
             except GenerationError as exc:
                 print(f"seed {seed}: {exc}", flush=True)
                 continue
-            out += [(str(made.path), made.name)] * args.runs
+            out += [(str(made.path), made.name, t) for t in time_limits(args.time_limit, args.runs, args.vary)]
         return out
     out = []
     for name in args.scenario or ("paper-s1", "paper-s2"):
-        for k in range(args.runs):
-            out.append((str(seeded_file(name, k, directory)) if args.vary == "seed" else name, name))
+        for k, t in enumerate(time_limits(args.time_limit, args.runs, args.vary)):
+            out.append((str(seeded_file(name, k, directory)) if args.vary == "seed" else name, name, t))
     return out
 
 
@@ -88,17 +98,17 @@ def main() -> int:
     parser.add_argument("--seeds", type=int, default=20)
     parser.add_argument("--first-seed", type=int, default=0)
     parser.add_argument("--runs", type=int, default=5)
-    parser.add_argument("--vary", choices=("seed", "none"), default="seed")
+    parser.add_argument("--vary", choices=("time-limit", "seed", "none"), default="time-limit")
     parser.add_argument("--time-limit", type=float, default=120.0)
     parser.add_argument("--max-iterations", type=int, default=6)
     parser.add_argument("--max-allowed", type=int, default=3)
     args = parser.parse_args()
     rows = []
     with tempfile.TemporaryDirectory() as files:
-        for k, (scenario, label) in enumerate(runs_wanted(args, Path(files))):
+        for k, (scenario, label, limit_s) in enumerate(runs_wanted(args, Path(files))):
             with tempfile.TemporaryDirectory() as tmp:
                 os.environ["DTNPLAN_ARTIFACTS"] = tmp
-                row = one_run(scenario, label, f"{label}-{k}", args.time_limit, args.max_iterations)
+                row = one_run(scenario, label, f"{label}-{k}", limit_s, args.max_iterations)
             rows.append(row)
             print(json.dumps(row), flush=True)
     failed = 0
@@ -108,7 +118,7 @@ def main() -> int:
         ok = [r for r in mine if r["status"] == "converged" and r["iterations"] <= args.max_allowed]
         failed += len(mine) - len(ok)
         print(f"{name}: converged within {args.max_allowed} iterations in {len(ok)} of {len(mine)} runs; iterations "
-              f"{[r['iterations'] for r in mine]}; first objectives {[r['first_objective'] for r in mine]}; final "
+              f"{[r['iterations'] for r in mine]}; time limits {[r['time_limit_s'] for r in mine]} s; first objectives {[r['first_objective'] for r in mine]}; final "
               f"missions {[r['missions_s'][-1] if r['missions_s'] else None for r in mine]} s; statuses "
               f"{[r['status'] for r in mine]}")
     ok = sum(r["status"] == "converged" and r["iterations"] <= args.max_allowed for r in rows)

@@ -3,11 +3,13 @@
 `dtnplan run`.
 
     python benchmarks/convergence.py [--scenario paper-s1 --scenario paper-s2] [--runs 5] [--time-limit 120]
-                                     [--max-iterations 6] [--max-allowed 3] [--vary time-limit|seed|none]
+                                     [--max-iterations 6] [--max-allowed 3] [--vary start|time-limit|seed|none]
     python benchmarks/convergence.py --family small --seeds 20 [--first-seed 0] --max-allowed 4 --runs 1
 
-A default run counts work (reproducible), so repeating it repeats its first plan. ``--vary
-time-limit`` (the default) gives the runs of a scenario time limits spread from half to one and a
+A default run counts work (reproducible), so repeating it repeats its first plan. ``--vary start``
+(the default) gives run k of a scenario the k-th of :data:`START_VARIANTS` (levers of the solve
+strategy switched off: plans that start from other routes or from HiGHS alone), so each loop starts
+from another first plan; ``--vary time-limit`` gives the runs of a scenario time limits spread from half to one and a
 half times ``--time-limit`` (0.5, 0.75, 1, 1.25, 1.5 for five runs), so each starts the loop from
 the first plan that budget found; ``--vary seed`` gives run k HiGHS's random seed k
 (``solver.seed``; on the paper's scenarios the starts find the same first plan whatever the seed);
@@ -30,6 +32,7 @@ import json
 import os
 import sys
 import tempfile
+from collections import defaultdict
 from pathlib import Path
 
 import yaml
@@ -48,10 +51,12 @@ def seeded_file(name: str, seed: int, directory: Path) -> Path:
     return path
 
 
-def one_run(scenario: str, label: str, run_id: str, time_limit_s: float, max_iterations: int) -> dict:
+def one_run(scenario: str, label: str, run_id: str, time_limit_s: float, max_iterations: int,
+            strategy: dict | None = None) -> dict:
     from flows.plan_flow import plan_flow
 
-    result = plan_flow(scenario=scenario, max_iterations=max_iterations, time_limit_s=time_limit_s, run_id=run_id)
+    result = plan_flow(scenario=scenario, max_iterations=max_iterations, time_limit_s=time_limit_s, run_id=run_id,
+                       strategy=strategy or None)
     m = json.loads((Path(result["run_dir"]) / "manifest.json").read_text())
     its = m["iterations"]
     return {"scenario": label, "run": run_id, "status": m["status"], "iterations": len(its),
@@ -60,7 +65,17 @@ def one_run(scenario: str, label: str, run_id: str, time_limit_s: float, max_ite
             "rcon_changes": [it.get("n_rcon_changes") for it in its],
             "shadow_links": [it.get("n_shadow_links", 0) for it in its],
             "last_violated": its[-1].get("n_violated_links") if its else None,
-            "time_limit_s": time_limit_s, "kept_failing": m.get("kept_failing")}
+            "time_limit_s": time_limit_s, "strategy": strategy or {}, "kept_failing": m.get("kept_failing")}
+
+
+#: the strategy's levers switched off for run k of a scenario (``--vary start``), cyclically
+START_VARIANTS: tuple[dict, ...] = (
+    {},                                                                    # the default strategy
+    {"bound_guided_start": False},                                         # the simulated starts first
+    {"constructed_start": False},                                          # the bound-guided starts alone
+    {"bound_guided_start": False, "compress_constructed": False},          # simulated, not shortened
+    {"bound_guided_start": False, "constructed_start": False},             # HiGHS's own first plan
+)
 
 
 def time_limits(base_s: float, runs: int, vary: str) -> list[float]:
@@ -98,17 +113,20 @@ def main() -> int:
     parser.add_argument("--seeds", type=int, default=20)
     parser.add_argument("--first-seed", type=int, default=0)
     parser.add_argument("--runs", type=int, default=5)
-    parser.add_argument("--vary", choices=("time-limit", "seed", "none"), default="time-limit")
+    parser.add_argument("--vary", choices=("start", "time-limit", "seed", "none"), default="start")
     parser.add_argument("--time-limit", type=float, default=120.0)
     parser.add_argument("--max-iterations", type=int, default=6)
     parser.add_argument("--max-allowed", type=int, default=3)
     args = parser.parse_args()
     rows = []
+    runs_of: dict = defaultdict(int)  # runs so far per scenario
     with tempfile.TemporaryDirectory() as files:
         for k, (scenario, label, limit_s) in enumerate(runs_wanted(args, Path(files))):
             with tempfile.TemporaryDirectory() as tmp:
                 os.environ["DTNPLAN_ARTIFACTS"] = tmp
-                row = one_run(scenario, label, f"{label}-{k}", limit_s, args.max_iterations)
+                variant = START_VARIANTS[runs_of[label] % len(START_VARIANTS)] if args.vary == "start" else {}
+                runs_of[label] += 1
+                row = one_run(scenario, label, f"{label}-{k}", limit_s, args.max_iterations, variant)
             rows.append(row)
             print(json.dumps(row), flush=True)
     failed = 0
@@ -118,7 +136,7 @@ def main() -> int:
         ok = [r for r in mine if r["status"] == "converged" and r["iterations"] <= args.max_allowed]
         failed += len(mine) - len(ok)
         print(f"{name}: converged within {args.max_allowed} iterations in {len(ok)} of {len(mine)} runs; iterations "
-              f"{[r['iterations'] for r in mine]}; time limits {[r['time_limit_s'] for r in mine]} s; first objectives {[r['first_objective'] for r in mine]}; final "
+              f"{[r['iterations'] for r in mine]}; first objectives {[r['first_objective'] for r in mine]}; final "
               f"missions {[r['missions_s'][-1] if r['missions_s'] else None for r in mine]} s; statuses "
               f"{[r['status'] for r in mine]}")
     ok = sum(r["status"] == "converged" and r["iterations"] <= args.max_allowed for r in rows)

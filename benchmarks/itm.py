@@ -1,6 +1,9 @@
 """ITM throughput: links per second of our batched ITM next to itmlogic, in the same run.
 
-    python benchmarks/itm.py
+    python benchmarks/itm.py [--coverage]
+
+With ``--coverage`` only the coverage stage: each base station's map over the paper's scenarios'
+boxes (paper-s1, paper-s2; planner.loop.shadows.coverage_maps, the default 10 m lattice), seconds per station, best of 3.
 
 Batches of 1, 100 and 10 000 links with 100- and 600-point profiles (random rolling terrain, 1-30 km,
 10-300 m antennas), the rate for itmlogic (one link at a time; timed on at most 200 links), and the
@@ -41,7 +44,30 @@ def best_seconds(func, repeat):
     return best
 
 
+def coverage_seconds() -> None:
+    """The coverage stage over each paper scenario's box: seconds per base station (best of 3)."""
+    from planner import load_scenario
+    from planner.loop.shadows import coverage_cell_m, coverage_levels_m, coverage_maps
+    from planner.scenario.terrain_setup import scenario_dem
+    from terrain import Box
+
+    for name in ("paper-s1", "paper-s2"):  # paper-s0 plans no communication
+        sc = load_scenario(name)
+        lim = sc.limits
+        with tempfile.TemporaryDirectory() as tmp:
+            dem, frame = scenario_dem(sc, tmp)
+            grid = load_terrain(dem, frame, Box(lim.x_min_m, lim.x_max_m, lim.y_min_m, lim.y_max_m), sc.tin.cell_m)
+        seconds = best_seconds(lambda: coverage_maps(sc, grid), 3) / len(sc.base_stations)
+        cells = round((lim.x_max_m - lim.x_min_m) / coverage_cell_m(sc)) * round((lim.y_max_m - lim.y_min_m) / coverage_cell_m(sc))
+        print(f"{name}: box {lim.x_max_m - lim.x_min_m:.0f} x {lim.y_max_m - lim.y_min_m:.0f} m, cell "
+              f"{coverage_cell_m(sc):g} m, {cells} columns x {len(coverage_levels_m(sc))} levels: "
+              f"{seconds:.2f} s per base station")
+
+
 def main() -> None:
+    if "--coverage" in sys.argv[1:]:
+        coverage_seconds()
+        return
     print(f"{'profile':>8} {'batch':>7} | {'ours links/s':>13} {'ours s':>8} | {'itmlogic links/s':>16} | {'speed-up':>8}")
     print("-" * 72)
     for points in (100, 600):

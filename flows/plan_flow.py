@@ -21,7 +21,7 @@ from prefect import flow
 from prefect.artifacts import create_markdown_artifact, create_table_artifact
 
 import terrain as terrain_lib
-from planner import load_scenario
+from planner import StrategyOptions, load_scenario
 from planner.loop.stopping import kept_failing, kept_failing_text, loop_status, no_plan_status
 from planner.model.data import initial_r_con_m
 from planner.reporting.exports.contacts import node_numbers
@@ -39,6 +39,7 @@ from planner.scenario.checks import require_communication
 from planner.scenario.terrain_setup import scenario_dem
 from planner.scenario.tin_budget import scenario_tin
 from planner.scenario.tin_focus import between_steps_m, mission_segments_m
+from flows.errors import CommandError
 from tasks.caching import code_version, sweep_partial_records
 from tasks.settings import artifacts_root
 from tasks.stages import (
@@ -90,13 +91,16 @@ class _Run:
 @flow(name="dtnplan-plan", log_prints=True)
 def plan_flow(scenario: str = "paper-s2", terrain: str | None = None, origin: list[float] | None = None,
               local_metric: bool = False, max_iterations: int = 6, time_limit_s: float | None = None,
-              deterministic: bool | None = None, run_id: str | None = None) -> dict:
+              deterministic: bool | None = None, run_id: str | None = None, strategy: dict | None = None) -> dict:
     """Plan a scenario (name or file) over a DEM (default: the built-in terrain); returns the summary.
     ``deterministic`` (or the scenario's ``solver.deterministic``) counts every time limit in work
-    (planner.model.clock): the same inputs give the same plans, and ``dtnplan audit --resolve`` checks it."""
+    (planner.model.clock): the same inputs give the same plans, and ``dtnplan audit --resolve`` checks it.
+    ``strategy``: fields of planner.strategy.options.StrategyOptions to change (a lever switched off,
+    to measure it over the whole loop; benchmarks/convergence.py --vary start), recorded with the solver."""
     run_id = run_id or f"{dt.datetime.now(dt.timezone.utc):%Y%m%dT%H%M%SZ}-{uuid.uuid4().hex[:6]}"
     try:
-        return _plan(scenario, terrain, origin, local_metric, max_iterations, time_limit_s, deterministic, run_id)
+        return _plan(scenario, terrain, origin, local_metric, max_iterations, time_limit_s, deterministic, run_id,
+                     strategy)
     except DiskFullError:
         _leave_nothing_partial(artifacts_root() / "runs" / run_id)
         raise
@@ -111,8 +115,10 @@ def _leave_nothing_partial(run_dir: Path) -> None:
     sweep_partial_records(min_age_s=0.0)
 
 
-def _plan(scenario, terrain, origin, local_metric, max_iterations, time_limit_s, deterministic, run_id) -> dict:
-    run = _open_run(scenario, terrain, origin, local_metric, max_iterations, time_limit_s, deterministic, run_id)
+def _plan(scenario, terrain, origin, local_metric, max_iterations, time_limit_s, deterministic, run_id,
+          strategy=None) -> dict:
+    run = _open_run(scenario, terrain, origin, local_metric, max_iterations, time_limit_s, deterministic, run_id,
+                    strategy)
     grid, tin = _terrain_stages(run, local_metric)
     coverage, hit = run_stage(coverage_stage, "coverage-maps", scenario_json=run.scenario_json, grid=grid)
     run.manifest.record_stage("coverage-maps", hit, {name: ref.model_dump() for name, ref in coverage.items()})
@@ -127,7 +133,8 @@ def _plan(scenario, terrain, origin, local_metric, max_iterations, time_limit_s,
     return {"run_id": run.run_id, "run_dir": str(run.run_dir), "status": status, "iterations": len(manifest.iterations)}
 
 
-def _open_run(scenario, terrain, origin, local_metric, max_iterations, time_limit_s, deterministic, run_id) -> _Run:
+def _open_run(scenario, terrain, origin, local_metric, max_iterations, time_limit_s, deterministic, run_id,
+              strategy=None) -> _Run:
     """The scenario loaded and checked for a radio loop, the run folder with its scenario.json, the DEM
     stored, the solver options and the manifest's header."""
     sc = load_scenario(scenario)
@@ -144,6 +151,13 @@ def _open_run(scenario, terrain, origin, local_metric, max_iterations, time_limi
     solver = {"time_limit_s": time_limit_s or sc.solver.time_limit_s, "mip_gap": sc.solver.mip_gap,
               "threads": sc.solver.threads, "seed": sc.solver.seed, "progress": True,
               "deterministic": sc.solver.counts_work(deterministic)}
+    if strategy:
+        known = set(StrategyOptions.__dataclass_fields__)
+        unknown = sorted(set(strategy) - known)
+        if unknown:
+            raise CommandError(f"strategy: {', '.join(unknown)} is not a field of planner.strategy.options."
+                               f"StrategyOptions (known: {', '.join(sorted(known))})")
+        solver["strategy"] = dict(strategy)
     manifest = RunManifest(run_id=run_id, created=dt.datetime.now(dt.timezone.utc).isoformat(), scenario=sc.name,
                            scenario_sha256=hashlib.sha256(scenario_json.encode()).hexdigest(),
                            inputs={"dem": {"path": str(dem_path), "sha256": dem.sha256, "frame": frame,

@@ -16,7 +16,7 @@ import pandas as pd
 from prefect import task
 from prefect.cache_policies import NO_CACHE
 
-from planner import PlannerData, SolveOptions, build_model, plan_once, write_mps
+from planner import PlannerData, SolveOptions, StrategyOptions, build_model, plan_once, write_mps
 from planner.loop.plan_links import analyse_plan, tighten_plan_links
 from planner.loop.shadows import coverage_maps
 from planner.model.diagnose import diagnose_infeasibility, explain
@@ -142,10 +142,14 @@ def build_milp(scenario_json: str, tin: ArtifactRef, r_con: ArtifactRef | None, 
 def solve_milp(scenario_json: str, tin: ArtifactRef, grid: ArtifactRef, r_con: ArtifactRef | None,
                start: ArtifactRef | None, solver: dict, shadows: ArtifactRef | None = None) -> dict:
     """Load the inputs, plan once (planner.plan_once: from ``start``, the previous plan's variable
-    values, where given), store the plan, its checker table and its values."""
+    values, where given), store the plan, its checker table and its values. ``solver`` holds
+    SolveOptions' fields and, where a lever is changed, ``strategy``: StrategyOptions' fields."""
+    options = dict(solver)
+    strategy = options.pop("strategy", None)
     result = plan_once(scenario_of(scenario_json), load_tin(tin.path),
                        r_con_m=None if r_con is None else load_array(r_con), grid=read_grid_geotiff(grid.path),
-                       solve_options=SolveOptions(**solver),
+                       solve_options=SolveOptions(**options),
+                       strategy=None if strategy is None else StrategyOptions(**strategy),
                        previous=None if start is None else json.loads(open(start.path).read()),
                        link_shadows=load_shadows(shadows))
     out = {"summary": {**result.solve.summary(), "start": result.started_from}, "trace": result.solve.trace,

@@ -162,6 +162,18 @@ def test_a_loop_stopped_by_its_iteration_limit_says_which_link_kept_failing_and_
     assert "What the loop kept failing on" in (Path(stopped["run_dir"]) / "report.html").read_text()
 
 
+def test_a_strategy_lever_switched_off_is_recorded_and_an_unknown_one_refused(first):
+    from flows.errors import CommandError
+
+    inputs, _ = first
+    with pytest.raises(CommandError, match="bogus is not a field of planner.strategy.options.StrategyOptions"):
+        run(inputs, "bogus-lever", strategy={"bogus": 1})
+    result = run(inputs, "no-bound-guided", strategy={"bound_guided_start": False}, max_iterations=1)
+    m = manifest(result)
+    assert m["solver"]["strategy"] == {"bound_guided_start": False}
+    assert m["iterations"][0]["cache_hit"]["solve-milp"] is False  # another strategy: another cache key
+
+
 def test_second_run_executes_no_task(first):
     inputs, result = first
     again = run(inputs, "second")

@@ -52,21 +52,22 @@ def loop_run(path: Path, run_id: str, time_limit_s: float, max_iterations: int) 
     return json.loads((Path(result["run_dir"]) / "manifest.json").read_text())
 
 
-def scratch_solve(name: str | Path, r_con_m: np.ndarray, time_limit_s: float, directory: Path, mip_gap: float = 0.0) -> dict:
-    """The default strategy on the final R_con, from scratch, over the same terrain and TIN, to
-    ``mip_gap`` (default 0: the whole time limit unless HiGHS proves the plan optimal sooner)."""
+def scratch_solve(name: str | Path, r_con_m: np.ndarray, time_limit_s: float, directory: Path, mip_gap: float = 0.0,
+                  link_shadows: tuple = ()) -> dict:
+    """The default strategy on the final R_con and link shadows (the final iteration's model), from
+    scratch, over the same terrain and TIN, to ``mip_gap`` (default 0: the whole time limit unless
+    HiGHS proves the plan optimal sooner), counting work (reproducible)."""
     from planner import PlannerData, SolveOptions, build_model, extract_plan, load_scenario, verify_plan
     from planner.scenario.terrain_setup import scenario_dem, scenario_terrain
     from planner.strategy.phases import solve_with_strategy
 
     sc = load_scenario(name)
     grid, tin = scenario_terrain(sc, *scenario_dem(sc, directory))
-    data = PlannerData(sc, tin, r_con_m=r_con_m)
+    data = PlannerData(sc, tin, r_con_m=r_con_m, link_shadows=link_shadows)
     started = time.perf_counter()
     built = build_model(data)
-    result = solve_with_strategy(data, SolveOptions(time_limit_s=time_limit_s, mip_gap=mip_gap,
-                                                    threads=sc.solver.threads, progress=False),
-                                 built=built, started_at=started).solve
+    result = solve_with_strategy(data, SolveOptions(time_limit_s=time_limit_s, mip_gap=mip_gap, threads=1,
+                                                    progress=False, deterministic=True), built=built).solve
     out = {"scratch_s": round(time.perf_counter() - started, 1), "scratch_gap": result.gap,
            "scratch_mission_s": None, "scratch_checker_ok": None}
     if result.has_plan:
@@ -123,8 +124,14 @@ def main() -> None:
                 rows = iteration_rows(manifest)
                 last = manifest["iterations"][-1]
                 r_con = np.load(last["inputs"]["r_con"]["path"])
-                print(f"{name} / {rule}: from scratch at the final R_con ({args.scratch_limit:g} s) ...", flush=True)
-                scratch = scratch_solve(path, r_con, args.scratch_limit, Path(tmp), args.scratch_gap)
+                from tasks.stages import load_shadows
+                from tasks.store import ArtifactRef
+
+                shadows_ref = last["inputs"].get("shadows")
+                shadows = load_shadows(None if shadows_ref is None else ArtifactRef(**shadows_ref))
+                print(f"{name} / {rule}: from scratch at the final R_con and {len(shadows)} link shadow(s) "
+                      f"({args.scratch_limit:g} s) ...", flush=True)
+                scratch = scratch_solve(path, r_con, args.scratch_limit, Path(tmp), args.scratch_gap, shadows)
                 report({"scenario": name, "terrain": args.terrain or "scenario's", "rule": rule, "status": manifest["status"], "iterations": len(rows),
                         "loop_mission_s": rows[-1]["mission_s"], "loop_solve_s": round(sum(r["solve_s"] for r in rows), 1),
                         **scratch, "iterations_table": rows})

@@ -68,13 +68,15 @@ def one_run(scenario: str, label: str, run_id: str, time_limit_s: float, max_ite
             "time_limit_s": time_limit_s, "strategy": strategy or {}, "kept_failing": m.get("kept_failing")}
 
 
-#: the strategy's levers switched off for run k of a scenario (``--vary start``), cyclically
+#: the strategy's levers switched off for run k of a scenario (``--vary start``), cyclically. Each gives
+#: a first plan on the paper's scenarios; without the simulated starts (constructed_start False)
+#: paper-s1 gets no plan in 120 s, so no variant drops them (2026-12-22)
 START_VARIANTS: tuple[dict, ...] = (
     {},                                                                    # the default strategy
-    {"bound_guided_start": False},                                         # the simulated starts first
-    {"constructed_start": False},                                          # the bound-guided starts alone
-    {"bound_guided_start": False, "compress_constructed": False},          # simulated, not shortened
-    {"bound_guided_start": False, "constructed_start": False},             # HiGHS's own first plan
+    {"bound_guided_start": False, "compress_constructed": False},          # simulated starts, not shortened
+    {"bound_guided_start": False, "candidates": 1},                        # the first simulated start alone
+    {"compress_constructed": False, "candidates": 1},                      # fewer, unshortened starts
+    {"assignment_probes": False, "improve_share": 0.0},                    # the first completed start kept
 )
 
 

@@ -23,7 +23,8 @@ def add_parser(sub) -> None:
     check.add_argument("--json", action="store_true", help="print one JSON object")
     check.set_defaults(handler=run_check)
     show = actions.add_parser("show", help="every position of a scenario in ENU metres and as lat, lon and "
-                                           "height in the DEM's datum")
+                                           "height (the DEM's datum and the ellipsoid), with the ground under it "
+                                           "and the height above that ground")
     add_scenario_and_terrain(show)
     show.add_argument("--json", action="store_true", help="print one JSON object")
     show.set_defaults(handler=run_show)
@@ -59,24 +60,40 @@ def scenario_positions(scenario) -> list[tuple[str, tuple[float, float, float]]]
 def run_show(args: argparse.Namespace) -> int:
     from planner import load_scenario
     from planner.scenario.terrain_setup import scenario_dem
+    from terrain import Box, load_terrain
 
     scenario = load_scenario(args.scenario)
     dem, frame = scenario_dem(scenario, artifacts_root() / "builtin", args.terrain, args.origin)
+    lim = scenario.limits
+    grid = load_terrain(dem, frame, Box(lim.x_min_m, lim.x_max_m, lim.y_min_m, lim.y_max_m), scenario.tin.cell_m)
+    frame = grid.frame  # as the ingest completes it: the geoid undulation N at the origin, and its model
+    datum = grid.source.vertical_datum
     rows = []
     for field, (x, y, z) in scenario_positions(scenario):
         lat, lon, h = frame.enu_to_geodetic(x, y, z)
+        ground_z = float(grid.height_at(x, y, "z"))
         rows.append({"field": field, "enu_m": [x, y, z], "lat_deg": float(lat), "lon_deg": float(lon),
-                     "height_m": float(h)})
+                     "height_m": float(h), "height_ellipsoid_m": float(h) + frame.geoid_undulation_m,
+                     "ground_m": float(grid.height_at(x, y, "elevation")), "above_ground_m": z - ground_z})
+    heights = {"vertical_datum": datum, "geoid_model": frame.geoid_model,
+               "geoid_undulation_m": frame.geoid_undulation_m,
+               "height_m": f"above the DEM's vertical datum ({datum})",
+               "height_ellipsoid_m": "above the WGS 84 ellipsoid (height_m + geoid_undulation_m)",
+               "ground_m": "the DEM's ground under the point (bilinear on the ingested grid), in its datum",
+               "above_ground_m": "height above that ground"}
     if args.json:
-        print(json.dumps({"scenario": scenario.name, "origin": frame.as_dict(), "dem": str(dem), "positions": rows}))
+        print(json.dumps({"scenario": scenario.name, "origin": frame.as_dict(), "dem": str(dem), "heights": heights,
+                          "positions": rows}))
         return 0
-    print(f"{scenario.name}: ENU origin {frame.lat_deg:.6f} N, {frame.lon_deg:.6f} E, {frame.h_m:g} m; heights in "
-          f"the DEM's vertical datum ({dem.name}; mean sea level for the built-in terrain and SRTM)")
-    print(f"  {'field':<44} {'x_m':>9} {'y_m':>9} {'z_m':>7}  {'lat_deg':>11} {'lon_deg':>11} {'height_m':>10}")
+    print(f"{scenario.name}: ENU origin {frame.lat_deg:.6f} N, {frame.lon_deg:.6f} E, {frame.h_m:g} m; DEM {dem.name}")
+    print(f"  heights above the DEM's vertical datum: {datum}; ellipsoidal = datum + N, N = "
+          f"{frame.geoid_undulation_m:+.2f} m ({frame.geoid_model or 'no geoid model'})")
+    print(f"  {'field':<44} {'x_m':>9} {'y_m':>9} {'z_m':>7}  {'lat_deg':>11} {'lon_deg':>11} {'height_m':>9} "
+          f"{'ellips_m':>9} {'ground_m':>9} {'AGL_m':>7}")
     for r in rows:
         x, y, z = r["enu_m"]
         print(f"  {r['field']:<44} {x:>9.1f} {y:>9.1f} {z:>7.1f}  {r['lat_deg']:>11.6f} {r['lon_deg']:>11.6f} "
-              f"{r['height_m']:>10.1f}")
+              f"{r['height_m']:>9.1f} {r['height_ellipsoid_m']:>9.1f} {r['ground_m']:>9.1f} {r['above_ground_m']:>7.1f}")
     return 0
 
 

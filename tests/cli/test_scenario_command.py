@@ -3,6 +3,8 @@
 import json
 import time
 
+import pytest
+
 from flows.cli import main
 from planner.scenario.files import find_scenario
 
@@ -49,7 +51,7 @@ def test_list_names_every_shipped_scenario(capsys):
 def test_show_gives_every_position_in_geographic_form_that_maps_back(tmp_path, monkeypatch, capsys):
     import numpy as np
 
-    from terrain import BUILTIN_FRAME
+    from terrain import BUILTIN_FRAME, EnuFrame
 
     monkeypatch.setenv("DTNPLAN_ARTIFACTS", str(tmp_path))
     assert main(["scenario", "show", "paper-s1", "--json"]) == 0
@@ -58,8 +60,42 @@ def test_show_gives_every_position_in_geographic_form_that_maps_back(tmp_path, m
     assert len(rows) == 2 + 1 + (3 + 3 + 1 + 4) + 1  # vehicles, base, the waypoints of Table 1, landing
     assert rows[0]["field"].startswith("vehicles[0].initial_position_m")
     lat, lon, h = (np.array([r[k] for r in rows]) for k in ("lat_deg", "lon_deg", "height_m"))
-    back = np.column_stack(BUILTIN_FRAME.geodetic_to_enu(lat, lon, h))
+    frame = EnuFrame(**shown["origin"])  # the frame show states (the built-in origin, N of the geoid model)
+    assert (frame.lat_deg, frame.lon_deg, frame.h_m) == (BUILTIN_FRAME.lat_deg, BUILTIN_FRAME.lon_deg, BUILTIN_FRAME.h_m)
+    back = np.column_stack(frame.geodetic_to_enu(lat, lon, h))
     assert np.max(np.abs(back - np.array([r["enu_m"] for r in rows]))) < 1e-3
+
+
+def test_show_gives_the_ground_and_the_height_above_it_as_rasterio_reads_the_dem(tmp_path, monkeypatch, capsys):
+    """geo-powerline's positions are written as heights above the ground: show gives them back, its
+    ground agrees with rasterio's read of the DEM at each lat/lon (within the DEM's relief over one
+    pixel: rasterio samples the pixel, show interpolates), and the datum and geoid are named."""
+    import numpy as np
+    import rasterio
+    from pyproj import Transformer
+
+    monkeypatch.setenv("DTNPLAN_ARTIFACTS", str(tmp_path))
+    assert main(["scenario", "show", "geo-powerline", "--json"]) == 0
+    shown = json.loads(capsys.readouterr().out)
+    heights = shown["heights"]
+    assert heights["vertical_datum"] == "mean sea level" and heights["geoid_model"].startswith("EGM2008")
+    assert shown["origin"]["geoid_undulation_m"] == heights["geoid_undulation_m"] and -35 < heights["geoid_undulation_m"] < -25
+    rows = {r["field"]: r for r in shown["positions"]}
+    assert rows["tasks[0].waypoints_m[0] (west-line)"]["above_ground_m"] == pytest.approx(225.0, abs=0.05)
+    assert rows["vehicles[1].initial_position_m (uav2)"]["above_ground_m"] == pytest.approx(285.0, abs=0.05)
+    assert rows["landing_m"]["above_ground_m"] == pytest.approx(210.0, abs=0.05)
+    with rasterio.open(shown["dem"]) as src:
+        to_dem = Transformer.from_crs("EPSG:4326", src.crs, always_xy=True)
+        band = src.read(1).astype(float)
+        for r in rows.values():
+            u, v = to_dem.transform(r["lon_deg"], r["lat_deg"])
+            row, col = src.index(u, v)
+            window = band[max(row - 1, 0):row + 2, max(col - 1, 0):col + 2]
+            assert window.min() - 0.5 <= r["ground_m"] <= window.max() + 0.5, (r["field"], r["ground_m"], window)
+            assert r["height_ellipsoid_m"] == pytest.approx(r["height_m"] + heights["geoid_undulation_m"])
+    assert main(["scenario", "show", "geo-powerline"]) == 0
+    text = capsys.readouterr().out
+    assert "AGL_m" in text and "EGM2008" in text and "mean sea level" in text
 
 
 def _edited_paper_s1(tmp_path, edit):

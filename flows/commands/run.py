@@ -16,12 +16,17 @@ def add_parser(sub) -> None:
     add_scenario_and_terrain(p)
     add_run_options(p)
     p.add_argument("--run-id", help="name of the run folder (default: time and a random suffix)")
+    p.add_argument("--verbose", action="store_true",
+                   help="also Prefect's lines about its run states ('Finished in state Completed()', ...)")
     p.set_defaults(handler=run)
 
 
 def run(args: argparse.Namespace) -> int:
     checked_scenario(args)  # bad input fails here, before Prefect starts
+    from flows import log_filters
     from flows.plan_flow import plan_flow
+
+    log_filters.show_state_lines(args.verbose)
     from planner.loop.stopping import WITH_PLAN
     from planner.reporting.tables import read_table
 

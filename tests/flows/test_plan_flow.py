@@ -174,6 +174,52 @@ def test_a_strategy_lever_switched_off_is_recorded_and_an_unknown_one_refused(fi
     assert m["iterations"][0]["cache_hit"]["solve-milp"] is False  # another strategy: another cache key
 
 
+def test_prefects_run_state_lines_are_left_out_unless_verbose(artifacts):
+    """A flow run's console holds its own lines; Prefect's 'Finished in state Completed()' and
+    'Beginning flow run' only with --verbose (flows.log_filters), its warnings and errors always."""
+    import logging
+
+    from prefect import flow, get_run_logger, task
+
+    from flows import log_filters
+    from flows.pipeline import run_stage  # noqa: F401  (installs the filters, as every flow does)
+
+    @task
+    def a_stage():
+        get_run_logger().warning("a stage's warning")
+        return 1
+
+    @flow
+    def a_flow():
+        return a_stage()
+
+    class Lines(logging.Handler):  # Prefect's run loggers do not propagate to the root (no caplog)
+        def __init__(self):
+            super().__init__(logging.INFO)
+            self.lines = []
+
+        def emit(self, record):
+            self.lines.append(record.getMessage())
+
+    lines = Lines()
+    loggers = [logging.getLogger(name) for name in log_filters.RUN_LOGGERS]
+    for logger in loggers:
+        logger.addHandler(lines)
+    try:
+        a_flow()
+        quiet = list(lines.lines)
+        lines.lines.clear()
+        log_filters.show_state_lines(True)
+        a_flow()
+    finally:
+        log_filters.show_state_lines(False)
+        for logger in loggers:
+            logger.removeHandler(lines)
+    assert "a stage's warning" in quiet
+    assert not any(line.startswith(("Finished in state", "Beginning flow run")) for line in quiet), quiet
+    assert any(line.startswith("Finished in state Completed()") for line in lines.lines), lines.lines
+
+
 def test_second_run_executes_no_task(first):
     inputs, result = first
     again = run(inputs, "second")

@@ -225,7 +225,8 @@ def _radio_loop(run: _Run, grid: ArtifactRef, tin: ArtifactRef, coverage: dict, 
             run.manifest.iterations.append(record)
             results.append({"iteration": k, "solved": solved, "links": None, "changes": []})
             return status, results
-        links, tight = _link_iteration(run, k, record, solved, grid, r_con, coverage, shadows)
+        links, tight = _link_iteration(run, k, record, solved, grid, r_con, coverage, shadows,
+                                       [r["changes"] for r in results])
         results.append({"iteration": k, "solved": solved, "links": links, "changes": tight["changes"]})
         decision = loop_status([r["changes"] for r in results])
         if decision.stop:
@@ -278,7 +279,7 @@ def _diagnose(run: _Run, k: int, tin, r_con, shadows) -> None:
         run.say(f"likely cause: {line}")
 
 
-def _link_iteration(run: _Run, k: int, record: dict, solved: dict, grid, r_con, coverage, shadows):
+def _link_iteration(run: _Run, k: int, record: dict, solved: dict, grid, r_con, coverage, shadows, earlier):
     """ITM over the plan's links and the R_con tightening they call for; the iteration recorded and
     written (manifest and Prefect artefacts). Returns (the link table, the tightening's output)."""
     links, hit = run_stage(analyse_plan_links, f"analyse-links [iteration {k}]", scenario_json=run.scenario_json,
@@ -286,7 +287,7 @@ def _link_iteration(run: _Run, k: int, record: dict, solved: dict, grid, r_con, 
     record["cache_hit"]["analyse-links"] = hit
     tight, hit = run_stage(tighten_rcon, f"tighten-rcon [iteration {k}]", scenario_json=run.scenario_json,
                            links=links, r_con=r_con, plan=solved["plan"], grid=grid, coverage=coverage,
-                           shadows=shadows)
+                           shadows=shadows, earlier=earlier or None)
     record["cache_hit"]["tighten-rcon"] = hit
     record_links(record, solved, links, tight)
     run.manifest.iterations.append(record)

@@ -185,13 +185,15 @@ def analyse_plan_links(scenario_json: str, plan: ArtifactRef, grid: ArtifactRef,
 @task(name="tighten-rcon", persist_result=True)
 def tighten_rcon(scenario_json: str, links: ArtifactRef, r_con: ArtifactRef, plan: ArtifactRef | None = None,
                  grid: ArtifactRef | None = None, coverage: dict | None = None,
-                 shadows: ArtifactRef | None = None) -> dict:
+                 shadows: ArtifactRef | None = None, earlier: list | None = None) -> dict:
     """Where a data-carrying link exceeds L_max (Section 4.1): a shadow of its base where the coverage
-    map shows one, else R_con shrunk by the scenario's rule (planner.loop.plan_links.tighten_plan_links)."""
+    map shows one, else R_con shrunk by the scenario's rule (planner.loop.plan_links.tighten_plan_links;
+    ``earlier``: the earlier iterations' changes, for a violation that moved in time)."""
     new, changes, found = tighten_plan_links(scenario_of(scenario_json), pd.read_parquet(links.path), load_array(r_con),
                                              plan=None if plan is None else load_plan(plan),
                                              grid=None if grid is None else read_grid_geotiff(grid.path),
-                                             coverage=load_coverage(coverage), shadows=load_shadows(shadows))
+                                             coverage=load_coverage(coverage), shadows=load_shadows(shadows),
+                                             earlier=earlier or ())
     return {"r_con": save_array(new, "r-con"), "changes": changes.to_dict("records"),
             "n_violated_links": int(pd.read_parquet(links.path).violated.sum()),
             "shadows": save_shadows(found) if found else None}

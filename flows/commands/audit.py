@@ -45,8 +45,9 @@ def rerun_iteration(m: dict, k: int, resolve: bool) -> list[dict]:
         plan = ref(it["outputs"]["plan"])
         links = stages.analyse_plan_links.fn(scenario_json=scenario_json, plan=plan, grid=grid, r_con=r_con)
         compare("analyse-links", it["outputs"]["links"], links)
+        earlier = [i.get("r_con_changes") or [] for i in m["iterations"] if i["iteration"] < k]
         tight = stages.tighten_rcon.fn(scenario_json=scenario_json, links=links, r_con=r_con, plan=plan, grid=grid,
-                                       coverage=coverage, shadows=shadows)
+                                       coverage=coverage, shadows=shadows, earlier=earlier or None)
         compare("tighten-rcon", it["outputs"]["r_con"], tight["r_con"])
         if resolve:
             solved = stages.solve_milp.fn(scenario_json=scenario_json, tin=tin, grid=grid, r_con=r_con,

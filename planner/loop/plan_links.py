@@ -57,7 +57,7 @@ def meeting_limit(scenario: Scenario, plan: Plan, grid):
 
 
 def tighten_plan_links(scenario: Scenario, links: pd.DataFrame, r_con_m: np.ndarray, plan: Plan | None = None,
-                       grid=None, coverage: dict | None = None, shadows=()):
+                       grid=None, coverage: dict | None = None, shadows=(), earlier=()):
     """The new R_con, the table of changes and the link shadows after this iteration's links.
 
     A violated link from a vehicle to a base station whose coverage map (``coverage``: base name ->
@@ -65,8 +65,11 @@ def tighten_plan_links(scenario: Scenario, links: pd.DataFrame, r_con_m: np.ndar
     base (planner.loop.shadows.shadow_at; change rule "shadow", R_con unchanged), and so does every
     other violated link found inside a shadow found now. The other violated links shrink R_con by the
     scenario's rule (planner.loop.tightening.tighten_r_con: the paper's step, or where the link's loss
-    meets L_max; the ITM rule needs the plan and the grid). Returns (R_con, changes, shadows: the given
-    ones and the new)."""
+    meets L_max; the ITM rule needs the plan and the grid). A violation between two vehicles in the
+    same geometry as one tightened at another step of an earlier iteration (``earlier``: those
+    iterations' changes, with positions) has moved in time, not away: its pair's R_con is then
+    shrunk to the new radius at every step (:func:`moved_in_time`; the change's ``pair_wide``).
+    Returns (R_con, changes, shadows: the given ones and the new)."""
     found, handled, shadow_rows = list(shadows), [], []
     if coverage and plan is not None:
         positions = node_positions(scenario, plan)
@@ -96,12 +99,44 @@ def tighten_plan_links(scenario: Scenario, links: pd.DataFrame, r_con_m: np.ndar
     new, changes = tighten_r_con(scenario, rest, r_con_m, meet)
     if shadow_rows:
         changes = pd.concat([changes, pd.DataFrame(shadow_rows, columns=changes.columns)], ignore_index=True)
+    changes["pair_wide"] = False
     if plan is not None and len(changes):  # where each end was: the region a link kept failing in
         positions = node_positions(scenario, plan)
         for end in ("a", "b"):
             changes[f"position_{end}_m"] = [_at(positions[name], int(step))
                                             for name, step in zip(changes[f"node_{end}"], changes.step)]
+        names = scenario.node_names
+        for row in moved_in_time(scenario, changes, earlier):
+            a, b = names.index(changes.at[row, "node_a"]), names.index(changes.at[row, "node_b"])
+            radius = float(changes.at[row, "new_m"])
+            new[a, b, :] = new[b, a, :] = np.minimum(new[a, b, :], radius)
+            changes.at[row, "pair_wide"] = True
     return new, changes, tuple(found)
+
+
+def moved_in_time(scenario: Scenario, changes: pd.DataFrame, earlier) -> list:
+    """The rows of ``changes`` (R_con rules, between two vehicles) whose ends lie within one step's
+    flight (the faster vehicle's V_max dt) of the ends of a change of the same pair at another step in
+    ``earlier`` (each earlier iteration's changes, as dicts with positions), either way round."""
+    vehicles = {v.name: v for v in scenario.vehicles}
+    past = [c for changes_k in earlier for c in changes_k
+            if c.get("rule") != "shadow" and c.get("position_a_m") is not None]
+    out = []
+    for row in changes.itertuples():
+        if row.rule == "shadow" or row.exhausted or row.node_a not in vehicles or row.node_b not in vehicles:
+            continue
+        reach_m = max(vehicles[n].v_max_mps for n in (row.node_a, row.node_b)) * scenario.dt_s
+        here = np.array([row.position_a_m, row.position_b_m])
+        for c in past:
+            if {c["node_a"], c["node_b"]} != {row.node_a, row.node_b} or int(c["step"]) == int(row.step):
+                continue
+            then = np.array([c["position_a_m"], c["position_b_m"]])
+            if c["node_a"] != row.node_a:
+                then = then[::-1]
+            if np.all(np.linalg.norm(here - then, axis=1) <= reach_m):
+                out.append(row.Index)
+                break
+    return out
 
 
 def _at(track_m: np.ndarray, step: int) -> list[float]:

@@ -86,8 +86,9 @@ def write_report_html(run_dir: Path, manifest: dict, links_by_iteration: dict) -
             continue
         parts.append(_table(forced, ["step", "link", "distance_m", "r_con_m", "loss_db", "l_max_db"]))
         parts.append(_table([{"step": c["step"], "pair": f"{c['node_a']}-{c['node_b']}", "old_m": c["old_m"],
-                              "new_m": c["new_m"], "rule": c.get("rule", "paper"), "exhausted": c["exhausted"]}
-                             for c in changes], ["step", "pair", "old_m", "new_m", "rule", "exhausted"]))
+                              "new_m": c["new_m"], "rule": c.get("rule", "paper"), "exhausted": c["exhausted"],
+                              "every_step": bool(c.get("pair_wide", False))}
+                             for c in changes], ["step", "pair", "old_m", "new_m", "rule", "exhausted", "every_step"]))
     if manifest.get("oscillation"):
         parts += ["<h2 class='bad'>Violations that came back</h2>",
                   _table(manifest["oscillation"], ["node_a", "node_b", "step", "tightened_in", "fixed_in", "back_in"])]

@@ -1,5 +1,9 @@
 """The ``plan`` flow: ingest -> TIN -> loop { build -> solve -> link analysis -> R_con tightening }.
 
+:func:`plan_single_run` is the same run without Prefect and without the loop (``dtnplan plan``): one
+solve, its links where the scenario has radios, the same run folder, so ``inspect``, ``export`` and
+``audit`` read it as they read a run of the flow.
+
 It only composes: each stage is a task of :mod:`tasks.stages`, the loop's stop rules are
 :func:`planner.loop.stopping.loop_status`, the manifest is a :class:`planner.reporting.manifest.RunManifest`
 and the reports are written by planner.reporting.tables. Each iteration starts from the previous iteration's
@@ -83,9 +87,22 @@ class _Run:
     frame: dict
     solver: dict
     manifest: RunManifest
+    prefect: bool = True  # False: each stage's body called directly (no cache, no Prefect artefacts)
 
     def say(self, line: str) -> None:
-        say(f"[{self.run_id}] {line}")
+        if self.solver["progress"]:  # quiet (``plan --json``): stdout is the command's summary alone
+            say(f"[{self.run_id}] {line}")
+
+    def stage(self, stage, run_name: str, **kwargs):
+        """(result, cache hit) of one stage: a cached Prefect task in the flow, else its body called."""
+        if self.prefect:
+            return run_stage(stage, run_name, **kwargs)
+        return stage.fn(**kwargs), False
+
+    def artifact(self, create, **kwargs) -> None:
+        """A Prefect artefact (``create``: create_markdown_artifact or create_table_artifact), in the flow only."""
+        if self.prefect:
+            create(**kwargs)
 
 
 @flow(name="dtnplan-plan", log_prints=True)
@@ -97,7 +114,7 @@ def plan_flow(scenario: str = "paper-s2", terrain: str | None = None, origin: li
     (planner.model.clock): the same inputs give the same plans, and ``dtnplan audit --resolve`` checks it.
     ``strategy``: fields of planner.strategy.options.StrategyOptions to change (a lever switched off,
     to measure it over the whole loop; benchmarks/convergence.py --vary start), recorded with the solver."""
-    run_id = run_id or f"{dt.datetime.now(dt.timezone.utc):%Y%m%dT%H%M%SZ}-{uuid.uuid4().hex[:6]}"
+    run_id = run_id or new_run_id()
     try:
         return _plan(scenario, terrain, origin, local_metric, max_iterations, time_limit_s, deterministic, run_id,
                      strategy)
@@ -120,28 +137,95 @@ def _plan(scenario, terrain, origin, local_metric, max_iterations, time_limit_s,
     run = _open_run(scenario, terrain, origin, local_metric, max_iterations, time_limit_s, deterministic, run_id,
                     strategy)
     grid, tin = _terrain_stages(run, local_metric)
-    coverage, hit = run_stage(coverage_stage, "coverage-maps", scenario_json=run.scenario_json, grid=grid)
+    coverage, hit = run.stage(coverage_stage, "coverage-maps", scenario_json=run.scenario_json, grid=grid)
     run.manifest.record_stage("coverage-maps", hit, {name: ref.model_dump() for name, ref in coverage.items()})
     run.say(f"coverage of {len(coverage)} base station(s){' (cached)' if hit else ''}")
     status, results = _radio_loop(run, grid, tin, coverage, max_iterations)
+    return _finish(run, status, results, grid, coverage)
+
+
+def _finish(run: _Run, status: str, results: list, grid, coverage: dict | None) -> dict:
+    """The run's status, reports and final manifest; the run's summary."""
     manifest = run.manifest
     manifest.status = status
-    manifest.reports = write_run_reports(str(run.run_dir), run.scenario_json, results, grid, manifest.as_dict(),
-                                         coverage=coverage)
+    write = write_run_reports if run.prefect else write_run_reports.fn
+    manifest.reports = write(str(run.run_dir), run.scenario_json, results, grid, manifest.as_dict(), coverage=coverage)
     manifest.write(run.run_dir)
-    create_markdown_artifact(key="run-summary", markdown=manifest.summary_markdown(), description=run.run_id)
+    run.artifact(create_markdown_artifact, key="run-summary", markdown=manifest.summary_markdown(),
+                 description=run.run_id)
     return {"run_id": run.run_id, "run_dir": str(run.run_dir), "status": status, "iterations": len(manifest.iterations)}
 
 
+#: the status of a single solve (plan_single_run) that gave a plan
+PLANNED = "planned"
+
+
+def plan_single_run(scenario: str, terrain: str | None = None, origin: list[float] | None = None,
+                    local_metric: bool = False, time_limit_s: float | None = None, deterministic: bool | None = None,
+                    run_id: str | None = None, run_dir: Path | None = None, strategy: dict | None = None,
+                    threads: int | None = None, diagnose_s: float = DIAGNOSIS_UNIT_S, progress: bool = True) -> dict:
+    """One solve of a scenario (no radio loop) as a run: the same stages as the flow, called directly
+    (no Prefect, no cache), into ``run_dir`` (default artifacts/runs/<run_id>). A scenario without a
+    communication section is planned too (no links then). The status is :data:`PLANNED` with a plan,
+    else the loop's "infeasible" (diagnosed for ``diagnose_s`` seconds per constraint group; 0: not)
+    or "no_plan". Returns the run's summary with the solve's (``solve``) and the model's size (``size``)."""
+    run_id = run_id or new_run_id()
+    run = _open_run(scenario, terrain, origin, local_metric, 1, time_limit_s, deterministic, run_id, strategy,
+                    prefect=False, run_dir=run_dir, threads=threads, progress=progress)
+    try:
+        grid, tin = _terrain_stages(run, local_metric)
+        r_con = None if run.sc.communication is None else save_array(initial_r_con_m(run.sc), "r-con")
+        record = iteration_record(1, r_con, None, None)
+        solved = _solve_iteration(run, 1, record, tin, grid, r_con, None, None)
+        if solved["plan"] is None:
+            status = no_plan_status(solved["summary"]["status"])
+            if status == "infeasible" and diagnose_s > 0:
+                _diagnose(run, 1, tin, r_con, None, diagnose_s)
+            record["n_rcon_changes"] = 0
+            run.manifest.iterations.append(record)
+            done = _finish(run, status, [{"iteration": 1, "solved": solved, "links": None, "changes": []}], grid, None)
+            return {**done, "solve": solved["summary"], "size": solved["size"]}
+        links = None
+        if run.sc.communication is not None:
+            links, _ = run.stage(analyse_plan_links, "analyse-links [iteration 1]", scenario_json=run.scenario_json,
+                                 plan=solved["plan"], grid=grid, r_con=r_con)
+        record_links(record, solved, links, {"changes": [], "r_con": r_con, "n_violated_links": None if links is None
+                                             else violated_links(links)})
+        run.manifest.iterations.append(record)
+        if links is not None:
+            run.say(f"iteration 1: {record['n_violated_links']} violated link(s) (one solve: no R_con tightening)")
+        done = _finish(run, PLANNED, [{"iteration": 1, "solved": solved, "links": links, "changes": []}], grid, None)
+        return {**done, "solve": solved["summary"], "size": solved["size"]}
+    except DiskFullError:
+        if run_dir is None:  # a folder the user named is theirs: nothing in it is removed
+            _leave_nothing_partial(run.run_dir)
+        raise
+
+
+def violated_links(links: ArtifactRef) -> int:
+    """How many rows of a stored link table (analyse-links) exceed L_max while carrying data."""
+    import pandas as pd
+
+    return int(pd.read_parquet(links.path).violated.sum())
+
+
+def new_run_id() -> str:
+    """A run's default id: the UTC time and a random suffix."""
+    return f"{dt.datetime.now(dt.timezone.utc):%Y%m%dT%H%M%SZ}-{uuid.uuid4().hex[:6]}"
+
+
 def _open_run(scenario, terrain, origin, local_metric, max_iterations, time_limit_s, deterministic, run_id,
-              strategy=None) -> _Run:
-    """The scenario loaded and checked for a radio loop, the run folder with its scenario.json, the DEM
+              strategy=None, *, prefect: bool = True, run_dir: Path | None = None, threads: int | None = None,
+              progress: bool = True) -> _Run:
+    """The scenario loaded and checked for a radio loop (the flow's; ``prefect`` False: a single solve,
+    which needs none), the run folder (default artifacts/runs/<run_id>) with its scenario.json, the DEM
     stored, the solver options and the manifest's header."""
     sc = load_scenario(scenario)
-    require_communication(sc, scenario)
+    if prefect:
+        require_communication(sc, scenario)
     sweep_scratch()  # what runs killed while writing left in the store
     sweep_partial_records()  # and in the cache records
-    run_dir = artifacts_root() / "runs" / run_id
+    run_dir = Path(run_dir) if run_dir is not None else artifacts_root() / "runs" / run_id
     run_dir.mkdir(parents=True, exist_ok=True)
     scenario_json = sc.model_dump_json()
     write_json(run_dir / "scenario.json", json.loads(scenario_json))
@@ -149,7 +233,7 @@ def _open_run(scenario, terrain, origin, local_metric, max_iterations, time_limi
     frame = enu.as_dict()
     dem = store_file(dem_path, "dem")
     solver = {"time_limit_s": time_limit_s or sc.solver.time_limit_s, "mip_gap": sc.solver.mip_gap,
-              "threads": sc.solver.threads, "seed": sc.solver.seed, "progress": True,
+              "threads": threads or sc.solver.threads, "seed": sc.solver.seed, "progress": progress,
               "deterministic": sc.solver.counts_work(deterministic)}
     if strategy:
         known = set(StrategyOptions.__dataclass_fields__)
@@ -163,8 +247,9 @@ def _open_run(scenario, terrain, origin, local_metric, max_iterations, time_limi
                            inputs={"dem": {"path": str(dem_path), "sha256": dem.sha256, "frame": frame,
                                            "local_metric": local_metric}},
                            code_version=code_version(), versions=versions(), solver=solver,
-                           parameters={"max_iterations": max_iterations}, node_numbers=node_numbers(sc))
-    return _Run(sc, run_id, run_dir, scenario_json, dem_path, dem, frame, solver, manifest)
+                           parameters={"max_iterations": max_iterations, "radio_loop": prefect},
+                           node_numbers=node_numbers(sc))
+    return _Run(sc, run_id, run_dir, scenario_json, dem_path, dem, frame, solver, manifest, prefect)
 
 
 def _terrain_stages(run: _Run, local_metric: bool) -> tuple[ArtifactRef, ArtifactRef]:
@@ -173,7 +258,7 @@ def _terrain_stages(run: _Run, local_metric: bool) -> tuple[ArtifactRef, Artifac
     sc, manifest = run.sc, run.manifest
     lim = sc.limits
     run.say(f"ingest DEM {run.dem_path.name}")
-    grid, hit = run_stage(ingest_dem, "ingest-dem", dem=run.dem, frame=run.frame,
+    grid, hit = run.stage(ingest_dem, "ingest-dem", dem=run.dem, frame=run.frame,
                           box_m=(lim.x_min_m, lim.x_max_m, lim.y_min_m, lim.y_max_m), cell_m=sc.tin.cell_m,
                           local_metric=local_metric)
     manifest.record_stage("ingest-dem", hit, grid.model_dump())
@@ -184,7 +269,7 @@ def _terrain_stages(run: _Run, local_metric: bool) -> tuple[ArtifactRef, Artifac
 
     def tin_of(budget: int | None, max_error_m: float | None = None):
         error_m = sc.tin.max_error_m if max_error_m is None else max_error_m
-        ref, stage_hit = run_stage(build_tin_stage, "build-tin", grid=grid, max_error_m=error_m, max_triangles=budget,
+        ref, stage_hit = run.stage(build_tin_stage, "build-tin", grid=grid, max_error_m=error_m, max_triangles=budget,
                                    focus=focus, between_steps_m=between_steps_m(sc))
         built_tins[budget, error_m] = (ref, stage_hit, load_tin(ref.path))
         return built_tins[budget, error_m][2]
@@ -252,12 +337,12 @@ def _record_kept_failing(run: _Run, results: list) -> None:
 
 def _solve_iteration(run: _Run, k: int, record: dict, tin, grid, r_con, start, shadows) -> dict:
     """Build and solve iteration ``k`` (from ``start``, the previous plan), recorded in ``record``."""
-    model, hit = run_stage(build_milp, f"build-milp [iteration {k}]", scenario_json=run.scenario_json, tin=tin,
+    model, hit = run.stage(build_milp, f"build-milp [iteration {k}]", scenario_json=run.scenario_json, tin=tin,
                            r_con=r_con, shadows=shadows)
     record["cache_hit"]["build-milp"] = hit
     run.say(f"iteration {k}: MILP {model['size']['binaries']} binaries, {model['size']['constraints']} "
             "constraints; solving ...")
-    solved, hit = run_stage(solve_milp, f"solve-milp [iteration {k}]", scenario_json=run.scenario_json, tin=tin,
+    solved, hit = run.stage(solve_milp, f"solve-milp [iteration {k}]", scenario_json=run.scenario_json, tin=tin,
                             grid=grid, r_con=r_con, start=start, solver=run.solver, shadows=shadows)
     record["cache_hit"]["solve-milp"] = hit
     summary = solved["summary"]
@@ -268,11 +353,11 @@ def _solve_iteration(run: _Run, k: int, record: dict, tin, grid, r_con, start, s
     return solved
 
 
-def _diagnose(run: _Run, k: int, tin, r_con, shadows) -> None:
+def _diagnose(run: _Run, k: int, tin, r_con, shadows, unit_s: float = DIAGNOSIS_UNIT_S) -> None:
     """Which constraint group, and which inputs, make iteration ``k``'s model infeasible (the manifest's
-    ``diagnosis``)."""
-    diagnosis, _ = run_stage(diagnose_milp, f"diagnose-milp [iteration {k}]", scenario_json=run.scenario_json,
-                             tin=tin, r_con=r_con, time_limit_s=DIAGNOSIS_UNIT_S, shadows=shadows,
+    ``diagnosis``; ``unit_s`` seconds per group)."""
+    diagnosis, _ = run.stage(diagnose_milp, f"diagnose-milp [iteration {k}]", scenario_json=run.scenario_json,
+                             tin=tin, r_con=r_con, time_limit_s=unit_s, shadows=shadows,
                              deterministic=run.solver["deterministic"])
     run.manifest.diagnosis = {"iteration": k, **diagnosis}
     for line in diagnosis["causes"]:
@@ -282,10 +367,10 @@ def _diagnose(run: _Run, k: int, tin, r_con, shadows) -> None:
 def _link_iteration(run: _Run, k: int, record: dict, solved: dict, grid, r_con, coverage, shadows, earlier):
     """ITM over the plan's links and the R_con tightening they call for; the iteration recorded and
     written (manifest and Prefect artefacts). Returns (the link table, the tightening's output)."""
-    links, hit = run_stage(analyse_plan_links, f"analyse-links [iteration {k}]", scenario_json=run.scenario_json,
+    links, hit = run.stage(analyse_plan_links, f"analyse-links [iteration {k}]", scenario_json=run.scenario_json,
                            plan=solved["plan"], grid=grid, r_con=r_con)
     record["cache_hit"]["analyse-links"] = hit
-    tight, hit = run_stage(tighten_rcon, f"tighten-rcon [iteration {k}]", scenario_json=run.scenario_json,
+    tight, hit = run.stage(tighten_rcon, f"tighten-rcon [iteration {k}]", scenario_json=run.scenario_json,
                            links=links, r_con=r_con, plan=solved["plan"], grid=grid, coverage=coverage,
                            shadows=shadows, earlier=earlier or None)
     record["cache_hit"]["tighten-rcon"] = hit
@@ -295,7 +380,8 @@ def _link_iteration(run: _Run, k: int, record: dict, solved: dict, grid, r_con, 
     run.say(f"iteration {k}: {len(tight['changes'])} violated link(s); R_con changes {record['n_rcon_changes']}"
             + (f"; {new_shadows} in link shadows of a base station" if new_shadows else ""))
     run.manifest.write(run.run_dir)
-    create_table_artifact(key=f"iteration-{k}", table=[iteration_row(record)], description=f"{run.sc.name}, iteration {k}")
-    create_markdown_artifact(key=f"iteration-{k}-summary", markdown=iteration_markdown(run.sc.name, record),
-                             description=f"{run.sc.name}, iteration {k}")
+    run.artifact(create_table_artifact, key=f"iteration-{k}", table=[iteration_row(record)],
+                 description=f"{run.sc.name}, iteration {k}")
+    run.artifact(create_markdown_artifact, key=f"iteration-{k}-summary", markdown=iteration_markdown(run.sc.name, record),
+                 description=f"{run.sc.name}, iteration {k}")
     return links, tight

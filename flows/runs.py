@@ -11,9 +11,30 @@ from tasks.store import ArtifactRef, sha256_file
 from .errors import RunNotFoundError
 
 
+#: the run name that means the newest run under artifacts/runs
+LATEST = "latest"
+
+
+def latest_run() -> Path:
+    """The run under artifacts/runs created last (its manifest's ``created``; RunNotFoundError where none is)."""
+    root = artifacts_root() / "runs"
+    created = []
+    for d in root.glob("*") if root.exists() else ():
+        try:
+            created.append((json.loads((d / "manifest.json").read_text())["created"], d.name, d))
+        except (OSError, ValueError, KeyError):
+            continue  # a folder without a readable manifest is no run (one being written, or a killed one)
+    if not created:
+        raise RunNotFoundError(f"no run under {root} yet, so none is the latest: `dtnplan plan` or `dtnplan run` "
+                               "makes one")
+    return max(created)[2]
+
+
 def run_dir(run: str) -> Path:
-    """A run by id (under artifacts/runs) or by path."""
+    """A run by id (under artifacts/runs), by path, or :data:`LATEST`: the newest run."""
     p = Path(run)
+    if run == LATEST and not (p / "manifest.json").exists():
+        return latest_run()
     if p.is_dir() and (p / "manifest.json").exists():
         return p
     candidate = artifacts_root() / "runs" / run

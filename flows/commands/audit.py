@@ -11,7 +11,7 @@ from ..errors import CommandError
 
 def add_parser(sub) -> None:
     p = sub.add_parser("audit", help="verify a run's recorded hashes and re-run an iteration")
-    p.add_argument("run", help="run id (under artifacts/runs) or run folder")
+    p.add_argument("run", help="run id (under artifacts/runs), run folder, or latest (the newest run)")
     p.add_argument("--iteration", type=int, help="re-run this iteration from its recorded inputs (default: the last)")
     p.add_argument("--resolve", action="store_true",
                    help="also re-solve the MILP: a run in deterministic mode (the default) must give the "
@@ -43,12 +43,14 @@ def rerun_iteration(m: dict, k: int, resolve: bool) -> list[dict]:
     compare("build-milp (MPS)", it["outputs"]["mps"], model["mps"])
     if "plan" in it["outputs"]:
         plan = ref(it["outputs"]["plan"])
-        links = stages.analyse_plan_links.fn(scenario_json=scenario_json, plan=plan, grid=grid, r_con=r_con)
-        compare("analyse-links", it["outputs"]["links"], links)
-        earlier = [i.get("r_con_changes") or [] for i in m["iterations"] if i["iteration"] < k]
-        tight = stages.tighten_rcon.fn(scenario_json=scenario_json, links=links, r_con=r_con, plan=plan, grid=grid,
-                                       coverage=coverage, shadows=shadows, earlier=earlier or None)
-        compare("tighten-rcon", it["outputs"]["r_con"], tight["r_con"])
+        if "links" in it["outputs"]:  # a single solve of a scenario without radios has none
+            links = stages.analyse_plan_links.fn(scenario_json=scenario_json, plan=plan, grid=grid, r_con=r_con)
+            compare("analyse-links", it["outputs"]["links"], links)
+            if m["parameters"].get("radio_loop", True):  # `dtnplan plan` solves once: no tightening to re-run
+                earlier = [i.get("r_con_changes") or [] for i in m["iterations"] if i["iteration"] < k]
+                tight = stages.tighten_rcon.fn(scenario_json=scenario_json, links=links, r_con=r_con, plan=plan,
+                                               grid=grid, coverage=coverage, shadows=shadows, earlier=earlier or None)
+                compare("tighten-rcon", it["outputs"]["r_con"], tight["r_con"])
         if resolve:
             solved = stages.solve_milp.fn(scenario_json=scenario_json, tin=tin, grid=grid, r_con=r_con,
                                           start=ref(it["inputs"]["start"]), solver={**m["solver"], "progress": False},

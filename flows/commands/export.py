@@ -10,13 +10,15 @@ from pathlib import Path
 from ..errors import CommandError
 
 FORMATS = ("qgc", "wpl", "kml", "geojson", "ion", "hdtn")
+#: the contact plans: a scenario without a communication section has none ("all" leaves them out)
+CONTACT_FORMATS = ("ion", "hdtn")
 
 
 def add_parser(sub) -> None:
     from planner.reporting.exports.missions import ENDINGS, FIRMWARE_TYPES
 
     p = sub.add_parser("export", help="export a run's plan: QGC .plan, Mission Planner WPL, KML, GeoJSON, ION, HDTN")
-    p.add_argument("run", help="run id (under artifacts/runs) or run folder")
+    p.add_argument("run", help="run id (under artifacts/runs), run folder, or latest (the newest run)")
     p.add_argument("--format", choices=FORMATS + ("all",), action="append", required=True)
     p.add_argument("--iteration", type=int, help="which iteration (default: the final one)")
     p.add_argument("--relative-alt", action="store_true",
@@ -83,7 +85,7 @@ def export_run(run: str, formats, iteration=None, relative_alt=False, start=None
     t0 = plan_start(start, manifest["created"])
     out = out or directory / "exports"
     run_id = manifest["run_id"]
-    formats = FORMATS if "all" in formats else formats
+    requested, formats = formats, (FORMATS if "all" in formats else formats)
     options = missions.MissionOptions(missions.FRAME_RELATIVE if relative_alt else missions.FRAME_MSL,
                                       firmware, takeoff, end)
     v_max = {v.name: v.v_max_mps for v in scenario.vehicles}
@@ -114,6 +116,8 @@ def export_run(run: str, formats, iteration=None, relative_alt=False, start=None
         buffers = read_table(directory, "buffers")
         doc = tracks.geojson_document(frame, scenario, traj, buffers[buffers.iteration == k], t0, run_id)
         written.append(write_text(out / "plan.geojson", json.dumps(doc)))
+    if "all" in requested and scenario.communication is None:
+        formats = tuple(f for f in formats if f not in CONTACT_FORMATS)  # no radios: no contact plan to export
     if {"ion", "hdtn"} & set(formats):
         if scenario.communication is None:
             raise ScenarioError(f"scenario {scenario.name!r} has no communication: no contact plan", field="communication")

@@ -9,7 +9,7 @@ import pandas as pd
 
 def add_parser(sub) -> None:
     p = sub.add_parser("inspect", help="list a run's artefacts, iterations and cache status")
-    p.add_argument("run", help="run id (under artifacts/runs) or run folder")
+    p.add_argument("run", help="run id (under artifacts/runs), run folder, or latest (the newest run)")
     p.set_defaults(handler=run)
 
 

@@ -96,9 +96,9 @@ def relative_gap(objective: float | None, bound: float | None) -> float | None:
 class _Progress:
     """Collects the incumbent/bound trace from HiGHS callbacks and prints a line now and then."""
 
-    def __init__(self, options: SolveOptions, out=sys.stdout):
+    def __init__(self, options: SolveOptions, out=None):
         self.options = options
-        self.out = out
+        self.out = out  # None: sys.stdout as it is when a line is printed (a notebook or a test may replace it)
         self.trace: list[tuple[float, float | None, float | None]] = []
         self.first_plan_s: float | None = None
         self.incumbent: float | None = None
@@ -139,7 +139,7 @@ class _Progress:
             bnd = "-inf" if self.bound is None else f"{self.bound:.2f}"
             print(f"  {now + self.options.clock_offset_s:7.1f} s  {self.options.progress_label}: incumbent {inc:>10}  "
                   f"bound {bnd:>10}  gap "
-                  f"{'-' if gap is None else f'{100 * gap:.2f} %'}", file=self.out, flush=True)
+                  f"{'-' if gap is None else f'{100 * gap:.2f} %'}", file=self.out or sys.stdout, flush=True)
 
 
 def apply_start(model, start: dict) -> int:
@@ -278,7 +278,9 @@ def _run(opt, options: SolveOptions, t0: float, warm: bool) -> SolveResult:
     if warm:
         pyomo_highs.load_warm_start(opt)
     io_wall = time.perf_counter() - io_wall
-    subscriptions = _limit_callbacks(highs, progress, clock, wall_limit_s, meter)
+    raised: list[BaseException] = []
+    subscriptions = [(callback, _guarded(fn, raised)) for callback, fn in
+                     _limit_callbacks(highs, progress, clock, wall_limit_s, meter)]
     for callback, fn in subscriptions:
         callback.subscribe(fn)
     progress.t0 = time.perf_counter()
@@ -296,6 +298,8 @@ def _run(opt, options: SolveOptions, t0: float, warm: bool) -> SolveResult:
     finally:
         for callback, fn in subscriptions:
             callback.unsubscribe(fn)
+    if raised:  # HiGHS reads an exception in a callback as its own solve error: the caller gets the exception
+        raise raised[0]
     # the start given to HiGHS and the plan read back into the model: work in the model's columns
     columns = highs.getNumCol() * (2 if warm else 1)
     clock.charge(clocks.model_io_work_s(columns), "model-io", io_wall, columns=columns)
@@ -349,6 +353,21 @@ def _set_options(highs, options: SolveOptions, t0: float, clock):
                        **options.highs_options}.items():
         highs.setOptionValue(key, value)
     return wall_limit_s, meter
+
+
+def _guarded(fn, raised: list):
+    """``fn`` as a HiGHS callback that stops the run at its first exception and keeps it in ``raised``
+    (HiGHS would end the run as kSolveError, and the exception's cause would be lost)."""
+    def callback(event) -> None:
+        if raised:
+            event.interrupt()
+            return
+        try:
+            fn(event)
+        except BaseException as exc:  # noqa: BLE001 - re-raised by the run once HiGHS has stopped
+            raised.append(exc)
+            event.interrupt()
+    return callback
 
 
 def _limit_callbacks(highs, progress: _Progress, clock, wall_limit_s: float, meter) -> list:

@@ -142,7 +142,8 @@ def buffers(buffer_table: pd.DataFrame, dt_s: float, title):
     ax.set_xlabel("time [s]")
     ax.set_ylabel("stored [Mbit]")
     ax.set_title(title)
-    ax.legend(fontsize=8)
+    if ax.get_legend_handles_labels()[0]:  # a plan without data flows stores nothing
+        ax.legend(fontsize=8)
     return fig
 
 

@@ -103,7 +103,7 @@ class RunManifest(BaseModel):
 def iteration_record(k: int, r_con, start, shadows=None) -> dict:
     """Iteration ``k``'s record as it begins: its inputs (R_con, the start and the link shadows found so
     far, artefact references with ``model_dump``) and no cache hits yet."""
-    return {"iteration": k, "inputs": {"r_con": r_con.model_dump(), "start": None if start is None else start.model_dump(),
+    return {"iteration": k, "inputs": {"r_con": None if r_con is None else r_con.model_dump(), "start": None if start is None else start.model_dump(),
                                        "shadows": None if shadows is None else shadows.model_dump()},
             "cache_hit": {}}
 
@@ -118,7 +118,7 @@ def record_solve(record: dict, summary: dict, mps) -> None:
 
 
 def record_links(record: dict, solved: dict, links, tight: dict) -> None:
-    """The plan, its links and the tightening into an iteration's record: checker violations, mission,
+    """The plan, its links (None: no radios) and the tightening into an iteration's record: checker violations, mission,
     R_con changes, and every output's artefact reference."""
     changes = tight["changes"]
     record.update({"n_checker_violations": solved["n_checker_violations"], "mission_s": solved["mission_s"],
@@ -127,8 +127,10 @@ def record_links(record: dict, solved: dict, links, tight: dict) -> None:
                    "n_shadow_links": len([c for c in changes if c["rule"] == "shadow"]), "r_con_changes": changes})
     for name in ("plan", "solution", "violations"):
         record["outputs"][name] = solved[name].model_dump()
-    record["outputs"]["links"] = links.model_dump()
-    record["outputs"]["r_con"] = tight["r_con"].model_dump()
+    if links is not None:  # a single solve of a scenario without radios has none
+        record["outputs"]["links"] = links.model_dump()
+    if tight["r_con"] is not None:
+        record["outputs"]["r_con"] = tight["r_con"].model_dump()
     if tight.get("shadows") is not None:
         record["outputs"]["shadows"] = tight["shadows"].model_dump()
 

@@ -5,15 +5,50 @@ import pyarrow.parquet as pq
 from flows.cli import main
 
 
-def test_plan_paper_s0_prints_a_checked_plan_and_writes_tables(tmp_path, monkeypatch, capsys):
+def test_plan_paper_s0_prints_a_checked_plan_and_makes_a_run_in_the_folder_given(tmp_path, monkeypatch, capsys):
+    # paper-s0 has no radios: a plan without links, a run all the same; export "all" leaves out the contact plans
     monkeypatch.setenv("DTNPLAN_ARTIFACTS", str(tmp_path / "artifacts"))
     out = tmp_path / "plan"
     assert main(["plan", "paper-s0", "--time-limit", "8", "--json", "--out", str(out)]) == 0
-    summary = json.loads(capsys.readouterr().out)
+    printed = capsys.readouterr().out
+    summary = json.loads(printed)  # one JSON line and nothing else
     assert summary["checker_ok"] is True and summary["status"] in ("feasible", "optimal")
     assert summary["first_plan_s"] < 8.0 and summary["mission_s"] <= 160.0
+    assert summary["run_dir"] == str(out) and summary["n_violated_links"] is None
     trajectory = pq.read_table(out / "trajectory.parquet").to_pandas()
     assert set(trajectory.vehicle) == {"uav1", "uav2"} and trajectory.step.max() == 32
+    manifest = json.loads((out / "manifest.json").read_text())
+    assert manifest["status"] == "planned" and manifest["parameters"]["radio_loop"] is False
+    assert manifest["iterations"][0]["mission_s"] == summary["mission_s"]
+    assert main(["export", str(out), "--format", "all"]) == 0
+    written = {p.name for p in (out / "exports").iterdir()}
+    assert {"uav1.plan", "uav2.waypoints", "plan.kml", "plan.geojson", "export.json"} <= written
+    assert not any(name.startswith("contacts") for name in written)
+    assert main(["export", str(out), "--format", "ion"]) == 2  # asked for by name: refused, and why
+    assert "no communication" in capsys.readouterr().err
+    assert main(["audit", str(out), "--resolve"]) == 0
+    assert "reproduces the recorded plan byte for byte" in capsys.readouterr().out
+
+
+def test_plan_makes_a_run_that_inspect_export_and_audit_find_as_latest(tmp_path, monkeypatch, capsys):
+    # paper-s2 has a base station: the plan's links are analysed by ITM (no R_con tightening: one solve)
+    monkeypatch.setenv("DTNPLAN_ARTIFACTS", str(tmp_path / "artifacts"))
+    assert main(["export", "latest", "--format", "kml"]) == 2
+    assert "no run under" in capsys.readouterr().err
+    assert main(["plan", "paper-s2", "--time-limit", "10", "--run-id", "first-plan"]) == 0
+    printed = capsys.readouterr().out
+    assert "checker: every constraint holds" in printed and "run first-plan:" in printed
+    assert "data-carrying link(s) over L_max by ITM" in printed
+    run_dir = tmp_path / "artifacts" / "runs" / "first-plan"
+    links = pq.read_table(run_dir / "links.parquet").to_pandas()
+    assert "base" in set(links.rx) and links.loss_db.notna().all() and links.carries_data.any()
+    assert main(["inspect", "latest"]) == 0
+    assert "run first-plan (paper-s2)" in capsys.readouterr().out
+    assert main(["export", "latest", "--format", "ion", "--format", "qgc"]) == 0
+    exported = {p.name for p in (run_dir / "exports").iterdir()}
+    assert {"contacts.ionrc", "contacts-used.ionrc", "uav1.plan", "uav2.plan"} <= exported
+    assert main(["audit", "latest"]) == 0  # the links re-analysed from the recorded inputs: the same hash
+    assert "analyse-links" in capsys.readouterr().out
 
 
 def test_plan_unknown_scenario_is_a_clear_error(capsys):

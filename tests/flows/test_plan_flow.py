@@ -412,8 +412,9 @@ def test_a_full_disk_is_a_named_error_that_leaves_nothing_partial_and_the_next_r
     inputs, done = first
     store = Path(manifest(done)["iterations"][0]["outputs"]["mps"]["path"]).parent.parent
     sizes = {p.suffix: max(p.stat().st_size, 0) for p in sorted(store.rglob("*.*"), key=lambda p: p.stat().st_size)}
-    limit = sizes[".mps"] // 2  # the model's file is refused; the terrain grid, the TIN and the maps are smaller
-    assert all(size < limit for suffix, size in sizes.items() if suffix in (".tif", ".npz")), sizes
+    before = max(size for suffix, size in sizes.items() if suffix in (".tif", ".npz"))  # grid, TIN, coverage maps
+    assert before < sizes[".mps"], sizes
+    limit = (before + sizes[".mps"]) // 2  # the model's file is refused; what the stages before it write is not
     artifacts = tmp_path / "artifacts"
     monkeypatch.setenv("DTNPLAN_ARTIFACTS", str(artifacts))
     with file_size_limit(limit), pytest.raises(DiskFullError, match=r"\.mps: could not be written"):

@@ -1,0 +1,50 @@
+"""The solver's callbacks (planner.model.highs): progress lines go to the sys.stdout of the moment (a
+notebook, a test's capture or a redirect may replace it after import), and an exception in a callback
+reaches the caller instead of ending the run as HiGHS's "solve error" (a no-plan in disguise)."""
+
+import io
+import sys
+
+import numpy as np
+import pyomo.environ as pyo
+import pytest
+
+from planner.model import highs as solver
+
+#: presolve off so that HiGHS's branch and bound, and with it the callbacks, run on a small model
+SEARCH = {"presolve": "off"}
+
+
+def knapsack(n=25, seed=3):
+    """A 0-1 knapsack (minimising the negated value) whose search finds several improving plans."""
+    rng = np.random.default_rng(seed)
+    weight, value = rng.integers(5, 40, n), rng.integers(5, 60, n)
+    m = pyo.ConcreteModel()
+    m.i = pyo.RangeSet(0, n - 1)
+    m.x = pyo.Var(m.i, domain=pyo.Binary)
+    m.cap = pyo.Constraint(expr=sum(int(weight[i]) * m.x[i] for i in m.i) <= int(weight.sum() // 3))
+    m.obj = pyo.Objective(expr=-sum(int(value[i]) * m.x[i] for i in m.i))
+    return m
+
+
+def test_progress_goes_to_the_stdout_of_the_moment_not_the_one_at_import(monkeypatch):
+    closed = io.StringIO()
+    monkeypatch.setattr(sys, "stdout", closed)
+    closed.close()  # the stream a first test (or cell) had: gone
+    now = io.StringIO()
+    monkeypatch.setattr(sys, "stdout", now)
+    result = solver.solve_model(knapsack(), solver.SolveOptions(time_limit_s=20, mip_gap=0.0, progress=True,
+                                                                progress_every_s=0.0, highs_options=SEARCH))
+    assert result.status == solver.OPTIMAL and result.objective is not None
+    assert "solve: incumbent" in now.getvalue()
+
+
+def test_an_exception_in_a_callback_is_raised_not_read_as_a_solve_error(monkeypatch):
+    class Broken(Exception):
+        pass
+
+    def on_solution(self, event):
+        raise Broken("a bug in a callback")
+    monkeypatch.setattr(solver._Progress, "on_solution", on_solution)
+    with pytest.raises(Broken, match="a bug in a callback"):
+        solver.solve_model(knapsack(), solver.SolveOptions(time_limit_s=20, progress=False, highs_options=SEARCH))

@@ -9,7 +9,7 @@ from pathlib import Path
 
 from ..errors import CommandError
 
-FORMATS = ("qgc", "wpl", "kml", "geojson", "ion", "hdtn")
+FORMATS = ("qgc", "wpl", "kml", "geojson", "gpkg", "ion", "hdtn")
 #: the contact plans: a scenario without a communication section has none ("all" leaves them out)
 CONTACT_FORMATS = ("ion", "hdtn")
 
@@ -17,7 +17,8 @@ CONTACT_FORMATS = ("ion", "hdtn")
 def add_parser(sub) -> None:
     from planner.reporting.exports.missions import ENDINGS, FIRMWARE_TYPES
 
-    p = sub.add_parser("export", help="export a run's plan: QGC .plan, Mission Planner WPL, KML, GeoJSON, ION, HDTN")
+    p = sub.add_parser("export", help="export a run's plan: QGC .plan, Mission Planner WPL, KML, GeoJSON, "
+                                            "GeoPackage (QGIS), ION, HDTN")
     p.add_argument("run", help="run id (under artifacts/runs), run folder, or latest (the newest run)")
     p.add_argument("--format", choices=FORMATS + ("all",), action="append", required=True)
     p.add_argument("--iteration", type=int, help="which iteration (default: the final one)")
@@ -116,6 +117,8 @@ def export_run(run: str, formats, iteration=None, relative_alt=False, start=None
         buffers = read_table(directory, "buffers")
         doc = tracks.geojson_document(frame, scenario, traj, buffers[buffers.iteration == k], t0, run_id)
         written.append(write_text(out / "plan.geojson", json.dumps(doc)))
+    if "gpkg" in formats:
+        written.append(_geopackage(directory, manifest, scenario, frame, grid, traj, k, t0, out / "plan.gpkg"))
     if "all" in requested and scenario.communication is None:
         formats = tuple(f for f in formats if f not in CONTACT_FORMATS)  # no radios: no contact plan to export
     if {"ion", "hdtn"} & set(formats):
@@ -136,6 +139,24 @@ def export_run(run: str, formats, iteration=None, relative_alt=False, start=None
                                           contacts.dumps_hdtn(contacts.hdtn_json(table, numbers, epoch))))
     written.append(write_text(out / "export.json", json.dumps(meta, indent=1)))
     return written
+
+
+def _geopackage(directory, manifest, scenario, frame, grid, traj, k, t0, path: Path) -> Path:
+    """plan.gpkg: the plan, its links and the bases' coverage as GeoPackage layers (planner.reporting.exports.geopackage)."""
+    from planner.reporting.exports import geopackage
+    from planner.reporting.tables import read_table
+    from propagation.coverage import CoverageMap
+
+    def of_iteration(name):
+        table = read_table(directory, name)
+        return table[table.iteration == k] if "iteration" in table else table
+    links = of_iteration("links") if scenario.communication is not None else None
+    maps = manifest.get("stages", {}).get("coverage-maps", {}).get("output", {})
+    coverage = {base: CoverageMap.load(ref["path"]) for base, ref in maps.items() if Path(ref["path"]).is_file()}
+    layers = geopackage.plan_layers(frame, grid, scenario, traj, of_iteration("visits"), of_iteration("buffers"), links,
+                                    t0, coverage=coverage)
+    return geopackage.write_geopackage(path, layers, geopackage.geopackage_metadata(manifest["run_id"], scenario.name,
+                                                                                      k, frame))
 
 
 def run(args: argparse.Namespace) -> int:

@@ -50,6 +50,7 @@ def run_folder(tmp_path_factory):
     links = link_report(sc, plan, analysis[analysis.step >= 1], result.built.data.r_con_m)
     write_table([trajectory_with_ground(plan.trajectory, grid).assign(iteration=1)], "trajectory", d)
     write_table([plan.buffers.assign(iteration=1)], "buffers", d)
+    write_table([plan.visits.assign(iteration=1)], "visits", d)
     write_table([links.assign(iteration=1)], "links", d)
     (d / "manifest.json").write_text(json.dumps({"run_id": "tiny-run", "created": START, "stages": {}, "iterations": []}))
     files = export_run(str(d), ["all"])

@@ -120,6 +120,28 @@ def test_loop_iterates_and_reports_read_back(first):
     assert f["geoid_undulation_m"] == pytest.approx(geoid_undulation_m(f["lat_deg"], f["lon_deg"]), abs=1e-6)
 
 
+def test_the_geopackage_of_a_run_holds_each_bases_coverage_as_the_geojson_does(first):
+    import pyogrio
+    import pyogrio.raw
+
+    from flows.commands.export import export_run
+
+    _, result = first
+    (path,) = [p for p in export_run(result["run_dir"], ["gpkg"]) if p.suffix == ".gpkg"]
+    meta, _, _, values = pyogrio.raw.read(path, layer="coverage", read_geometry=False)
+    got = dict(zip(meta["fields"], values))
+    doc = json.loads((Path(result["run_dir"]) / "coverage" / "base.geojson").read_text())
+    assert set(got["base"]) == {"base"}
+    assert sorted(set(got["level"])) == sorted({f["properties"]["level"] for f in doc["features"]})
+    by_level = {}
+    for f in doc["features"]:
+        by_level[f["properties"]["level"]] = by_level.get(f["properties"]["level"], 0.0) + f["properties"]["area_m2"]
+    for level, area in zip(got["level"], got["area_m2"]):
+        assert area == pytest.approx(by_level[level], rel=1e-6)
+    assert pyogrio.read_info(path, layer="links")["features"] == len(read_table(result["run_dir"], "links").query(
+        f"iteration == {result['iterations']}"))
+
+
 def test_report_html_opens_in_headless_chromium_with_every_figure(first):
     # the page a reviewer opens: Debian's chromium renders it and its script counts the loaded figures
     import re

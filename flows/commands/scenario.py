@@ -27,6 +27,8 @@ def add_parser(sub) -> None:
                                            "and the height above that ground")
     add_scenario_and_terrain(show)
     show.add_argument("--json", action="store_true", help="print one JSON object")
+    show.add_argument("--figure", type=Path, metavar="PNG",
+                      help="also draw the mission over the terrain and the TIN's height above the DEM into this PNG")
     show.set_defaults(handler=run_show)
     convert = actions.add_parser("convert", help="write the scenario in ENU form (a geographic scenario's positions "
                                                  "converted, every field explicit) as TOML or YAML")
@@ -81,9 +83,10 @@ def run_show(args: argparse.Namespace) -> int:
                "height_ellipsoid_m": "above the WGS 84 ellipsoid (height_m + geoid_undulation_m)",
                "ground_m": "the DEM's ground under the point (bilinear on the ingested grid), in its datum",
                "above_ground_m": "height above that ground"}
+    figure = _show_figure(scenario, dem, frame, args.figure) if args.figure else None
     if args.json:
         print(json.dumps({"scenario": scenario.name, "origin": frame.as_dict(), "dem": str(dem), "heights": heights,
-                          "positions": rows}))
+                          "positions": rows, **({"figure": str(figure)} if figure else {})}))
         return 0
     print(f"{scenario.name}: ENU origin {frame.lat_deg:.6f} N, {frame.lon_deg:.6f} E, {frame.h_m:g} m; DEM {dem.name}")
     print(f"  heights above the DEM's vertical datum: {datum}; ellipsoidal = datum + N, N = "
@@ -94,7 +97,19 @@ def run_show(args: argparse.Namespace) -> int:
         x, y, z = r["enu_m"]
         print(f"  {r['field']:<44} {x:>9.1f} {y:>9.1f} {z:>7.1f}  {r['lat_deg']:>11.6f} {r['lon_deg']:>11.6f} "
               f"{r['height_m']:>9.1f} {r['height_ellipsoid_m']:>9.1f} {r['ground_m']:>9.1f} {r['above_ground_m']:>7.1f}")
+    if figure:
+        print(f"figure: {figure}")
     return 0
+
+
+def _show_figure(scenario, dem, frame, path: Path) -> Path:
+    """The mission over the DEM and the TIN's height above it (planner.reporting.scenario_figure) as a PNG."""
+    from planner.reporting.figures import save_figure
+    from planner.reporting.scenario_figure import scenario_figure
+    from planner.scenario.terrain_setup import scenario_terrain
+
+    grid, tin = scenario_terrain(scenario, dem, frame)  # the TIN the MILP would fly over
+    return save_figure(scenario_figure(scenario, grid, tin, Path(dem).name), Path(path))
 
 
 def run_check(args: argparse.Namespace) -> int:

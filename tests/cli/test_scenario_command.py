@@ -131,6 +131,28 @@ BAD_INPUTS = [  # the table of the inputs issue: (edit of paper-s1, the field th
 ]
 
 
+def test_show_draws_the_mission_and_the_tins_height_above_the_dem(tmp_path, monkeypatch, capsys):
+    import matplotlib.image as mpimg
+    import numpy as np
+
+    from planner import load_scenario
+    from planner.reporting.scenario_figure import tin_above_dem_m
+    from planner.scenario.terrain_setup import scenario_dem, scenario_terrain
+
+    monkeypatch.setenv("DTNPLAN_ARTIFACTS", str(tmp_path / "artifacts"))
+    figure = tmp_path / "figures" / "mission.png"
+    assert main(["scenario", "show", "paper-s1", "--json", "--figure", str(figure)]) == 0
+    shown = json.loads(capsys.readouterr().out)
+    assert shown["figure"] == str(figure)
+    image = mpimg.imread(figure)
+    assert image.shape[0] > 400 and image.shape[1] > 800 and image[..., :3].std() > 0.05  # drawn, not blank
+    # what the right panel maps: the TIN over the DEM, never below it (the conservative lift, eqs. (17)-(24))
+    sc = load_scenario("paper-s1")
+    grid, tin = scenario_terrain(sc, *scenario_dem(sc, tmp_path / "artifacts" / "builtin"))
+    above = tin_above_dem_m(grid, tin)
+    assert np.nanmin(above) >= -1e-6 and np.nanmax(above) == pytest.approx(tin.max_above_m, abs=1e-6)
+
+
 def test_every_bad_input_of_the_table_is_refused_by_check_and_run_naming_file_and_field(tmp_path, monkeypatch, capsys):
     monkeypatch.setenv("DTNPLAN_ARTIFACTS", str(tmp_path / "artifacts"))
     for edit, field, phrase in BAD_INPUTS:

@@ -17,6 +17,7 @@ import datetime as dt
 import hashlib
 import json
 import shutil
+import time
 import uuid
 from dataclasses import dataclass
 from pathlib import Path
@@ -94,10 +95,15 @@ class _Run:
             say(f"[{self.run_id}] {line}")
 
     def stage(self, stage, run_name: str, **kwargs):
-        """(result, cache hit) of one stage: a cached Prefect task in the flow, else its body called."""
+        """(result, cache hit) of one stage: a cached Prefect task in the flow, else its body called; one
+        console line for it (cached, or the seconds it took)."""
+        t0 = time.perf_counter()
         if self.prefect:
-            return run_stage(stage, run_name, **kwargs)
-        return stage.fn(**kwargs), False
+            result, hit = run_stage(stage, run_name, **kwargs)
+        else:
+            result, hit = stage.fn(**kwargs), False
+        self.say(f"stage {run_name}: {'cached' if hit else f'{time.perf_counter() - t0:.1f} s'}")
+        return result, hit
 
     def artifact(self, create, **kwargs) -> None:
         """A Prefect artefact (``create``: create_markdown_artifact or create_table_artifact), in the flow only."""

@@ -20,6 +20,8 @@ from pydantic_settings import BaseSettings, SettingsConfigDict
 from terrain.errors import DtnplanError
 
 PROJECT_ROOT = Path(__file__).resolve().parents[1]
+#: a flow or task run's line on the console (Prefect's default adds "Flow run 'name' - ", "Task run 'name' - ")
+CONSOLE_FORMAT = "%(asctime)s | %(levelname)-7s | %(message)s"
 
 
 class DtnplanSettings(BaseSettings):
@@ -34,11 +36,15 @@ class DtnplanSettings(BaseSettings):
     lock_progress_every_s: float = Field(30.0, gt=0, description="how often a waiting run says whom it waits for")
 
     def prefect_environment(self) -> dict[str, str]:
-        """The Prefect settings, as environment variables: home, analytics off, start-up timeout, log batching."""
+        """The Prefect settings, as environment variables: home, analytics off, start-up timeout, log batching,
+        the console's line format."""
         return {"PREFECT_HOME": str(self.prefect_home), "PREFECT_SERVER_ANALYTICS_ENABLED": "false",
                 "DO_NOT_TRACK": "1",
                 "PREFECT_SERVER_EPHEMERAL_STARTUP_TIMEOUT_SECONDS": str(self.prefect_startup_timeout_s),
-                "PREFECT_LOGGING_TO_API_BATCH_INTERVAL": str(self.prefect_log_batch_interval_s)}
+                "PREFECT_LOGGING_TO_API_BATCH_INTERVAL": str(self.prefect_log_batch_interval_s),
+                # the console's run lines without the run's name (the Prefect UI keeps it): time, level, message
+                "PREFECT_LOGGING_FORMATTERS_STANDARD_FLOW_RUN_FMT": CONSOLE_FORMAT,
+                "PREFECT_LOGGING_FORMATTERS_STANDARD_TASK_RUN_FMT": CONSOLE_FORMAT}
 
 
 class SettingsError(DtnplanError, ValueError):

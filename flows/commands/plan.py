@@ -81,12 +81,14 @@ def run(args: argparse.Namespace) -> int:
             import pandas as pd
 
             violations = pd.read_parquet(it["outputs"]["violations"]["path"])
-            print(f"checker: {len(violations)} violations\n{violations.to_string()}")
-        else:
-            print("checker: every constraint holds")
-        if summary["n_violated_links"] is not None:
-            print(f"links: {summary['n_violated_links']} data-carrying link(s) over L_max by ITM "
-                  "(one solve: `dtnplan run` iterates R_con until none)")
+            print(f"checker violations:\n{violations.to_string()}")
+    from planner.reporting.verdict import final_verdict
+
+    links = read_table(directory, "links") if summary["n_violated_links"] is not None else None
+    for line in final_verdict(result["status"], read_table(directory, "iterations"), links):
+        print(line)
+    if summary["n_violated_links"]:
+        print("  (one solve: `dtnplan run` iterates R_con until no data-carrying link exceeds L_max)")
     name = result["run_id"] if args.out is None else directory
     print(f"run {result['run_id']}: {directory}  (dtnplan inspect / export / audit {name})")
     return 0 if has_plan else 1

@@ -40,4 +40,8 @@ def run(args: argparse.Namespace) -> int:
     with pd.option_context("display.width", 120, "display.max_columns", 20):
         print(iterations.to_string(index=False, float_format=lambda v: f"{v:.4g}"))
     print("reports: trajectory, visits, links, flows, buffers, iterations (.parquet); figures/*.png; manifest.json")
+    from planner.reporting.verdict import final_verdict
+
+    for line in final_verdict(result["status"], iterations, read_table(result["run_dir"], "links")):
+        print(line)
     return 0 if result["status"] in WITH_PLAN else 1

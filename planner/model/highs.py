@@ -137,9 +137,10 @@ class _Progress:
             gap = relative_gap(self.incumbent, self.bound)
             inc = "none" if self.incumbent is None else f"{self.incumbent:.2f}"
             bnd = "-inf" if self.bound is None else f"{self.bound:.2f}"
+            left_s = max(float(self.options.time_limit_s) - now, 0.0)
             print(f"  {now + self.options.clock_offset_s:7.1f} s  {self.options.progress_label}: incumbent {inc:>10}  "
-                  f"bound {bnd:>10}  gap "
-                  f"{'-' if gap is None else f'{100 * gap:.2f} %'}", file=self.out or sys.stdout, flush=True)
+                  f"bound {bnd:>10}  gap {'-' if gap is None else f'{100 * gap:.2f} %':>8}  {left_s:5.0f} s left",
+                  file=self.out or sys.stdout, flush=True)
 
 
 def apply_start(model, start: dict) -> int:

@@ -242,6 +242,35 @@ def test_prefects_run_state_lines_are_left_out_unless_verbose(artifacts):
     assert any(line.startswith("Finished in state Completed()") for line in lines.lines), lines.lines
 
 
+def test_the_console_of_a_run_as_a_user_reads_it(tmp_path):
+    """`dtnplan run` in a process of its own, as a user starts it: one line per stage (cached or the
+    seconds it took), the solver's progress with the time left, no Prefect state lines and no run-name
+    prefixes, and the outcome in words at the end (status, checker, links)."""
+    (tmp_path / "inputs").mkdir()
+    scenario, dem = write_inputs(tmp_path / "inputs")
+    env = {**os.environ, "DTNPLAN_ARTIFACTS": str(tmp_path / "artifacts"), "DTNPLAN_PREFECT_HOME": str(tmp_path / "prefect")}
+    for key in ("PREFECT_API_URL", "PREFECT_HOME", "DTNPLAN_VERBOSE"):
+        env.pop(key, None)
+    out = subprocess.run([sys.executable, "-c", "import sys; from flows.cli import main; sys.exit(main(sys.argv[1:]))",
+                          "run", str(scenario), "--terrain", str(dem), "--origin", *map(str, ORIGIN), "--local-metric",
+                          "--time-limit", "20", "--max-iterations", "4", "--run-id", "console"],
+                         cwd=ROOT, capture_output=True, text=True, env=env, timeout=600)
+    text = out.stdout + out.stderr
+    assert out.returncode == 0, text
+    lines = text.splitlines()
+    for stage in ("ingest-dem", "build-tin", "coverage-maps", "build-milp [iteration 1]", "solve-milp [iteration 1]",
+                  "analyse-links [iteration 1]", "tighten-rcon [iteration 1]"):
+        assert any(f"stage {stage}: " in line and (line.endswith(" s") or line.endswith("cached")) for line in lines), stage
+    assert any("incumbent" in line and line.endswith("s left") for line in lines), "no progress line with the time left"
+    assert not any(state in text for state in ("Finished in state", "Beginning flow run", "Created task run"))
+    assert "Flow run '" not in text and "Task run '" not in text
+    assert not any(line.startswith(("INFO:", "WARNING:")) for line in lines), "Python's default log format"
+    assert any(line.endswith("stage ingest-dem: " + line.rsplit(": ", 1)[-1]) and " | INFO    | " in line for line in lines)
+    assert "outcome: converged: every data-carrying link of the final plan is within L_max" in text
+    assert "checker: every constraint of the model holds" in text
+    assert "links: every data-carrying link within L_max by ITM over the terrain" in text
+
+
 def test_second_run_executes_no_task(first):
     inputs, result = first
     again = run(inputs, "second")

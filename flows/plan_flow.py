@@ -30,6 +30,7 @@ from planner import StrategyOptions, load_scenario
 from planner.loop.stopping import kept_failing, kept_failing_text, loop_status, no_plan_status
 from planner.model.data import initial_r_con_m
 from planner.reporting.exports.contacts import node_numbers
+from planner.reporting.exports.geo import heights_statement
 from planner.reporting.manifest import (
     RunManifest,
     iteration_markdown,
@@ -292,7 +293,9 @@ def _terrain_stages(run: _Run, local_metric: bool) -> tuple[ArtifactRef, Artifac
     with atomic_path(run.run_dir / "terrain.tif") as tmp:
         shutil.copyfile(grid.path, tmp)
     # the frame as the ingest completed it: its geoid undulation N from the geoid model (terrain.geoid)
-    manifest.frame = terrain_lib.read_grid_geotiff(run.run_dir / "terrain.tif").frame.as_dict()
+    stored = terrain_lib.read_grid_geotiff(run.run_dir / "terrain.tif")
+    manifest.frame = stored.frame.as_dict()
+    manifest.heights = heights_statement(stored.source.vertical_datum, stored.frame)
     return grid, tin
 
 

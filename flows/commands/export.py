@@ -66,7 +66,7 @@ def export_run(run: str, formats, iteration=None, relative_alt=False, start=None
                firmware="ardupilot", takeoff=False, end="none", hdtn_time="relative") -> list[Path]:
     from flows.runs import load_manifest
     from planner.reporting.exports import contacts, missions, tracks
-    from planner.reporting.exports.geo import ground_msl_m, home_point
+    from planner.reporting.exports.geo import ground_msl_m, heights_statement, home_point
     from planner.reporting.tables import read_table
     from planner.scenario.schema import Scenario, ScenarioError
     from terrain import read_grid_geotiff
@@ -97,6 +97,7 @@ def export_run(run: str, formats, iteration=None, relative_alt=False, start=None
     written = []
     meta = {"run_id": run_id, "iteration": k, "plan_start_utc": t0.isoformat().replace("+00:00", "Z"),
             "geoid": {"undulation_m": frame.geoid_undulation_m, "model": frame.geoid_model},
+            "heights": heights_statement(grid.source.vertical_datum, frame),
             "hdtn_time": hdtn_time, "missions": {}}
     for vehicle, rows in traj.groupby("vehicle"):
         start_xyz = rows.sort_values("step")[["x_m", "y_m", "z_m"]].to_numpy()[0]
@@ -116,6 +117,7 @@ def export_run(run: str, formats, iteration=None, relative_alt=False, start=None
     if "geojson" in formats:
         buffers = read_table(directory, "buffers")
         doc = tracks.geojson_document(frame, scenario, traj, buffers[buffers.iteration == k], t0, run_id)
+        doc["properties"]["heights"] = meta["heights"]
         written.append(write_text(out / "plan.geojson", json.dumps(doc)))
     if "gpkg" in formats:
         written.append(_geopackage(directory, manifest, scenario, frame, grid, traj, k, t0, out / "plan.gpkg"))
@@ -155,8 +157,8 @@ def _geopackage(directory, manifest, scenario, frame, grid, traj, k, t0, path: P
     coverage = {base: CoverageMap.load(ref["path"]) for base, ref in maps.items() if Path(ref["path"]).is_file()}
     layers = geopackage.plan_layers(frame, grid, scenario, traj, of_iteration("visits"), of_iteration("buffers"), links,
                                     t0, coverage=coverage)
-    return geopackage.write_geopackage(path, layers, geopackage.geopackage_metadata(manifest["run_id"], scenario.name,
-                                                                                      k, frame))
+    return geopackage.write_geopackage(path, layers, geopackage.geopackage_metadata(
+        manifest["run_id"], scenario.name, k, frame, grid.source.vertical_datum))
 
 
 def run(args: argparse.Namespace) -> int:

@@ -77,8 +77,9 @@ def run_show(args: argparse.Namespace) -> int:
         rows.append({"field": field, "enu_m": [x, y, z], "lat_deg": float(lat), "lon_deg": float(lon),
                      "height_m": float(h), "height_ellipsoid_m": float(h) + frame.geoid_undulation_m,
                      "ground_m": float(grid.height_at(x, y, "elevation")), "above_ground_m": z - ground_z})
-    heights = {"vertical_datum": datum, "geoid_model": frame.geoid_model,
-               "geoid_undulation_m": frame.geoid_undulation_m,
+    from planner.reporting.exports.geo import heights_statement
+
+    heights = {**heights_statement(datum, frame),
                "height_m": f"above the DEM's vertical datum ({datum})",
                "height_ellipsoid_m": "above the WGS 84 ellipsoid (height_m + geoid_undulation_m)",
                "ground_m": "the DEM's ground under the point (bilinear on the ingested grid), in its datum",

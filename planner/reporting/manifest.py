@@ -69,6 +69,7 @@ class RunManifest(BaseModel):
     iterations: list[dict] = Field(default_factory=list)
     tin: dict | None = None
     frame: dict | None = None                        # the ENU frame as the ingest completed it (geoid N)
+    heights: dict | None = None                      # the heights' datum, as every output states it (exports.geo)
     status: str | None = None
     diagnosis: dict | None = None                    # why an iteration had no plan (planner.model.diagnose)
     oscillation: list[dict] | None = None            # the violations that came back (planner.loop.stopping)

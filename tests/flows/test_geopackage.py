@@ -133,3 +133,17 @@ def test_the_links_style_colours_by_loss_against_lmax(gpkg):
     assert any(f"- {MARGIN_AMBER_DB:g}" in f for f in filters) and len(filters) == 3
     export = json.loads((path.parent / "export.json").read_text())
     assert export["geoid"]["undulation_m"] == pytest.approx(FRAME.geoid_undulation_m)
+
+
+def test_every_export_states_the_same_datum_the_same_way(gpkg, run_folder):  # noqa: F811
+    sc, plan, links, path = gpkg
+    *_, d, files = run_folder
+    stated = json.loads((path.parent / "export.json").read_text())["heights"]
+    assert stated == json.loads((d / "exports" / "export.json").read_text())["heights"]
+    from terrain import read_grid_geotiff
+
+    assert stated["vertical_datum"] == read_grid_geotiff(d / "terrain.tif").source.vertical_datum  # the run's grid
+    assert json.loads((d / "exports" / "plan.geojson").read_text())["properties"]["heights"] == stated
+    meta = pyogrio.read_info(path, layer="tasks")["dataset_metadata"]
+    assert meta["vertical_datum"] == stated["vertical_datum"] and meta["height_msl_m"] == stated["msl_heights"]
+    assert meta["z"] == stated["ellipsoidal_heights"]

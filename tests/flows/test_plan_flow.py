@@ -117,6 +117,7 @@ def test_loop_iterates_and_reports_read_back(first):
     assert 0 <= m["tin"]["max_above_dem_m"] <= m["tin"]["max_error_m"] + m["tin"]["max_lift_m"] + 1e-6
     f = m["frame"]
     assert f["geoid_model"].startswith("EGM2008")
+    assert m["heights"]["geoid_model"] == f["geoid_model"] and m["heights"]["vertical_datum"]
     assert f["geoid_undulation_m"] == pytest.approx(geoid_undulation_m(f["lat_deg"], f["lon_deg"]), abs=1e-6)
 
 

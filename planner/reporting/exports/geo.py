@@ -18,9 +18,21 @@ import numpy as np
 from planner.errors import ExportError
 from terrain import EnuFrame
 
-MSL = "mean sea level (the DEM's vertical datum)"
+MSL = "the DEM's vertical datum, mean sea level for SRTM and most DEMs (export.json: heights.vertical_datum)"
 ELLIPSOID = "WGS 84 ellipsoid (DEM datum height + geoid undulation N)"
 RELATIVE = "above the vehicle's home (the DEM's ground under its start, or the declared take-off site)"
+
+
+def heights_statement(vertical_datum: str, frame: EnuFrame) -> dict:
+    """The one description of a run's heights that every output states (``heights`` in export.json, the
+    manifest, ``dtnplan scenario show --json``, the GeoPackage's metadata, the GeoJSON's properties):
+    the DEM's vertical datum as the ingest found it, in which every "MSL" height (``height_m``,
+    ``height_msl_m``, MAVLink frame 0, KML absolute) is given, and the ellipsoidal heights from it."""
+    return {"vertical_datum": vertical_datum,
+            "msl_heights": f"above the DEM's vertical datum: {vertical_datum}",
+            "ellipsoidal_heights": f"above the WGS 84 ellipsoid: the datum height + N, N = "
+                                   f"{frame.geoid_undulation_m:.2f} m at the origin ({frame.geoid_model or 'no geoid model'})",
+            "geoid_model": frame.geoid_model, "geoid_undulation_m": frame.geoid_undulation_m}
 
 
 @dataclass(frozen=True)

@@ -34,7 +34,7 @@ import pandas as pd
 import pyproj
 import shapely
 
-from planner.reporting.exports.geo import ELLIPSOID, MSL, to_geodetic
+from planner.reporting.exports.geo import heights_statement, to_geodetic
 from planner.reporting.exports.missions import flown_rows
 from terrain.atomic import atomic_path
 
@@ -278,9 +278,11 @@ def write_geopackage(path: Path, layers: list[Layer], metadata: dict) -> Path:
     return Path(path)
 
 
-def geopackage_metadata(run_id: str, scenario_name: str, iteration: int, frame) -> dict:
-    """What the GeoPackage says of itself (dataset metadata) and of its heights."""
+def geopackage_metadata(run_id: str, scenario_name: str, iteration: int, frame, vertical_datum: str) -> dict:
+    """What the GeoPackage says of itself (dataset metadata) and of its heights (geo.heights_statement)."""
+    heights = heights_statement(vertical_datum, frame)
     return {"dataset": {"run_id": run_id, "scenario": scenario_name, "iteration": iteration,
                         "crs": f"EPSG:{CRS_EPSG} (WGS 84, 3-D: lon, lat, ellipsoidal height)",
-                        "z": ELLIPSOID, "height_msl_m": MSL, "geoid_model": frame.geoid_model,
+                        "z": heights["ellipsoidal_heights"], "height_msl_m": heights["msl_heights"],
+                        "vertical_datum": vertical_datum, "geoid_model": frame.geoid_model,
                         "geoid_undulation_m": frame.geoid_undulation_m, "tracks_m": "seconds from the plan's start"}}

@@ -125,6 +125,8 @@ def test_the_links_style_colours_by_loss_against_lmax(gpkg):
     sc, plan, links, path = gpkg
     with sqlite3.connect(path) as db:
         (table, qml, default), = db.execute("SELECT f_table_name, styleQML, useAsDefault FROM layer_styles")
+        kinds = {name: kind for _, name, kind, *_ in db.execute("PRAGMA table_info(layer_styles)")}
+    assert kinds["id"] == "INTEGER" and kinds["update_time"] == "DATETIME"  # as QGIS creates the table
     assert table == "links" and default
     root = ET.fromstring(qml.split("\n", 1)[1])
     filters = [r.get("filter") for r in root.iter("rule")]

@@ -217,12 +217,13 @@ def links_style_qml() -> str:
 
 
 def _styles() -> Layer:
-    """QGIS's ``layer_styles`` table (the columns QGIS creates), holding the links' style as default."""
+    """QGIS's ``layer_styles`` table (the columns QGIS creates: the key ``id``, ``update_time`` a date and
+    time), holding the links' style as default."""
     layer = Layer("layer_styles", None)
     layer.add(None, f_table_catalog="", f_table_schema="", f_table_name="links", f_geometry_column="geom",
               styleName="loss against L_max", styleQML=links_style_qml(), styleSLD="", useAsDefault=True,
               description="links coloured by path loss against L_max (dtnplan)", owner="dtnplan", ui="",
-              update_time=dt.datetime.now(dt.timezone.utc).strftime("%Y-%m-%dT%H:%M:%S"))
+              update_time=np.datetime64(dt.datetime.now(dt.timezone.utc).replace(tzinfo=None), "ms"))
     return layer
 
 
@@ -244,7 +245,9 @@ def _column(values: list) -> tuple[np.ndarray, np.ndarray | None]:
     """A layer's column as an array OGR takes, and its null mask (None: no nulls)."""
     mask = np.array([v is None for v in values])
     present = [v for v in values if v is not None]
-    if present and all(isinstance(v, bool) for v in present):
+    if present and all(isinstance(v, np.datetime64) for v in present):
+        arr = np.array(values, dtype="datetime64[ms]")
+    elif present and all(isinstance(v, bool) for v in present):
         arr = np.array([bool(v) if v is not None else False for v in values])
     elif present and all(isinstance(v, (int, np.integer)) and not isinstance(v, bool) for v in present):
         arr = np.array([int(v) if v is not None else 0 for v in values], dtype=np.int64)
@@ -273,6 +276,7 @@ def write_geopackage(path: Path, layers: list[Layer], metadata: dict) -> Path:
             raw.write(str(tmp), geometry, [c[0] for c in columns], names, field_mask=[c[1] for c in columns],
                       layer=layer.name, driver="GPKG", geometry_type=layer.geometry_type,
                       crs=crs if layer.geometry_type is not None else None, append=not first,
+                      layer_options={"FID": "id"} if layer.name == "layer_styles" else None,
                       dataset_metadata={k: str(v) for k, v in metadata.get("dataset", {}).items()} if first else None)
             first = False
     return Path(path)

@@ -90,6 +90,7 @@ class _Run:
     solver: dict
     manifest: RunManifest
     prefect: bool = True  # False: each stage's body called directly (no cache, no Prefect artefacts)
+    diagnose_s: float = DIAGNOSIS_UNIT_S  # seconds per constraint group of an infeasible iteration's diagnosis
 
     def say(self, line: str) -> None:
         if self.solver["progress"]:  # quiet (``plan --json``): stdout is the command's summary alone
@@ -115,16 +116,18 @@ class _Run:
 @flow(name="dtnplan-plan", log_prints=True)
 def plan_flow(scenario: str = "paper-s2", terrain: str | None = None, origin: list[float] | None = None,
               local_metric: bool = False, max_iterations: int = 6, time_limit_s: float | None = None,
-              deterministic: bool | None = None, run_id: str | None = None, strategy: dict | None = None) -> dict:
+              deterministic: bool | None = None, run_id: str | None = None, strategy: dict | None = None,
+              diagnose_s: float = DIAGNOSIS_UNIT_S) -> dict:
     """Plan a scenario (name or file) over a DEM (default: the built-in terrain); returns the summary.
     ``deterministic`` (or the scenario's ``solver.deterministic``) counts every time limit in work
     (planner.model.clock): the same inputs give the same plans, and ``dtnplan audit --resolve`` checks it.
     ``strategy``: fields of planner.strategy.options.StrategyOptions to change (a lever switched off,
-    to measure it over the whole loop; benchmarks/convergence.py --vary start), recorded with the solver."""
+    to measure it over the whole loop; benchmarks/convergence.py --vary start), recorded with the solver.
+    ``diagnose_s``: seconds per constraint group when an iteration's model is infeasible (planner.model.diagnose)."""
     run_id = run_id or new_run_id()
     try:
         return _plan(scenario, terrain, origin, local_metric, max_iterations, time_limit_s, deterministic, run_id,
-                     strategy)
+                     strategy, diagnose_s)
     except DiskFullError:
         _leave_nothing_partial(artifacts_root() / "runs" / run_id)
         raise
@@ -140,9 +143,10 @@ def _leave_nothing_partial(run_dir: Path) -> None:
 
 
 def _plan(scenario, terrain, origin, local_metric, max_iterations, time_limit_s, deterministic, run_id,
-          strategy=None) -> dict:
+          strategy=None, diagnose_s: float = DIAGNOSIS_UNIT_S) -> dict:
     run = _open_run(scenario, terrain, origin, local_metric, max_iterations, time_limit_s, deterministic, run_id,
                     strategy)
+    run.diagnose_s = diagnose_s
     grid, tin = _terrain_stages(run, local_metric)
     coverage, hit = run.stage(coverage_stage, "coverage-maps", scenario_json=run.scenario_json, grid=grid)
     run.manifest.record_stage("coverage-maps", hit, {name: ref.model_dump() for name, ref in coverage.items()})
@@ -308,13 +312,19 @@ def _radio_loop(run: _Run, grid: ArtifactRef, tin: ArtifactRef, coverage: dict, 
     start: ArtifactRef | None = None
     shadows: ArtifactRef | None = None
     results = []
+    fallback = None  # the last tightening's inputs, while it added link shadows: the R_con rule instead
     for k in range(1, max_iterations + 1):
         record = iteration_record(k, r_con, start, shadows)
         solved = _solve_iteration(run, k, record, tin, grid, r_con, start, shadows)
+        if solved["plan"] is None and fallback is not None and k < max_iterations:
+            r_con, shadows, changes = _without_new_shadows(run, k, record, fallback, grid)
+            results.append({"iteration": k, "solved": solved, "links": None, "changes": changes})
+            fallback = None
+            continue
         if solved["plan"] is None:
             status = no_plan_status(solved["summary"]["status"])
             if status == "infeasible":
-                _diagnose(run, k, tin, r_con, shadows)
+                _diagnose(run, k, tin, r_con, shadows, run.diagnose_s)
             record["n_rcon_changes"] = 0
             run.manifest.iterations.append(record)
             results.append({"iteration": k, "solved": solved, "links": None, "changes": []})
@@ -331,9 +341,35 @@ def _radio_loop(run: _Run, grid: ArtifactRef, tin: ArtifactRef, coverage: dict, 
             if decision.status != "converged":
                 _record_kept_failing(run, results)
             return decision.status, results
+        added = tight["shadows"] is not None and (shadows is None or tight["shadows"].sha256 != shadows.sha256)
+        fallback = {"links": links, "r_con": r_con, "plan": solved["plan"], "shadows": shadows,
+                    "earlier": [r["changes"] for r in results[:-1]]} if added else None
         r_con, start, shadows = tight["r_con"], solved["solution"], tight["shadows"] or shadows
     _record_kept_failing(run, results)
     return "iteration_limit", results
+
+
+def _without_new_shadows(run: _Run, k: int, record: dict, fallback: dict, grid: ArtifactRef):
+    """Iteration ``k`` found no plan with the link shadows the previous iteration added (a model that
+    keeps every vehicle out of a stack of prisms can be too hard for the time limit: seen on a
+    generated scenario with 7 at once): the previous iteration's links tightened by the R_con rule
+    alone, without those shadows, for the next iteration. Recorded in ``record`` (``fallback``);
+    returns (R_con, the shadows kept, the changes)."""
+    tight, hit = run.stage(tighten_rcon, f"tighten-rcon [iteration {k}: without the new shadows]",
+                           scenario_json=run.scenario_json, links=fallback["links"], r_con=fallback["r_con"],
+                           plan=fallback["plan"], grid=grid, coverage=None, shadows=fallback["shadows"],
+                           earlier=fallback["earlier"] or None)
+    changes = [{**c, "fallback": True} for c in tight["changes"]]
+    record.update({"n_rcon_changes": len([c for c in changes if not c["exhausted"]]), "n_shadow_links": 0,
+                   "r_con_changes": changes, "fallback": "no plan with the link shadows added after the previous "
+                                                         "iteration: its links tightened by the R_con rule instead"})
+    record["cache_hit"]["tighten-rcon"] = hit
+    record.setdefault("outputs", {})["r_con"] = tight["r_con"].model_dump()
+    run.manifest.iterations.append(record)
+    run.say(f"iteration {k}: no plan with the link shadows just added; the previous iteration's links "
+            f"tightened by the R_con rule instead ({record['n_rcon_changes']} change(s)), without them")
+    run.manifest.write(run.run_dir)
+    return tight["r_con"], fallback["shadows"], changes
 
 
 def _record_kept_failing(run: _Run, results: list) -> None:

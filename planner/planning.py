@@ -64,7 +64,11 @@ def plan_once(scenario: Scenario, tin, *, r_con_m=None, grid=None, solve_options
     if options.deterministic:
         options = replace(options, threads=1)  # one thread: the same search on every run
     wall_started = time.perf_counter()
-    with deterministic_clock(options.deterministic) as clock:
+    # the user's limit makes the promise (planner.model.clock.WorkClock.promise: the first limit given
+    # counts): given here, not by the first phase that asks, since resuming from a previous plan begins
+    # with sub-solves of a few seconds, and the first of them held the whole solve to its promise (a
+    # final solve with 44 s of work left was given 10 wall seconds, and no plan)
+    with deterministic_clock(options.deterministic, options.time_limit_s) as clock:
         result = _plan_once(scenario, tin, r_con_m, grid, options, formulation, start, strategy, previous,
                             tuple(link_shadows))
     result.solve.wall_s = time.perf_counter() - wall_started

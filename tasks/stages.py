@@ -18,6 +18,7 @@ from prefect.cache_policies import NO_CACHE
 
 from planner import PlannerData, SolveOptions, StrategyOptions, build_model, plan_once, write_mps
 from planner.loop.plan_links import analyse_plan, tighten_plan_links
+from planner.model import progress
 from planner.loop.shadows import coverage_maps
 from planner.model.diagnose import diagnose_infeasibility, explain
 from planner.model.link_shadows import LinkShadow
@@ -92,6 +93,37 @@ def load_coverage(refs: dict | None) -> dict:
     return {} if not refs else {name: CoverageMap.load(ref.path) for name, ref in refs.items()}
 
 
+# ---- the solve's progress as the Prefect task's ---------------------------------------------
+#: seconds between two updates of a task's progress artefact (the console keeps every line)
+PROGRESS_EVERY_S = 10.0
+
+
+def task_progress():
+    """A progress listener (planner.model.progress) that keeps the running Prefect task's progress
+    artefact at the solve's share of its time limit, described by its latest line (at most every
+    :data:`PROGRESS_EVERY_S`); outside a task run (a stage's body called directly) it does nothing."""
+    from prefect.context import TaskRunContext
+
+    context = TaskRunContext.get()
+    if context is None:
+        return lambda line, elapsed_s, total_s: None
+    from prefect.artifacts import create_progress_artifact, update_progress_artifact
+
+    state = {"id": None, "last": -1e9}
+
+    def listener(line: str, elapsed_s: float, total_s: float) -> None:
+        if elapsed_s - state["last"] < PROGRESS_EVERY_S and state["id"] is not None:
+            return
+        state["last"] = elapsed_s
+        share = 100.0 * min(max(elapsed_s / total_s, 0.0), 1.0) if total_s > 0 else 0.0
+        text = f"{elapsed_s:.0f} of {total_s:.0f} s: {line.strip()}"
+        if state["id"] is None:
+            state["id"] = create_progress_artifact(progress=share, description=text)
+        else:
+            update_progress_artifact(state["id"], progress=share, description=text)
+    return listener
+
+
 # ---- the stages ------------------------------------------------------------------------------
 @task(name="ingest-dem", persist_result=True)
 def ingest_dem(dem: ArtifactRef, frame: dict, box_m: tuple, cell_m: float, local_metric: bool = False) -> ArtifactRef:
@@ -146,12 +178,13 @@ def solve_milp(scenario_json: str, tin: ArtifactRef, grid: ArtifactRef, r_con: A
     SolveOptions' fields and, where a lever is changed, ``strategy``: StrategyOptions' fields."""
     options = dict(solver)
     strategy = options.pop("strategy", None)
-    result = plan_once(scenario_of(scenario_json), load_tin(tin.path),
-                       r_con_m=None if r_con is None else load_array(r_con), grid=read_grid_geotiff(grid.path),
-                       solve_options=SolveOptions(**options),
-                       strategy=None if strategy is None else StrategyOptions(**strategy),
-                       previous=None if start is None else json.loads(open(start.path).read()),
-                       link_shadows=load_shadows(shadows))
+    with progress.listening(task_progress()):
+        result = plan_once(scenario_of(scenario_json), load_tin(tin.path),
+                           r_con_m=None if r_con is None else load_array(r_con), grid=read_grid_geotiff(grid.path),
+                           solve_options=SolveOptions(**options),
+                           strategy=None if strategy is None else StrategyOptions(**strategy),
+                           previous=None if start is None else json.loads(open(start.path).read()),
+                           link_shadows=load_shadows(shadows))
     out = {"summary": {**result.solve.summary(), "start": result.started_from}, "trace": result.solve.trace,
            "size": result.built.size()}
     if result.plan is None:

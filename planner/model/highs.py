@@ -20,7 +20,7 @@ import pyomo.environ as pyo
 from pyomo.contrib.appsi.base import TerminationCondition
 
 from planner.model import clock as clocks
-from planner.model import pyomo_highs
+from planner.model import progress, pyomo_highs
 from terrain.atomic import atomic_path
 
 #: statuses of a solve
@@ -138,9 +138,11 @@ class _Progress:
             inc = "none" if self.incumbent is None else f"{self.incumbent:.2f}"
             bnd = "-inf" if self.bound is None else f"{self.bound:.2f}"
             left_s = max(float(self.options.time_limit_s) - now, 0.0)
-            print(f"  {now + self.options.clock_offset_s:7.1f} s  {self.options.progress_label}: incumbent {inc:>10}  "
-                  f"bound {bnd:>10}  gap {'-' if gap is None else f'{100 * gap:.2f} %':>8}  {left_s:5.0f} s left",
-                  file=self.out or sys.stdout, flush=True)
+            line = (f"{self.options.progress_label}: incumbent {inc:>10}  bound {bnd:>10}  gap "
+                    f"{'-' if gap is None else f'{100 * gap:.2f} %':>8}  {left_s:5.0f} s left")
+            print(f"  {now + self.options.clock_offset_s:7.1f} s  {line}", file=self.out or sys.stdout, flush=True)
+            progress.report(line, now + self.options.clock_offset_s,
+                            self.options.clock_offset_s + float(self.options.time_limit_s))
 
 
 def apply_start(model, start: dict) -> int:

@@ -11,6 +11,7 @@ from __future__ import annotations
 import sys
 from contextlib import contextmanager
 
+from planner.model import progress
 from planner.model.clock import clock, now
 
 
@@ -69,6 +70,7 @@ class Budget:
         self._lines[0] = self.elapsed()
         if self.progress:
             print(f"  {self._lines[0]:7.1f} s  {message}", file=self.out, flush=True)
+            progress.report(message, self._lines[0], self.time_limit_s)
 
     def tick(self, detail: str = "") -> None:
         """A line if none was printed for ``every_s`` seconds: the phase, what it is doing, the best so far."""

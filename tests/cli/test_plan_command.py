@@ -37,7 +37,7 @@ def test_plan_makes_a_run_that_inspect_export_and_audit_find_as_latest(tmp_path,
     assert "no run under" in capsys.readouterr().err
     assert main(["plan", "paper-s2", "--time-limit", "10", "--run-id", "first-plan"]) == 0
     printed = capsys.readouterr().out
-    assert "checker: every constraint holds" in printed and "run first-plan:" in printed
+    assert "checker: every constraint of the model holds" in printed and "run first-plan:" in printed
     assert "data-carrying link(s) over L_max by ITM" in printed
     run_dir = tmp_path / "artifacts" / "runs" / "first-plan"
     links = pq.read_table(run_dir / "links.parquet").to_pandas()

@@ -143,6 +143,20 @@ def test_the_geopackage_of_a_run_holds_each_bases_coverage_as_the_geojson_does(f
         f"iteration == {result['iterations']}"))
 
 
+def test_each_solve_stage_shows_its_progress_as_a_prefect_progress_artefact(first):
+    """The solve's progress lines also go to the running task's progress artefact (tasks.stages.task_progress):
+    the share of the time limit spent and the latest line."""
+    from prefect.client.orchestration import get_client
+    from prefect.client.schemas.filters import ArtifactFilter, ArtifactFilterType
+
+    with get_client(sync_client=True) as client:
+        found = client.read_artifacts(artifact_filter=ArtifactFilter(type=ArtifactFilterType(any_=["progress"])))
+    assert found, "no progress artefact"
+    for artifact in found:
+        assert 0.0 <= float(artifact.data) <= 100.0
+        assert " s: " in (artifact.description or ""), artifact.description
+
+
 def test_report_html_opens_in_headless_chromium_with_every_figure(first):
     # the page a reviewer opens: Debian's chromium renders it and its script counts the loaded figures
     import re
@@ -270,6 +284,43 @@ def test_the_console_of_a_run_as_a_user_reads_it(tmp_path):
     assert "outcome: converged: every data-carrying link of the final plan is within L_max" in text
     assert "checker: every constraint of the model holds" in text
     assert "links: every data-carrying link within L_max by ITM over the terrain" in text
+
+
+def test_when_the_new_link_shadows_leave_no_plan_the_loop_tightens_r_con_instead(artifacts, tmp_path):
+    """One UAV, a task in the lee of a ridge (the base's radio shadow, tests/planner/test_shadows.py) and
+    no delay: the first plan sends from the shadow, and with the shadow in the model no plan is left.
+    The loop then tightens that iteration's links by the R_con rule instead, without the new shadow,
+    and solves again (here it ends with a proof that no plan exists: nothing can carry the data home)."""
+    import numpy as np
+    import yaml
+
+    from terrain.geotiff import write_geotiff
+    from tests.conftest import north_up
+
+    from ..planner.test_shadows import ridge_relay_scenario
+    from ..planner.tiny import ridge_height_m
+
+    data = ridge_relay_scenario().model_dump(mode="json")
+    data["vehicles"] = data["vehicles"][:1]
+    data["solver"] = {"time_limit_s": 20.0, "mip_gap": 0.05, "threads": 1, "seed": 0}
+    scenario = tmp_path / "lee.yaml"
+    scenario.write_text(yaml.safe_dump(data))
+    xs = np.arange(-100.0 + 12.5, 2100.0, 25.0)  # cell centres; 25 m cells over x -100..2100, y -100..1100
+    dem = tmp_path / "ridge.tif"
+    write_geotiff(dem, np.tile(ridge_height_m(xs), (48, 1)).astype(np.float32), north_up(-100.0, 1100.0, 25.0, 25.0),
+                  None)
+    from flows.plan_flow import plan_flow
+
+    result = plan_flow(scenario=str(scenario), terrain=str(dem), origin=ORIGIN, local_metric=True, run_id="lee",
+                       max_iterations=4, deterministic=False, diagnose_s=2.0)
+    its = manifest(result)["iterations"]
+    assert its[0]["n_shadow_links"] > 0 and its[0]["inputs"]["shadows"] is None  # the first plan: in the shadow
+    assert its[1]["inputs"]["shadows"] is not None and "plan" not in its[1]["outputs"]  # with it: no plan
+    assert "R_con rule instead" in its[1]["fallback"] and its[1]["n_rcon_changes"] > 0
+    assert all(c["fallback"] for c in its[1]["r_con_changes"])
+    assert its[2]["inputs"]["shadows"] is None  # solved again without the new shadow, R_con tightened
+    assert its[2]["inputs"]["r_con"]["sha256"] != its[1]["inputs"]["r_con"]["sha256"]
+    assert result["status"] == "infeasible" and result["iterations"] >= 3  # nothing carries the data home
 
 
 def test_second_run_executes_no_task(first):

@@ -110,6 +110,27 @@ def test_a_deterministic_solve_keeps_its_time_limits_promise_and_says_it_left_de
         assert 100.0 * clocks.PROMISE_FACTOR < promised.wall_left_s() <= 100.0 * clocks.PROMISE_FACTOR + clocks.PROMISE_MARGIN_S
 
 
+def test_a_resumed_solve_is_held_to_the_users_limits_promise_not_its_first_phases(monkeypatch):
+    """Iteration 2 of a loop resumes from the previous plan with sub-solves of a few seconds; the first
+    of them used to make the promise (the first limit given counts), so the final solve of small-014
+    got 10 wall seconds of its 44 work seconds and no plan. plan_once gives the user's limit first."""
+    import planner.planning as planning
+
+    seen = {}
+
+    def spy(*args, **kwargs):
+        work = clocks.clock()
+        with clocks.deterministic_clock(True, 2.0):  # a phase's short sub-solve asks for its own limit
+            seen["left_s"] = work.wall_left_s()
+        raise RuntimeError("stop here")
+    monkeypatch.setattr(planning, "_plan_once", spy)
+    sc = relay_scenario(0.0)
+    with pytest.raises(RuntimeError, match="stop here"):
+        plan_once(sc, flat_tin(flat_grid()), solve_options=SolveOptions(time_limit_s=60.0, deterministic=True,
+                                                                          progress=False))
+    assert seen["left_s"] > 60.0 * clocks.PROMISE_FACTOR  # the user's 60 s, not the phase's 2 s
+
+
 def test_the_meter_stops_a_run_with_a_plan_at_its_work_and_one_without_after_the_floor():
     nonzeros = int(clocks.NONZERO_ROOT_CHECKS_PER_S)  # one root check is 1 work second
     meter = clocks.WorkMeter(nonzeros=nonzeros, limit_s=1.0)

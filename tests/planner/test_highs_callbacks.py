@@ -48,3 +48,24 @@ def test_an_exception_in_a_callback_is_raised_not_read_as_a_solve_error(monkeypa
     monkeypatch.setattr(solver._Progress, "on_solution", on_solution)
     with pytest.raises(Broken, match="a bug in a callback"):
         solver.solve_model(knapsack(), solver.SolveOptions(time_limit_s=20, progress=False, highs_options=SEARCH))
+
+
+def test_progress_lines_reach_the_listeners_of_the_context_and_only_those():
+    from planner.model import progress
+
+    heard = []
+    options = solver.SolveOptions(time_limit_s=20, mip_gap=0.0, progress=True, progress_every_s=0.0,
+                                  highs_options=SEARCH)
+    with progress.listening(lambda line, elapsed_s, total_s: heard.append((line, elapsed_s, total_s))):
+        solver.solve_model(knapsack(), options)
+    assert heard and all(line.startswith("solve: incumbent") and line.endswith("s left") for line, _, _ in heard)
+    assert all(0.0 <= elapsed <= total == 20.0 for _, elapsed, total in heard)
+    count = len(heard)
+    solver.solve_model(knapsack(), options)  # outside the block: nobody listens
+    assert len(heard) == count
+
+
+def test_the_task_progress_listener_does_nothing_outside_a_prefect_task_run():
+    from tasks.stages import task_progress
+
+    assert task_progress()("a line", 1.0, 10.0) is None  # no run context: no artefact, no API call

@@ -142,7 +142,7 @@ def main() -> int:
               f"missions {[r['missions_s'][-1] if r['missions_s'] else None for r in mine]} s; statuses "
               f"{[r['status'] for r in mine]}")
     ok = sum(r["status"] == "converged" and r["iterations"] <= args.max_allowed for r in rows)
-    planned = [r for r in rows if r["iterations"] and r["status"] != "no_plan"]
+    planned = [r for r in rows if r["first_objective"] is not None]  # a first plan, whatever became of the loop
     print(f"all: {ok} of {len(rows)} runs converged within {args.max_allowed} iterations"
           + (f" ({ok} of {len(planned)} with a first plan)" if len(planned) != len(rows) else ""))
     return 1 if failed else 0

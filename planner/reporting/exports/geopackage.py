@@ -18,8 +18,7 @@ beside it, and points their ground and height above the ground):
 - ``coverage`` (MultiPolygon Z, where the run computed coverage maps: per base station and level, the
   area where a link to the base is within L_max);
 - ``layer_styles``: QGIS's style table, holding a rule-based style for ``links`` (green within L_max
-  by 3 dB or more, amber within 3 dB, red over L_max; dashed where no data flows), which QGIS applies
-  when the layer is opened.
+  by 3 dB or more, amber within 3 dB, red over L_max), which QGIS applies when the layer is opened.
 """
 
 from __future__ import annotations
@@ -188,7 +187,7 @@ def _coverage(geo: _Geo, coverage: dict, l_max_db: float) -> Layer:
 
 def links_style_qml() -> str:
     """QGIS's rule-based style for the ``links`` layer: colour by the loss against L_max."""
-    rules = [("over L_max", f'"loss_db" > "l_max_db"', "227,26,28,255", "0.8"),
+    rules = [("over L_max", '"loss_db" > "l_max_db"', "227,26,28,255", "0.8"),
              (f"within {MARGIN_AMBER_DB:g} dB of L_max", f'"loss_db" > "l_max_db" - {MARGIN_AMBER_DB:g} AND "loss_db" <= "l_max_db"',
               "255,153,0,255", "0.6"),
              (f"within L_max by {MARGIN_AMBER_DB:g} dB or more", f'"loss_db" <= "l_max_db" - {MARGIN_AMBER_DB:g}',

@@ -58,6 +58,7 @@ from tasks.stages import (
     save_array,
     solve_milp,
     tighten_rcon,
+    violated_links,
     write_run_reports,
 )
 from tasks.store import ArtifactRef, store_file, sweep_scratch
@@ -188,36 +189,24 @@ def plan_single_run(scenario: str, terrain: str | None = None, origin: list[floa
         r_con = None if run.sc.communication is None else save_array(initial_r_con_m(run.sc), "r-con")
         record = iteration_record(1, r_con, None, None)
         solved = _solve_iteration(run, 1, record, tin, grid, r_con, None, None)
+        links, status = None, PLANNED
         if solved["plan"] is None:
-            status = no_plan_status(solved["summary"]["status"])
-            if status == "infeasible" and diagnose_s > 0:
-                _diagnose(run, 1, tin, r_con, None, diagnose_s)
-            record["n_rcon_changes"] = 0
+            status = _no_plan(run, 1, record, solved, tin, r_con, None, diagnose_s)
+        else:
+            n_violated = None
+            if run.sc.communication is not None:
+                links, _ = run.stage(analyse_plan_links, "analyse-links [iteration 1]", scenario_json=run.scenario_json,
+                                     plan=solved["plan"], grid=grid, r_con=r_con)
+                n_violated = violated_links(links)
+                run.say(f"iteration 1: {n_violated} violated link(s) (one solve: no R_con tightening)")
+            record_links(record, solved, links, {"changes": [], "r_con": r_con, "n_violated_links": n_violated})
             run.manifest.iterations.append(record)
-            done = _finish(run, status, [{"iteration": 1, "solved": solved, "links": None, "changes": []}], grid, None)
-            return {**done, "solve": solved["summary"], "size": solved["size"]}
-        links = None
-        if run.sc.communication is not None:
-            links, _ = run.stage(analyse_plan_links, "analyse-links [iteration 1]", scenario_json=run.scenario_json,
-                                 plan=solved["plan"], grid=grid, r_con=r_con)
-        record_links(record, solved, links, {"changes": [], "r_con": r_con, "n_violated_links": None if links is None
-                                             else violated_links(links)})
-        run.manifest.iterations.append(record)
-        if links is not None:
-            run.say(f"iteration 1: {record['n_violated_links']} violated link(s) (one solve: no R_con tightening)")
-        done = _finish(run, PLANNED, [{"iteration": 1, "solved": solved, "links": links, "changes": []}], grid, None)
+        done = _finish(run, status, [{"iteration": 1, "solved": solved, "links": links, "changes": []}], grid, None)
         return {**done, "solve": solved["summary"], "size": solved["size"]}
     except DiskFullError:
         if run_dir is None:  # a folder the user named is theirs: nothing in it is removed
             _leave_nothing_partial(run.run_dir)
         raise
-
-
-def violated_links(links: ArtifactRef) -> int:
-    """How many rows of a stored link table (analyse-links) exceed L_max while carrying data."""
-    import pandas as pd
-
-    return int(pd.read_parquet(links.path).violated.sum())
 
 
 def new_run_id() -> str:
@@ -237,6 +226,8 @@ def _open_run(scenario, terrain, origin, local_metric, max_iterations, time_limi
     sweep_scratch()  # what runs killed while writing left in the store
     sweep_partial_records()  # and in the cache records
     run_dir = Path(run_dir) if run_dir is not None else artifacts_root() / "runs" / run_id
+    if not prefect and (run_dir / "manifest.json").exists():  # a finished run is never written over
+        raise CommandError(f"{run_dir}: already holds a run (manifest.json); give another --out or --run-id")
     run_dir.mkdir(parents=True, exist_ok=True)
     scenario_json = sc.model_dump_json()
     write_json(run_dir / "scenario.json", json.loads(scenario_json))
@@ -322,13 +313,8 @@ def _radio_loop(run: _Run, grid: ArtifactRef, tin: ArtifactRef, coverage: dict, 
             fallback = None
             continue
         if solved["plan"] is None:
-            status = no_plan_status(solved["summary"]["status"])
-            if status == "infeasible":
-                _diagnose(run, k, tin, r_con, shadows, run.diagnose_s)
-            record["n_rcon_changes"] = 0
-            run.manifest.iterations.append(record)
             results.append({"iteration": k, "solved": solved, "links": None, "changes": []})
-            return status, results
+            return _no_plan(run, k, record, solved, tin, r_con, shadows, run.diagnose_s), results
         links, tight = _link_iteration(run, k, record, solved, grid, r_con, coverage, shadows,
                                        [r["changes"] for r in results])
         results.append({"iteration": k, "solved": solved, "links": links, "changes": tight["changes"]})
@@ -347,6 +333,17 @@ def _radio_loop(run: _Run, grid: ArtifactRef, tin: ArtifactRef, coverage: dict, 
         r_con, start, shadows = tight["r_con"], solved["solution"], tight["shadows"] or shadows
     _record_kept_failing(run, results)
     return "iteration_limit", results
+
+
+def _no_plan(run: _Run, k: int, record: dict, solved: dict, tin, r_con, shadows, diagnose_s: float) -> str:
+    """Iteration ``k`` gave no plan: its status ("infeasible", diagnosed for ``diagnose_s`` seconds per
+    constraint group where that is above 0, or "no_plan"), its record appended to the manifest."""
+    status = no_plan_status(solved["summary"]["status"])
+    if status == "infeasible" and diagnose_s > 0:
+        _diagnose(run, k, tin, r_con, shadows, diagnose_s)
+    record["n_rcon_changes"] = 0
+    run.manifest.iterations.append(record)
+    return status
 
 
 def _without_new_shadows(run: _Run, k: int, record: dict, fallback: dict, grid: ArtifactRef):

@@ -89,6 +89,11 @@ def load_shadows(ref: ArtifactRef | None) -> tuple:
     return tuple(LinkShadow.model_validate(z) for z in json.loads(open(ref.path).read()))
 
 
+def violated_links(links: ArtifactRef) -> int:
+    """How many rows of a stored link table (analyse-links) exceed L_max while carrying data."""
+    return int(pd.read_parquet(links.path).violated.sum())
+
+
 def load_coverage(refs: dict | None) -> dict:
     return {} if not refs else {name: CoverageMap.load(ref.path) for name, ref in refs.items()}
 
@@ -228,7 +233,7 @@ def tighten_rcon(scenario_json: str, links: ArtifactRef, r_con: ArtifactRef, pla
                                              coverage=load_coverage(coverage), shadows=load_shadows(shadows),
                                              earlier=earlier or ())
     return {"r_con": save_array(new, "r-con"), "changes": changes.to_dict("records"),
-            "n_violated_links": int(pd.read_parquet(links.path).violated.sum()),
+            "n_violated_links": violated_links(links),
             "shadows": save_shadows(found) if found else None}
 
 

@@ -38,20 +38,23 @@ def add_parser(sub) -> None:
 def run(args: argparse.Namespace) -> int:
     from flows.plan_flow import PLANNED, plan_single_run
     from flows.runs import load_manifest
-    from planner import StrategyOptions, load_scenario
+    from planner import StrategyOptions
     from planner.reporting.tables import read_table
+    from planner.scenario.schema import Scenario
+    from terrain.atomic import atomic_path
 
-    scenario = load_scenario(args.scenario)
     strategy = dataclasses.asdict(StrategyOptions.plain()) if args.plain else None
     result = plan_single_run(args.scenario, terrain=args.terrain, origin=args.origin, local_metric=args.local_metric,
                              time_limit_s=args.time_limit, deterministic=args.deterministic, run_id=args.run_id,
                              run_dir=args.out, strategy=strategy, threads=args.threads, diagnose_s=args.diagnose_time,
                              progress=not args.json)
     directory, manifest = load_manifest(result["run_dir"])
+    scenario = Scenario.model_validate_json((directory / "scenario.json").read_text())  # as the run planned it
     it = manifest["iterations"][0]
     if args.mps:
         args.mps.parent.mkdir(parents=True, exist_ok=True)
-        shutil.copyfile(it["outputs"]["mps"]["path"], args.mps)
+        with atomic_path(args.mps, suffix=".mps") as tmp:
+            shutil.copyfile(it["outputs"]["mps"]["path"], tmp)
     s = result["solve"]
     has_plan = result["status"] == PLANNED
     summary = {"scenario": scenario.name, "run_id": result["run_id"], "run_dir": result["run_dir"], **result["size"],

@@ -28,6 +28,9 @@ def test_plan_paper_s0_prints_a_checked_plan_and_makes_a_run_in_the_folder_given
     assert "no communication" in capsys.readouterr().err
     assert main(["audit", str(out), "--resolve"]) == 0
     assert "reproduces the recorded plan byte for byte" in capsys.readouterr().out
+    before = (out / "manifest.json").read_bytes()  # a finished run is never planned over
+    assert main(["plan", "paper-s0", "--time-limit", "8", "--json", "--out", str(out)]) == 2
+    assert "already holds a run" in capsys.readouterr().err and (out / "manifest.json").read_bytes() == before
 
 
 def test_plan_makes_a_run_that_inspect_export_and_audit_find_as_latest(tmp_path, monkeypatch, capsys):

@@ -172,16 +172,17 @@ def _coverage(geo: _Geo, coverage: dict, l_max_db: float) -> Layer:
     layer = Layer("coverage", "MultiPolygon Z")
     for base, cov in (coverage or {}).items():
         for k, z in enumerate(cov.z_m):
-            parts = []
-            for poly in covered_polygons(cov, l_max_db, k):
-                def ring(coords):
-                    return geo.lonlath(np.array([[x, y, float(z)] for x, y in coords]))
-                parts.append(shapely.Polygon(ring(poly.exterior.coords), [ring(h.coords) for h in poly.interiors]))
-            if parts:
-                centre = [[float(cov.x_m.mean()), float(cov.y_m.mean()), float(z)]]
-                layer.add(shapely.MultiPolygon(parts), base=base, level=k, height_msl_m=round(float(geo.msl_m(centre)[0]), 3),
-                          l_max_db=l_max_db, cell_m=float(cov.cell_m),
-                          area_m2=round(float(sum(p.area for p in covered_polygons(cov, l_max_db, k))), 1))
+            polygons = covered_polygons(cov, l_max_db, k)  # ENU metres: the areas are these
+            if not polygons:
+                continue
+
+            def ring(coords):
+                return geo.lonlath(np.array([[x, y, float(z)] for x, y in coords]))
+            parts = [shapely.Polygon(ring(p.exterior.coords), [ring(h.coords) for h in p.interiors]) for p in polygons]
+            centre = [[float(cov.x_m.mean()), float(cov.y_m.mean()), float(z)]]
+            layer.add(shapely.MultiPolygon(parts), base=base, level=k, height_msl_m=round(float(geo.msl_m(centre)[0]), 3),
+                      l_max_db=l_max_db, cell_m=float(cov.cell_m),
+                      area_m2=round(float(sum(p.area for p in polygons)), 1))
     return layer
 
 

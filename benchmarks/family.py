@@ -15,7 +15,9 @@ Per scenario: terrain, UAVs, tasks, N, estimated binaries, status, the seconds t
 mission, objective, bound, gap, which phase found the final plan (start, smoothing, probes, final), the
 checker's verdict and the wall seconds (the time limit's promise). The summary: median, 90th percentile
 and worst gap (a seed without a plan counts as an infinite gap), the share with a plan, proven
-infeasible, undecided (no plan, not proven), and the largest overrun of the time limit. Written to
+infeasible, undecided (no plan, not proven), and the largest overrun of the time limit; for a seed
+without a plan, the model or relaxation that proved it infeasible and the constraint group to relax
+first (planner.strategy.no_plan). Written to
 OUT/<family>[-load|-deterministic].parquet (one row per seed) and a figure of gap against size.
 """
 
@@ -44,7 +46,7 @@ from terrain.atomic import atomic_path  # noqa: E402
 
 COLUMNS = ("seed", "scenario", "terrain", "vehicles", "tasks", "n_steps", "estimated_binaries", "attempts", "status",
            "first_feasible_s", "mission_s", "incumbent", "bound", "gap", "found_by", "checker_ok", "total_s",
-           "overrun_s", "load", "deterministic")
+           "overrun_s", "work_s", "load", "deterministic", "proved_by", "relax_first")
 
 
 def busy_loops(count: int) -> list[subprocess.Popen]:
@@ -123,8 +125,9 @@ def main() -> None:
                    "load": args.load}
             rows.append({k: row.get(k) for k in COLUMNS})
             gap = "-" if row["gap"] is None else f"{100 * row['gap']:.1f} %"
+            why = "" if row["gap"] is not None else f", proved by {row['proved_by']}, relax first {row['relax_first']}"
             print(f"  -> {row['status']}, gap {gap}, first plan {row['first_feasible_s']}, found by "
-                  f"{row['found_by']}, {row['total_s']:.1f} s", flush=True)
+                  f"{row['found_by']}, {row['total_s']:.1f} s{why}", flush=True)
     table = pd.DataFrame(rows, columns=list(COLUMNS))
     args.out.mkdir(parents=True, exist_ok=True)
     with atomic_path(args.out / f"{tag}.parquet", suffix=".parquet") as tmp:

@@ -121,7 +121,9 @@ def run(name, method, time_limit_s, threads, progress, directory, deterministic=
            "deterministic": deterministic and clock.broken is None, "work_s": None if work_s is None else round(work_s, 2),
            "plan_sha256": plan_sha256, "status": result.status, "found_by": strategy.found_by,
            "estimated_binaries": estimated_binaries(data), "n_steps": data.n, "vehicles": len(scenario.vehicles),
-           "tasks": len(scenario.tasks), "calibration": clock.calibration() if deterministic else None}
+           "tasks": len(scenario.tasks), "calibration": clock.calibration() if deterministic else None,
+           # without a plan, what that means (planner.strategy.no_plan)
+           "proved_by": (result.finding or {}).get("proved_by"), "relax_first": (result.finding or {}).get("relax_first")}
     if result.status == "optimal" and row["gap_1pct_s"] is None:
         row["gap_1pct_s"] = result.solve_s
     trace = pd.DataFrame(result.trace, columns=["t_s", "incumbent", "bound"]).assign(scenario=scenario.name, method=method)

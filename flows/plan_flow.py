@@ -45,6 +45,7 @@ from planner.scenario.checks import require_communication
 from planner.scenario.terrain_setup import scenario_dem
 from planner.scenario.tin_budget import scenario_tin
 from planner.scenario.tin_focus import between_steps_m, mission_segments_m
+from planner.strategy.no_plan import NoPlanFinding
 from flows.errors import CommandError
 from tasks.caching import code_version, sweep_partial_records
 from tasks.settings import artifacts_root
@@ -336,10 +337,19 @@ def _radio_loop(run: _Run, grid: ArtifactRef, tin: ArtifactRef, coverage: dict, 
 
 
 def _no_plan(run: _Run, k: int, record: dict, solved: dict, tin, r_con, shadows, diagnose_s: float) -> str:
-    """Iteration ``k`` gave no plan: its status ("infeasible", diagnosed for ``diagnose_s`` seconds per
-    constraint group where that is above 0, or "no_plan"), its record appended to the manifest."""
+    """Iteration ``k`` gave no plan: its status ("infeasible" or "no_plan"), its record appended to the
+    manifest, and what it means: the strategy's finding within the time limit where it made one
+    (planner.strategy.no_plan), else for an infeasible model a diagnosis of ``diagnose_s`` seconds per
+    constraint group where that is above 0 (planner.model.diagnose)."""
     status = no_plan_status(solved["summary"]["status"])
-    if status == "infeasible" and diagnose_s > 0:
+    finding = solved["summary"].get("finding")
+    if finding:  # the strategy found out within the time limit what "no plan" means
+        record["finding"] = finding
+        lines = NoPlanFinding(**finding).lines()
+        run.manifest.diagnosis = {"iteration": k, "within_time_limit": True, "finding": finding, "causes": lines}
+        for line in lines:
+            run.say(f"no plan: {line}")
+    elif status == "infeasible" and diagnose_s > 0:
         _diagnose(run, k, tin, r_con, shadows, diagnose_s)
     record["n_rcon_changes"] = 0
     run.manifest.iterations.append(record)

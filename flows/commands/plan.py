@@ -31,7 +31,9 @@ def add_parser(sub) -> None:
     p.add_argument("--mps", type=Path, help="also copy the model, as an MPS file, here")
     p.add_argument("--json", action="store_true", help="print one JSON summary line, and nothing else")
     p.add_argument("--diagnose-time", type=float, default=10.0, metavar="S",
-                   help="seconds per constraint group when an infeasible model is diagnosed (default 10; 0: no diagnosis)")
+                   help="seconds per constraint group when an infeasible model is diagnosed after the solve (default 10; "
+                        "0: not): only where the solve did not find out within its time limit what its lack "
+                        "of a plan means (a solve resumed from a given start)")
     p.set_defaults(handler=run)
 
 

@@ -120,6 +120,14 @@ def check_size(data: PlannerData) -> None:
                             field="horizon_s", value=s.horizon_s)
 
 
+def model_groups(data: PlannerData) -> tuple[str, ...]:
+    """The groups :func:`build_model` adds for ``data`` (none left out), in build order."""
+    communication = data.scenario.communication is not None
+    names = [name for name, _, needs_comm in GROUPS if communication or not needs_comm]
+    return tuple(n for n in names if (n != "cuts" or data.options.travel_time_cuts)
+                 and (n != "turns" or data.options.turn_bound_cut))
+
+
 def build_model(data: PlannerData, skip_groups: tuple[str, ...] = ()) -> BuiltModel:
     """The full model for ``data``; ``skip_groups`` leaves groups out (for diagnosis only). Raises
     ScenarioError where the model would be too large (:func:`check_size`), the horizon cannot hold

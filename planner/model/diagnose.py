@@ -11,10 +11,12 @@ from __future__ import annotations
 
 import pandas as pd
 
-from planner.model.build import build_model
+from planner.model.build import build_model, model_groups
+from planner.model.clock import deterministic_clock, now
 from planner.model.data import PlannerData
 from planner.model.highs import FEASIBLE, INFEASIBLE, OPTIMAL, SolveOptions
 from planner.scenario.schema import Scenario
+from planner.strategy.no_plan import FIRST_PLAN
 from planner.strategy.phases import solve_with_strategy
 
 #: droppable units: (label, groups left out, equations)
@@ -77,29 +79,51 @@ def explain(table: pd.DataFrame, s: Scenario) -> list[str]:
     return lines
 
 
+def droppable_units(data: PlannerData, order=None):
+    """The units of :data:`UNITS` that this scenario's model has (in ``order`` of labels where given):
+    (label, groups, equations)."""
+    present = set(model_groups(data))
+    units = {u[0]: u for u in UNITS}
+    for label in order or [u[0] for u in UNITS]:
+        _, groups, equations = units[label]
+        if not present.intersection(groups) or (label == "nofly" and not data.scenario.no_fly_zones) \
+                or (label == "shadows" and not data.link_shadows):
+            continue
+        yield label, groups, equations
+
+
+def solve_without(data: PlannerData, label: str, groups: tuple, options: SolveOptions, strategy=None):
+    """The model with one unit's ``groups`` left out, solved by the strategy (its constructed starts find
+    a plan where HiGHS alone often finds none in time; ``strategy``: its options) within ``options``,
+    the build included: the SolveResult. Without communication the scenario loses its communication
+    section, so that the starts ignore it too."""
+    with deterministic_clock(options.deterministic, options.time_limit_s):  # the build on the solve's clock
+        started = now()
+        unit = data
+        if label == "communication":
+            unit = PlannerData(replace_communication(data.scenario), data.tin, options=data.options)
+        built = build_model(unit, skip_groups=() if unit is not data else groups)
+        kwargs = {} if strategy is None else {"strategy": strategy}
+        return solve_with_strategy(unit, options, built=built, started_at=started, **kwargs).solve
+
+
+def outcome(status: str) -> bool | None:
+    """A solve's status as feasibility: True (a plan), False (proved infeasible) or None (undecided)."""
+    return True if status in (OPTIMAL, FEASIBLE) else False if status == INFEASIBLE else None
+
+
 def diagnose_infeasibility(data: PlannerData, time_limit_s: float = 10.0, deterministic: bool = False) -> pd.DataFrame:
     """One row per droppable unit: ``group, equations, feasible_without`` (True, False or None if the
     solve did not finish), ``status`` and the ``inputs`` that shape it; plus a ``likely_cause`` column
     marking the culprits. Each unit's solve gets ``time_limit_s`` (work seconds where ``deterministic``,
     planner.model.clock: the same table on any machine and load)."""
-    full = build_model(data)
-    present = set(full.groups)
     options = SolveOptions(time_limit_s=time_limit_s, mip_gap=1.0, progress=False, deterministic=deterministic,
                            highs_options={"mip_max_improving_sols": 1})
     rows = []
-    for label, groups, equations in UNITS:
-        if not present.intersection(groups) or (label == "nofly" and not data.scenario.no_fly_zones) \
-                or (label == "shadows" and not data.link_shadows):
-            continue
-        unit = data
-        if label == "communication":  # the scenario without it, so the strategy's starts ignore it too
-            unit = PlannerData(replace_communication(data.scenario), data.tin, options=data.options)
-        built = build_model(unit, skip_groups=() if unit is not data else groups)
-        # the default strategy: its constructed starts find a plan where HiGHS alone often finds none in time
-        result = solve_with_strategy(unit, options, built=built).solve
-        feasible = True if result.status in (OPTIMAL, FEASIBLE) else False if result.status == INFEASIBLE else None
-        rows.append({"group": label, "equations": equations, "feasible_without": feasible, "status": result.status,
-                     "inputs": "; ".join(unit_inputs(label, data.scenario))})
+    for label, groups, equations in droppable_units(data):
+        result = solve_without(data, label, groups, options, FIRST_PLAN)
+        rows.append({"group": label, "equations": equations, "feasible_without": outcome(result.status),
+                     "status": result.status, "inputs": "; ".join(unit_inputs(label, data.scenario))})
     table = pd.DataFrame(rows, columns=["group", "equations", "feasible_without", "status", "inputs"])
     table["likely_cause"] = table.feasible_without.eq(True)
     if not table.likely_cause.any():

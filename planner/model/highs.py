@@ -72,6 +72,9 @@ class SolveResult:
     message: str = ""
     wall_s: float | None = None   # wall seconds of the whole solve (solve_s is work in deterministic mode)
     deterministic: bool = False   # counted in work (planner.model.clock) from start to end: reproducible
+    #: without a plan: what that means (planner.strategy.no_plan.NoPlanFinding.as_dict), where the
+    #: strategy looked
+    finding: dict | None = None
 
     @property
     def has_plan(self) -> bool:
@@ -84,7 +87,7 @@ class SolveResult:
     def summary(self) -> dict:
         return {"status": self.status, "objective": self.objective, "bound": self.bound, "gap": self.gap,
                 "solve_s": self.solve_s, "first_plan_s": self.first_plan_s, "message": self.message,
-                "wall_s": self.wall_s, "deterministic": self.deterministic}
+                "wall_s": self.wall_s, "deterministic": self.deterministic, "finding": self.finding}
 
 
 def relative_gap(objective: float | None, bound: float | None) -> float | None:

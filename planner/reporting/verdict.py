@@ -12,8 +12,8 @@ STATUS_WORDS = {
     "iteration_limit": "stopped at the iteration limit before every link met L_max",
     "r_con_exhausted": "stopped: a violated link's R_con cannot shrink further",
     "oscillating": "stopped: violations fixed earlier came back (oscillation)",
-    "infeasible": "no plan: the model is infeasible (see the likely causes)",
-    "no_plan": "no plan within the time limit (feasibility not decided)",
+    "infeasible": "no plan: the scenario is proved infeasible (how, and what to relax first, above)",
+    "no_plan": "no plan within the time limit: feasibility undecided (what was tried, and what to relax first, above)",
     "planned": "one solve (no radio loop): the plan as solved",
 }
 #: how many violated pairs the verdict names (the rest counted)

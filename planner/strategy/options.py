@@ -53,6 +53,10 @@ class StrategyOptions:
         makes eta optimal; then the full model is solved with eta fixed (acceleration cost only left)
     probe_time_limit_s : time for each probe; the horizon-cut probe is off: it found neither a plan
         nor a proof in its time on the paper's scenarios
+    no_plan_share : where no start completed, the share of what is left when the final solve begins
+        that is kept to find out what "no plan" would mean (planner.strategy.no_plan: relaxations
+        left out one at a time, for a proof of infeasibility or the group to relax first); used only
+        where the final solve finds no plan either
 
     What each option was measured to do is in docs/results.md, with dates.
     """
@@ -80,8 +84,10 @@ class StrategyOptions:
     incumbent_reduction: bool = True
     mission_probes: bool = False
     probe_time_limit_s: float = 30.0
+    no_plan_share: float = 0.25
 
     @classmethod
     def plain(cls) -> "StrategyOptions":
         return cls(bound_guided_start=False, constructed_start=False, compress_constructed=False,
-                   assignment_probes=False, fix_proven_eta=False, incumbent_reduction=False, mission_probes=False)
+                   assignment_probes=False, fix_proven_eta=False, incumbent_reduction=False, mission_probes=False,
+                   no_plan_share=0.0)

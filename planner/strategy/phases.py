@@ -15,7 +15,7 @@ from planner.bounds.turns import SEARCH_S
 from planner.model.build import build_model
 from planner.model.clock import deterministic_clock, now
 from planner.model.data import PlannerData
-from planner.model.highs import FEASIBLE, OPTIMAL, SolveOptions, SolveResult, relative_gap
+from planner.model.highs import FEASIBLE, INFEASIBLE, OPTIMAL, SolveOptions, SolveResult, relative_gap
 from planner.strategy.bound_guided import bound_guided_plans
 from planner.strategy.budget import Budget
 from planner.strategy.candidate import Candidate
@@ -23,6 +23,7 @@ from planner.strategy.completion import complete_candidate, probe_mission, snaps
 from planner.strategy.compress import compress
 from planner.strategy.construct import best_first, constructed_search
 from planner.strategy.final import final_solve, objective_floor, settle
+from planner.strategy.no_plan import explain_no_plan
 from planner.strategy.options import StrategyOptions
 from planner.strategy.probes import probe_missions
 from planner.strategy.reduction import incumbent_reduction
@@ -229,13 +230,16 @@ def _solve_with_strategy(data, options, strategy, built, started_at) -> Strategy
             eta_fixed = _horizon_probes(data, built, strategy, budget, reserve, best, probes)
     if eta_fixed is not None:
         m.tasks__eta.fix(eta_fixed)
+    keep = 0.0 if best.exists else strategy.no_plan_share * budget.left()  # to explain a solve without a plan
     with budget.phase("final"):
-        result = _final_phase(data, built, strategy, options, budget, reserve, best)
+        result = _final_phase(data, built, strategy, options, budget, reserve, best, keep)
     if eta_fixed is not None:
         m.tasks__eta.unfix()
         result = _bounded_by_longer_missions(result, s.gamma_finish * (eta_fixed + 1), options.mip_gap)
     final_found = result.has_plan and (not best.exists or result.objective < best.objective - 1e-6)
     result = settle(result, data, built, budget, best.first_s, best.objective, best.events)
+    if not result.has_plan and strategy.no_plan_share > 0:
+        _explain(data, options, budget, result, best)
     found_by = None if not result.has_plan else ("final" if final_found else best.found_by)
     budget.say(f"done: {result.status}" + (f", objective {result.objective:.2f}" if result.objective is not None else ""))
     return StrategyResult(result, best.first_s, best.objective, best.tried, built,
@@ -313,9 +317,23 @@ def _horizon_probes(data, built, strategy, budget, reserve, best: _Incumbent, pr
     return None
 
 
-def _final_phase(data, built, strategy, options, budget, reserve, best: _Incumbent) -> SolveResult:
-    """The full model for what is left of the budget, warm-started from the best plan, with the
-    incumbent's reduction held where it applies."""
+def _explain(data, options, budget, result: SolveResult, best: _Incumbent) -> None:
+    """A solve without a plan: what that means, within what is left of the budget (planner.strategy.
+    no_plan), as ``result.finding``; a relaxation proved infeasible makes the status infeasible."""
+    final_s = budget.phases.get("final", 0.0)
+    attempted = (f"{best.tried} start(s) tried, none completed; HiGHS on the whole model found no plan in "
+                 f"{final_s:.0f} s" if result.status != INFEASIBLE else f"{best.tried} start(s) tried")
+    with budget.phase("no-plan"):
+        finding = explain_no_plan(data, result.status, budget, options, attempted)
+    result.finding = finding.as_dict()
+    if finding.verdict == "infeasible" and result.status != INFEASIBLE:
+        result.status, result.message = INFEASIBLE, f"proved infeasible by {finding.proved_by}"
+    result.solve_s = budget.elapsed()
+
+
+def _final_phase(data, built, strategy, options, budget, reserve, best: _Incumbent, keep_s: float = 0.0) -> SolveResult:
+    """The full model for what is left of the budget but ``keep_s``, warm-started from the best plan,
+    with the incumbent's reduction held where it applies."""
     final = options
     if data.tin.n_triangles > strategy.no_probing_above_triangles:  # HiGHS's probing: long, late to stop
         final = replace(final, highs_options={"presolve_rule_off": PROBING_RULE_BIT, **final.highs_options})
@@ -324,7 +342,7 @@ def _final_phase(data, built, strategy, options, budget, reserve, best: _Incumbe
         reduction = incumbent_reduction(built, best.objective)
         if reduction is not None:
             budget.say(reduction.describe())
-    return final_solve(built, final, budget, warm=best.exists, floor_s=reserve, reduction=reduction)
+    return final_solve(built, final, budget, warm=best.exists, floor_s=reserve, reduction=reduction, keep_s=keep_s)
 
 
 def _bounded_by_longer_missions(result: SolveResult, longer: float, mip_gap: float) -> SolveResult:

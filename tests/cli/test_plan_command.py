@@ -109,6 +109,7 @@ def test_an_infeasible_plan_names_the_group_and_the_inputs(tmp_path, monkeypatch
     assert main(["plan", str(path), "--time-limit", "30", "--diagnose-time", "8", "--json"]) == 1
     summary = json.loads(capsys.readouterr().out)
     assert summary["status"] == "infeasible"
-    (cause, *rest) = summary["likely_causes"]
-    assert cause.startswith("communication (43)-(57): feasible without it")
+    (proof, cause, *rest) = summary["likely_causes"]
+    assert proof.startswith("infeasible, proved by")
+    assert cause.startswith("relax first: communication (43)-(57) (a plan exists without it)")
     assert "communication.t_delay_s = 0" in cause and "base_stations[0].position_m" in cause

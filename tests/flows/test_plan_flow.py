@@ -376,13 +376,15 @@ def test_an_infeasible_run_records_its_diagnosis(artifacts, tmp_path):
     result = run(write_inputs(tmp_path, vehicles=1), "infeasible")
     m = manifest(result)
     assert result["status"] == m["status"] == "infeasible"
-    assert m["diagnosis"]["iteration"] == 1
+    assert m["diagnosis"]["iteration"] == 1 and m["diagnosis"]["within_time_limit"]  # found by the solve itself
     causes = m["diagnosis"]["causes"]
-    assert any(c.startswith("communication (43)-(57): feasible without it") and "communication.t_delay_s = 0" in c
+    assert causes[0].startswith("infeasible, proved by HiGHS")
+    assert any(c.startswith("relax first: communication (43)-(57)") and "communication.t_delay_s = 0" in c
                for c in causes)
     assert "Why iteration 1 has no plan" in (Path(result["run_dir"]) / "report.html").read_text()
-    rows = {r["group"]: r for r in m["diagnosis"]["table"]}
-    assert rows["communication"]["feasible_without"] is True and rows["terrain"]["feasible_without"] is False
+    finding = m["diagnosis"]["finding"]
+    assert finding["relax_first"] == "communication" and finding["tried"][0]["outcome"] == "plan"
+    assert m["iterations"][0]["finding"] == finding
 
 
 def audit(artifacts, *args):

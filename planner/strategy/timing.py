@@ -4,10 +4,13 @@ them, and reading a plan's timing and links back from its positions."""
 from __future__ import annotations
 
 import itertools
+import time
 
 import numpy as np
+from scipy.optimize import linprog
 
 from planner.bounds.mission import EXACT_STATES, Legs, best_route, progress_states
+from planner.model.clock import clock, lp_work_s
 from planner.model.data import PlannerData
 from planner.strategy.candidate import Candidate
 from planner.strategy.geometry import base_in_range, detour_xy, link_need_m, pair_r_con_m
@@ -136,6 +139,56 @@ def safe_route(data: PlannerData, p: int, route) -> list[tuple[object, int]]:
     return [(b, max(k, legs.steps(a, b))) for a, (b, k) in zip(prev, route)]
 
 
+def _chain_feasible(legs: Legs, points: list, steps: list[int]) -> bool:
+    """Whether one point in each of ``points``' boxes (after the start) is reached within ``steps``
+    steps of the one before at the legs' speed, all at once (a linear programme: a leg's far end is
+    its next leg's near end, which the least steps per leg, each between whole boxes, leave free)."""
+    xi, m = legs.xi, len(points)
+    start = legs.boxes["start"][0]
+    rows, rhs = [], []
+    for i in range(m):
+        for k in range(len(xi)):
+            row = np.zeros(3 * m)
+            row[3 * i:3 * i + 3] = xi[k]
+            if i > 0:
+                row[3 * i - 3:3 * i] = -xi[k]
+            rows.append(row)
+            rhs.append(legs.step_m * steps[i] + (float(xi[k] @ start) if i == 0 else 0.0))
+    bounds = [(float(lo[d]), float(hi[d])) for pt in points for lo, hi in [legs.boxes[pt]] for d in range(3)]
+    a = np.array(rows)
+    wall = time.perf_counter()
+    res = linprog(np.zeros(3 * m), A_ub=a, b_ub=np.array(rhs) + 1e-7, bounds=bounds, method="highs")
+    clock().charge(lp_work_s(int(np.count_nonzero(a)), int(getattr(res, "nit", 0) or 0)), "lp", time.perf_counter() - wall,
+                   nonzero_iterations=float(np.count_nonzero(a)) * float(getattr(res, "nit", 0) or 0),
+                   nonzeros=float(np.count_nonzero(a)))
+    return res.status == 0
+
+
+#: steps a leg may be raised by to make its route's chain feasible (beyond: the route as it was)
+MAX_CHAIN_RAISE = 8
+
+
+def chained(data: PlannerData, p: int, route) -> list[tuple[object, int]]:
+    """A route [(point, least steps)] whose legs, each least between whole boxes (SafeLegs), cannot
+    all be flown at once: each leg, first to last, raised by the fewest steps that let the route up
+    to it be flown (:func:`_chain_feasible`; the trajectory LP is infeasible for a timing that is
+    not). Seen on a generated scenario: every timing at the routes' least steps, and one step above,
+    infeasible, so that no start came at all."""
+    legs = safe_legs(data, p)
+    points = [point for point, _ in route]
+    steps = [k for _, k in route]
+    if _chain_feasible(legs, points, steps):
+        return list(route)
+    for j in range(len(route)):
+        raised = 0
+        while not _chain_feasible(legs, points[:j + 1], steps[:j + 1]):
+            if raised == MAX_CHAIN_RAISE:
+                return list(route)
+            steps[j] += 1
+            raised += 1
+    return list(zip(points, steps))
+
+
 def route_legs(data: PlannerData, p: int, route) -> tuple[list[int], list[float]]:
     """Least steps and least-steps fractions (at the LP's speed, SafeLegs) of each leg of a route
     [(point, least steps)]."""
@@ -162,7 +215,8 @@ ALL_ORDERS_UP_TO = 6
 
 def vehicle_route(data: PlannerData, p: int, tasks: tuple[int, ...]) -> tuple[int, list]:
     """Vehicle p's route for ``tasks``: (least landing step, [(point, least steps of the leg)]), the
-    steps those the trajectory LP needs (:class:`SafeLegs`), memoised per ``data``.
+    steps those the trajectory LP needs (:class:`SafeLegs`, raised where the legs cannot all be
+    flown at once: :func:`chained`), memoised per ``data``.
 
     Without communication, the least route over every interleaving (planner.bounds.mission) where its
     DP is small enough. With communication, or where the DP is too large, the tasks one after the
@@ -172,7 +226,9 @@ def vehicle_route(data: PlannerData, p: int, tasks: tuple[int, ...]) -> tuple[in
     memo = data.derived.setdefault("vehicle_route", {})
     key = (p, tuple(tasks))
     if key not in memo:
-        memo[key] = _vehicle_route(data, p, tuple(tasks))
+        _, route = _vehicle_route(data, p, tuple(tasks))
+        route = chained(data, p, route)
+        memo[key] = sum(k for _, k in route), route
     return memo[key]
 
 

@@ -42,7 +42,8 @@ HOLD_SHARE = 0.4
 
 def bound_guided_plans(data: PlannerData, extra_steps: int = 3, budget: Budget | None = None, goal=None,
                        assignments=None, pair_relays_s: float = PAIR_RELAYS_S,
-                       pair_relays_share: float = PAIR_RELAYS_SHARE, planned_s: float = 0.0):
+                       pair_relays_share: float = PAIR_RELAYS_SHARE, planned_s: float = 0.0,
+                       beyond_without_plan: bool = False):
     """Candidates built on the mission bound's routes (module docstring), least mission first; a
     generator, so that the caller can stop at the first that completes: a plan longer than the mission
     being tried (relays may delay a server) is held back until that mission is tried, or until
@@ -53,7 +54,9 @@ def bound_guided_plans(data: PlannerData, extra_steps: int = 3, budget: Budget |
     ``pair_relays_share`` the share of the budget for all of them, or of ``planned_s`` where that is
     more: the seconds the caller means to give the whole search when ``budget`` is only its first
     part (else a first part spent on pair relays at missions that have none would leave the missions
-    that do without any).
+    that do without any). Missions are tried up to ``extra_steps`` above the least one; with
+    ``beyond_without_plan``, up to the horizon while the caller has no plan (``goal.shorter_than``
+    unset): where t_delay forces relays, a plan may need many steps more than the bound.
     Stops when ``budget`` (10 s by default) is spent."""
     budget = budget or Budget(10.0)
     s = data.scenario
@@ -67,9 +70,11 @@ def bound_guided_plans(data: PlannerData, extra_steps: int = 3, budget: Budget |
     lowest = ranked[0].eta_steps
     later: list[Candidate] = []  # plans longer than the mission being tried, offered when it is
     paired_s = 0.0  # seconds spent in pair_relays
-    for eta in range(lowest, min(lowest + extra_steps, data.n) + 1):
+    for eta in range(lowest, data.n + 1):
         if goal is not None and goal.shorter_than is not None and eta >= goal.shorter_than:
             return  # the caller has a plan this short already
+        if eta > lowest + extra_steps and not (beyond_without_plan and (goal is None or goal.shorter_than is None)):
+            break
         yield from _due(later, eta)
         for bound in ranked:
             if bound.eta_steps > eta:

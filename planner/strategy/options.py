@@ -53,6 +53,9 @@ class StrategyOptions:
         makes eta optimal; then the full model is solved with eta fixed (acceleration cost only left)
     probe_time_limit_s : time for each probe; the horizon-cut probe is off: it found neither a plan
         nor a proof in its time on the paper's scenarios
+    search_on_without_plan : where no start has completed after the simulated plans, the bound-guided
+        search goes on, past the least mission + 3 steps up to the horizon, until only the final
+        solve's share is left (t_delay may force relays that take many steps more than the bound)
     no_plan_share : where no start completed, the share of what is left when the final solve begins
         that is kept to find out what "no plan" would mean (planner.strategy.no_plan: relaxations
         left out one at a time, for a proof of infeasibility or the group to relax first); used only
@@ -84,6 +87,7 @@ class StrategyOptions:
     incumbent_reduction: bool = True
     mission_probes: bool = False
     probe_time_limit_s: float = 30.0
+    search_on_without_plan: bool = True
     no_plan_share: float = 0.25
 
     @classmethod

@@ -81,12 +81,13 @@ def _starts(data: PlannerData, strategy: StrategyOptions, budget: Budget, reserv
     guided = None
     if strategy.bound_guided_start:
         first_s = min(strategy.bound_guided_time_s, strategy.bound_guided_first_s)
-        sub = budget.sub(goal.allow(first_s, reserve_s))
-        guided = bound_guided_plans(data, budget=sub, goal=goal, planned_s=strategy.bound_guided_time_s)
+        guided_budget = budget.sub(goal.allow(first_s, reserve_s))
+        guided = bound_guided_plans(data, budget=guided_budget, goal=goal, planned_s=strategy.bound_guided_time_s,
+                                    beyond_without_plan=strategy.search_on_without_plan)
         yield from _offer(guided, strategy.candidates, goal)
         if goal.until_s is not None:  # it gave a plan: it goes on for shorter ones
             if not goal.over():
-                sub.extend(goal.allow(float("inf"), reserve_s))
+                guided_budget.extend(goal.allow(float("inf"), reserve_s))
                 yield from _offer(guided, strategy.candidates, goal)
             guided = None
     if strategy.constructed_start and not goal.over():
@@ -106,8 +107,18 @@ def _starts(data: PlannerData, strategy: StrategyOptions, budget: Budget, reserv
                 yield candidate
     if guided is not None and not goal.over():
         rest_s = float("inf") if goal.until_s is not None else strategy.bound_guided_time_s - first_s
-        sub.extend(goal.allow(rest_s, reserve_s))
+        # its own budget (the constructed search's has run out): before, its rest was never given
+        guided_budget.extend(goal.allow(rest_s, reserve_s))
         yield from _offer(guided, strategy.candidates, goal)
+        while goal.until_s is None and strategy.search_on_without_plan and goal.allow(float("inf"), reserve_s) >= 1.0:
+            # still no plan: the search goes on, to longer missions, until the final solve's share
+            guided_budget.extend(goal.allow(float("inf"), reserve_s))
+            offered = 0
+            for candidate in _offer(guided, strategy.candidates, goal):
+                offered += 1
+                yield candidate
+            if not offered and not guided_budget.expired():
+                return  # the search is through: every mission to the horizon tried
 
 
 def _constructed(search, limit: int, goal: _Goal, resume=None):

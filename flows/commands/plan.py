@@ -67,12 +67,14 @@ def run(args: argparse.Namespace) -> int:
                "n_violated_links": it.get("n_violated_links")}
     if manifest.get("diagnosis"):
         summary["likely_causes"] = manifest["diagnosis"]["causes"]
+        summary["finding"] = manifest["diagnosis"].get("finding")
     if args.json:
         print(json.dumps(summary))
         return 0 if has_plan else 1
     print(f"status: {s['status']} ({s.get('message', '')})".replace(" ()", ""))
+    label = "no plan" if summary.get("finding") else "likely cause"  # the solve's own finding, or a diagnosis
     for line in summary.get("likely_causes", ()):
-        print(f"  likely cause: {line}")
+        print(f"  {label}: {line}")
     if has_plan:
         gap = "-" if s["gap"] is None else f"{100 * s['gap']:.1f} %"
         bound = "-" if s["bound"] is None else round(s["bound"], 2)

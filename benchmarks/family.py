@@ -46,7 +46,7 @@ from terrain.atomic import atomic_path  # noqa: E402
 
 COLUMNS = ("seed", "scenario", "terrain", "vehicles", "tasks", "n_steps", "estimated_binaries", "attempts", "status",
            "first_feasible_s", "mission_s", "incumbent", "bound", "gap", "found_by", "checker_ok", "total_s",
-           "overrun_s", "work_s", "load", "deterministic", "proved_by", "relax_first")
+           "overrun_s", "work_s", "load", "deterministic", "plan_sha256", "proved_by", "relax_first")
 
 
 def busy_loops(count: int) -> list[subprocess.Popen]:
@@ -64,6 +64,21 @@ def summary(table: pd.DataFrame) -> dict:
             "checker_failed": int((table.checker_ok == False).sum()),  # noqa: E712
             "max_overrun_s": float(table.overrun_s.max()),
             "found_by": {k: int(v) for k, v in table.found_by.fillna("none").value_counts().items()}}
+
+
+def compare(table: pd.DataFrame, other: pd.DataFrame) -> None:
+    """Per seed of both tables: the same plan (trajectory sha256; an older table without it: the same
+    objective) or not, and each gap."""
+    both = table.merge(other, on="seed", suffixes=("", "_other"))
+    if "plan_sha256_other" in both:
+        same = both.plan_sha256.notna() & (both.plan_sha256 == both.plan_sha256_other)
+    else:  # an older table without the plans' hashes: the same objective to 1e-9
+        same = both.incumbent.notna() & ((both.incumbent - both.incumbent_other).abs() <= 1e-9)
+    for row, equal in zip(both.itertuples(), same):
+        gap = lambda g: "-" if g is None or g != g else f"{100 * g:.1f} %"  # noqa: E731
+        print(f"  seed {row.seed}: {'same plan' if equal else 'other plan'}; gap {gap(row.gap)} against "
+              f"{gap(row.gap_other)}; {row.total_s:.0f} s against {row.total_s_other:.0f} s")
+    print(f"  same plan on {int(same.sum())} of {len(both)} seeds")
 
 
 def write_figure(table: pd.DataFrame, path: Path, title: str) -> None:
@@ -98,6 +113,8 @@ def main() -> None:
     parser.add_argument("--deterministic", action="store_true")
     parser.add_argument("--quiet", action="store_true")
     parser.add_argument("--out", type=Path, default=Path("artifacts/benchmarks/family"))
+    parser.add_argument("--against", type=Path, help="an earlier run's table (e.g. without --load): per seed, whether "
+                                                     "the plan is the same (sha256 of its trajectory) and both gaps")
     args = parser.parse_args()
     tag = args.family + (f"-load{args.load}" if args.load else "") + ("-deterministic" if args.deterministic else "")
     scenarios = args.out / args.family
@@ -144,6 +161,8 @@ def main() -> None:
           f"undecided {100 * s['undecided']:.0f} %; checker failures {s['checker_failed']}; "
           f"largest overrun {s['max_overrun_s']:+.1f} s")
     print(f"  final plan found by: {s['found_by']}")
+    if args.against is not None:
+        compare(table, pd.read_parquet(args.against))
     print(json.dumps({"family": args.family, "load": args.load, "deterministic": args.deterministic, **s}))
 
 

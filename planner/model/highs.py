@@ -58,6 +58,9 @@ class SolveOptions:
     highs_options: dict = field(default_factory=dict)
     #: every time limit counted in work, not wall seconds (planner.model.clock): the same plan on every run
     deterministic: bool = False
+    #: deterministic mode: wall seconds before the time limit's promise at which this run's HiGHS
+    #: stops at the latest (kept for what must follow it: the strategy's finding without a plan)
+    wall_reserve_s: float = 0.0
 
 
 @dataclass
@@ -345,7 +348,7 @@ def _set_options(highs, options: SolveOptions, t0: float, clock):
     meter = None
     if clock.deterministic:
         # work, not time: the meter stops the run at a limit check; the wall clock only as a safety net
-        wall_limit_s = max(min(clocks.safety_limit_s(left_s), clock.wall_left_s()), 0.0)
+        wall_limit_s = max(min(clocks.safety_limit_s(left_s), clock.wall_left_s() - options.wall_reserve_s), 0.0)
         meter = clocks.WorkMeter(highs.getNumNz(), left_s)
         highs.setOptionValue("time_limit", wall_limit_s)
     else:

@@ -14,7 +14,7 @@ from __future__ import annotations
 
 from dataclasses import asdict, dataclass, field, replace
 
-from planner.model.clock import now
+from planner.model.clock import clock, now
 from planner.model.data import PlannerData
 from planner.model.highs import INFEASIBLE, SolveOptions
 from planner.strategy.budget import Budget
@@ -68,18 +68,21 @@ class NoPlanFinding:
 
 
 def explain_no_plan(data: PlannerData, status: str, budget: Budget, options: SolveOptions,
-                    attempted: str) -> NoPlanFinding:
+                    attempted: str, floor_s: float = 0.0) -> NoPlanFinding:
     """Leave the units out in :data:`ORDER` within what ``budget`` has left (each at least
     :data:`MIN_RELAXATION_S`, and half of what is left but for the last: the likeliest units first),
     until one gives a plan. ``status`` is the whole solve's (infeasible where HiGHS proved it);
-    ``attempted`` says what the solve tried."""
+    ``attempted`` says what the solve tried. In deterministic mode at least ``floor_s`` work seconds
+    (the share kept for this: the work meter sees little of a root node without a plan, so the final
+    solve may have overrun its work), within the time limit's promise in wall seconds."""
     from planner.model.diagnose import droppable_units, outcome, solve_without, unit_inputs  # it solves by the strategy
 
     finding = NoPlanFinding("infeasible" if status == INFEASIBLE else "undecided", attempted=attempted,
                             proved_by="HiGHS on the whole model (branch and bound)" if status == INFEASIBLE else None)
     units = list(droppable_units(data, ORDER))
+    deadline = now() + max(budget.left(), floor_s if clock().deterministic else 0.0)
     for i, (label, groups, equations) in enumerate(units):
-        left = budget.left()
+        left = 0.0 if clock().past_promise() else deadline - now()
         if left < MIN_RELAXATION_S:
             break
         seconds = left if i == len(units) - 1 else max(MIN_RELAXATION_S, 0.5 * left)

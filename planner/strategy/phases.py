@@ -250,7 +250,7 @@ def _solve_with_strategy(data, options, strategy, built, started_at) -> Strategy
     final_found = result.has_plan and (not best.exists or result.objective < best.objective - 1e-6)
     result = settle(result, data, built, budget, best.first_s, best.objective, best.events)
     if not result.has_plan and strategy.no_plan_share > 0:
-        _explain(data, options, budget, result, best)
+        _explain(data, options, budget, result, best, keep)
     found_by = None if not result.has_plan else ("final" if final_found else best.found_by)
     budget.say(f"done: {result.status}" + (f", objective {result.objective:.2f}" if result.objective is not None else ""))
     return StrategyResult(result, best.first_s, best.objective, best.tried, built,
@@ -328,14 +328,15 @@ def _horizon_probes(data, built, strategy, budget, reserve, best: _Incumbent, pr
     return None
 
 
-def _explain(data, options, budget, result: SolveResult, best: _Incumbent) -> None:
-    """A solve without a plan: what that means, within what is left of the budget (planner.strategy.
-    no_plan), as ``result.finding``; a relaxation proved infeasible makes the status infeasible."""
+def _explain(data, options, budget, result: SolveResult, best: _Incumbent, kept_s: float) -> None:
+    """A solve without a plan: what that means, within what is left of the budget (at least the
+    ``kept_s`` kept for it, in deterministic mode; planner.strategy.no_plan), as ``result.finding``;
+    a relaxation proved infeasible makes the status infeasible."""
     final_s = budget.phases.get("final", 0.0)
     attempted = (f"{best.tried} start(s) tried, none completed; HiGHS on the whole model found no plan in "
                  f"{final_s:.0f} s" if result.status != INFEASIBLE else f"{best.tried} start(s) tried")
     with budget.phase("no-plan"):
-        finding = explain_no_plan(data, result.status, budget, options, attempted)
+        finding = explain_no_plan(data, result.status, budget, options, attempted, floor_s=kept_s)
     result.finding = finding.as_dict()
     if finding.verdict == "infeasible" and result.status != INFEASIBLE:
         result.status, result.message = INFEASIBLE, f"proved infeasible by {finding.proved_by}"

@@ -182,3 +182,19 @@ def test_plan_once_in_deterministic_mode_reports_work_and_wall_seconds():
     wall = plan_once(relay_scenario(0.0), flat_tin(grid), grid=grid,
                      solve_options=SolveOptions(time_limit_s=8.0, progress=False))
     assert not wall.solve.deterministic and wall.solve.summary()["deterministic"] is False
+
+
+def test_a_wall_reserve_ends_a_deterministic_run_before_the_promise():
+    # the final solve without a plan keeps wall seconds for the finding that follows it: its HiGHS
+    # run's wall limit ends that much before the promise (1.25 x 100 + 10 = 135 s)
+    import highspy
+
+    from planner.model import clock as clocks
+    from planner.model.highs import SolveOptions, _set_options
+
+    with clocks.deterministic_clock(True, 100.0) as c:
+        t0 = clocks.now()
+        plain, _ = _set_options(highspy.Highs(), SolveOptions(time_limit_s=100.0, deterministic=True), t0, c)
+        kept, _ = _set_options(highspy.Highs(), SolveOptions(time_limit_s=100.0, deterministic=True,
+                                                             wall_reserve_s=30.0), t0, c)
+    assert 134.0 <= plain <= 135.0 and abs(plain - kept - 30.0) < 0.5

@@ -24,7 +24,7 @@ from planner.strategy.ferry import ferry_plan, ferry_point, ferry_schedule
 from planner.strategy.geometry import link_need_m, nearest_base, pair_r_con_m
 from planner.strategy.margins import RELAY_POINT_MARGIN_M, SIMULATION_RANGE_MARGIN_M
 from planner.strategy.relays import chain_points, relay_route, split_links, toward_base
-from planner.strategy.timing import MAX_CHAIN, centre_m, reference_track, runs, sensing_steps, timed_visits
+from planner.strategy.timing import MAX_CHAIN, reference_m, reference_track, runs, sensing_steps, timed_visits
 from planner.strategy.trajectory import Link, plan_trajectories
 
 #: runs of steps relayed in one plan at most
@@ -277,7 +277,7 @@ class _LinkSearch:
         self.timed[p] = [(pt, i + delay if i >= first else i) for pt, i in self.timed[p]]
         self.lands[p] += delay
         self.relayed[p] = {i + delay if i >= first else i for i in self.relayed[p]}
-        events = [(i, centre_m(self.data, pt)) for pt, i in self.timed[p]] + self.blocks[p]  # its relay visits too
+        events = [(i, reference_m(self.data, pt)) for pt, i in self.timed[p]] + self.blocks[p]  # its relay visits too
         self.reference[p] = reference_track(self.data, p, events)
 
     def _chain(self, p, run, delay, max_delay):

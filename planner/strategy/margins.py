@@ -50,6 +50,10 @@ class LpMargins:
 
 LP_MARGINS = LpMargins()
 EXACT_LP = LpMargins(0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+#: the last resort where the margins above leave no room at all: a tenth of each (a generated landing
+#: site 0.9 m above TIN + d_TIN at the best corner of its cube, less than the cube's and the terrain's
+#: margins together, made every timing infeasible; HiGHS's completion is then the check)
+TIGHT_LP = LpMargins(0.05, 0.1, 1e-4, 0.1, 0.1, 0.1)
 #: outside a no-fly zone's polygon for the detours of reference tracks (planner.strategy.timing) [m]
 DETOUR_MARGIN_M = 30.0
 #: above a link shadow's top where a constructed plan climbs out of it to upload (planner.strategy.ferry) [m]

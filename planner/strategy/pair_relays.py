@@ -15,7 +15,7 @@ from planner.strategy.geometry import box_bounds, floor_near_m, nearest_base, pa
 from planner.strategy.margins import RELAY_POINT_MARGIN_M, TRUST_SQUARE_M
 from planner.strategy.relays import split_links
 from planner.strategy.timing import (
-    centre_m,
+    reference_m,
     reference_track,
     runs,
     safe_legs,
@@ -113,7 +113,7 @@ def _pair_in_order(data, legs, pair, orders, lands, fixed, budget):
                 continue  # a vehicle out of range cannot relay
             for q in pair:
                 if relays[q]:
-                    events = [(i, centre_m(data, pt)) for pt, i in timed[q]] + relays[q]
+                    events = [(i, reference_m(data, pt)) for pt, i in timed[q]] + relays[q]
                     reference[q] = reference_track(data, q, events)
             routes = [timed_visits(data, timed[p]) for p in data.vehicles]
             plan = plan_trajectories(data, routes, reference, links)

@@ -14,7 +14,8 @@ from planner.model.clock import clock, lp_work_s
 from planner.model.data import PlannerData
 from planner.strategy.candidate import Candidate
 from planner.strategy.geometry import base_in_range, detour_xy, link_need_m, pair_r_con_m
-from planner.strategy.margins import DETOUR_MARGIN_M, IN_RANGE_MARGIN_M, LP_CUBE_MARGIN_M, LP_SPEED_MARGIN
+from planner.strategy.margins import (DETOUR_MARGIN_M, IN_RANGE_MARGIN_M, LP_CUBE_MARGIN_M, LP_SPEED_MARGIN,
+                                      LP_TERRAIN_MARGIN_M)
 from planner.strategy.trajectory import Link, TimedRoute, Visit
 
 
@@ -44,6 +45,38 @@ def centre_m(data: PlannerData, point) -> np.ndarray:
     if point == "land":
         return np.asarray(data.scenario.landing_m, dtype=float)
     return np.asarray(data.waypoints[point].position_m, dtype=float)
+
+
+#: the terrain's room [m] above the LP's own margin that a cube's centre must have to serve as its
+#: reference position; where it has less, the cube's point farthest above the TIN does
+CENTRE_ROOM_M = 2.0
+#: points along each side of a cube's square searched for that point
+REFERENCE_SAMPLES = 9
+
+
+def reference_m(data: PlannerData, point) -> np.ndarray:
+    """Where reference tracks pass through a named itinerary point: its cube's centre, or where the
+    TIN leaves the centre too little room below the cube's top for the trajectory LP's terrain rows
+    (conservative planes over a trust square around the reference: a landing site 1 m short of
+    TIN + d_TIN at its centre made every timing of a generated scenario infeasible), the point of the
+    cube's square, within the LP's cube margin, with the lowest TIN under it (the centre's height).
+    Memoised per ``data``."""
+    memo = data.derived.setdefault("reference_m", {})
+    if point in memo:
+        return memo[point]
+    c = centre_m(data, point)
+    s = data.scenario
+    top = c[2] + s.waypoint_tolerance_m - LP_CUBE_MARGIN_M
+    need = s.terrain_clearance_m + LP_TERRAIN_MARGIN_M + CENTRE_ROOM_M
+    out = c
+    if float(data.tin.height_at(np.array([c[0]]), np.array([c[1]]))[0]) + need > top:
+        half = s.waypoint_tolerance_m - LP_CUBE_MARGIN_M
+        side = np.linspace(-half, half, REFERENCE_SAMPLES)
+        gx, gy = (g.ravel() for g in np.meshgrid(c[0] + side, c[1] + side))
+        k = int(np.argmin(data.tin.height_at(gx, gy)))
+        out = np.array([gx[k], gy[k], c[2]])
+    memo[point] = out
+    return out
 
 
 def timed_visits(data: PlannerData, timed: list[tuple[object, int]]) -> TimedRoute:
@@ -107,8 +140,8 @@ def _along(line: np.ndarray, steps: int) -> np.ndarray:
 
 
 def timed_reference(data: PlannerData, p: int, timed) -> np.ndarray:
-    """:func:`reference_track` through the centres of a timed itinerary's named points."""
-    return reference_track(data, p, [(i, centre_m(data, pt)) for pt, i in timed])
+    """:func:`reference_track` through a timed itinerary's named points (:func:`reference_m`)."""
+    return reference_track(data, p, [(i, reference_m(data, pt)) for pt, i in timed])
 
 
 class SafeLegs(Legs):

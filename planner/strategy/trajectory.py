@@ -37,7 +37,7 @@ from planner.model.clock import clock, lp_work_s
 from planner.model.constraints.nofly import zone_faces
 from planner.model.data import PlannerData
 from planner.strategy.geometry import box_bounds, pair_r_con_m, triangles_meeting_square
-from planner.strategy.margins import LP_MARGINS, NARROW_TRUST_SQUARES_M, TRUST_SQUARE_M, LpMargins
+from planner.strategy.margins import LP_MARGINS, NARROW_TRUST_SQUARES_M, TIGHT_LP, TRUST_SQUARE_M, LpMargins
 
 
 @dataclass(frozen=True)
@@ -149,7 +149,8 @@ def plan_trajectories(data: PlannerData, routes: list[TimedRoute], reference_m: 
     """Positions for ``routes`` near ``reference_m`` (vehicles, N + 1, 3), or None when the LP is
     infeasible over the trust square ``trust_m`` and over each of NARROW_TRUST_SQUARES_M below it (the
     first that is feasible serves every pass). Re-linearised ``passes`` times at most, until J_acc falls
-    by less than ``tolerance``. ``margins``: how far inside the MILP's limits the LP keeps."""
+    by less than ``tolerance``. ``margins``: how far inside the MILP's limits the LP keeps (the default
+    ones, where even the narrowest square leaves them no room, give way to TIGHT_LP's tenth)."""
     reference = np.array(reference_m, dtype=float)
     best = None
     history = []
@@ -158,6 +159,9 @@ def plan_trajectories(data: PlannerData, routes: list[TimedRoute], reference_m: 
         out = _solve_once(data, routes, reference, links, squares[0], margins=margins)
         while out is None and k == 0 and len(squares) > 1:
             squares.pop(0)
+            out = _solve_once(data, routes, reference, links, squares[0], margins=margins)
+        if out is None and k == 0 and margins == LP_MARGINS:  # no room for the margins: a tenth of them
+            margins = TIGHT_LP
             out = _solve_once(data, routes, reference, links, squares[0], margins=margins)
         if out is None:
             break

@@ -7,9 +7,11 @@ places relays, ferry visits and handovers run by run is planner.strategy.link_se
 from __future__ import annotations
 
 import itertools
+import time
 
 import numpy as np
 
+from planner.model.clock import clock
 from planner.model.data import PlannerData
 from planner.strategy.geometry import bases_in_range, link_need_m, nearest_base
 from planner.strategy.timing import MAX_CHAIN, path_home, runs, safe_legs, sensing_steps, spread, vehicle_route
@@ -33,6 +35,10 @@ def split_links(data: PlannerData, p: int, timed, positions_m, r_con_m=None) -> 
 
 #: insertions of relay visits into a route tried at most
 MAX_INSERTIONS = 2000
+#: work seconds of trying one insertion, and of measuring one leg the first time (deterministic mode,
+#: planner.model.clock; measured on generated four-004, whose link search tries 10^5 insertions)
+INSERTION_WORK_S = 2.0e-5
+LEG_WORK_S = 2.0e-5
 
 
 def relay_route(data: PlannerData, q: int, tasks, land_step: int, blocks, route=None, frozen=()):
@@ -54,52 +60,72 @@ def relay_route(data: PlannerData, q: int, tasks, land_step: int, blocks, route=
     at = dict(late)  # consecutive relay steps are visited one after the other
     block_runs = [[(i, at[i]) for i in run] for run in runs([i for i, _ in late])]
     insertions = itertools.combinations_with_replacement(range(len(points)), len(block_runs))
-    for gaps in itertools.islice(insertions, MAX_INSERTIONS):
-        seq = []
-        k = 0
-        for g, pt in enumerate(points):
-            while k < len(block_runs) and gaps[k] == g:
-                seq += [("relay", block) for block in block_runs[k]]
-                k += 1
-            seq.append(("point", pt))
-        t = start_step
-        box_prev = start_box
-        out = []
-        ok = True
-        steps, need, movable = [], [], []
-        for kind, item in seq:
-            if kind == "relay":
-                step, where = item
-                box = (where, where)
-                least, frac = legs.box_steps(box_prev, box), legs.need(box_prev, box)
-                if t + least > step:
-                    ok = False
-                    break
-                steps.append(step - t)
-                movable.append(False)
-                t = step
-            else:
-                box = legs.boxes[item]
-                least, frac = max(legs.box_steps(box_prev, box), 1), legs.need(box_prev, box)
-                steps.append(least)
-                movable.append(True)
-                t += least
-            need.append(frac)
-            out.append((item if kind == "point" else ("relay", item[0]), box))
-            box_prev = box
-        if not ok or t > land_step:
-            continue
-        last_fixed = max([j for j, m in enumerate(movable) if not m], default=-1)
-        movable = [m and j > last_fixed for j, m in enumerate(movable)]
-        steps = spread(steps, need, land_step - t, movable)
-        if steps is None:
-            continue
-        at_steps = start_step + np.cumsum(steps)
-        timed = list(frozen) + [(item, int(i)) for (item, _), i in zip(out, at_steps) if not isinstance(item, tuple)]
-        events = ([(i, (box[0] + box[1]) / 2) for i, box in prefix]
-                  + [(int(i), (box[0] + box[1]) / 2) for (_, box), i in zip(out, at_steps)])
-        return timed, events
-    return None
+    pairs: dict = {}  # (from, to) -> (least steps, fraction): the same legs recur in every insertion
+    wall, evaluated = time.perf_counter(), 0
+
+    def leg(key_a, box_a, key_b, box_b):
+        if (key_a, key_b) not in pairs:
+            pairs[key_a, key_b] = (legs.box_steps(box_a, box_b), legs.need(box_a, box_b))
+        return pairs[key_a, key_b]
+    try:
+        for gaps in itertools.islice(insertions, MAX_INSERTIONS):
+            evaluated += 1
+            found = _insert(legs, points, block_runs, gaps, start_step, start_box, land_step, leg)
+            if found is None:
+                continue
+            steps, out = found
+            at_steps = start_step + np.cumsum(steps)
+            timed = list(frozen) + [(item, int(i)) for (item, _), i in zip(out, at_steps) if not isinstance(item, tuple)]
+            events = ([(i, (box[0] + box[1]) / 2) for i, box in prefix]
+                      + [(int(i), (box[0] + box[1]) / 2) for (_, box), i in zip(out, at_steps)])
+            return timed, events
+        return None
+    finally:  # work in deterministic mode, by the insertions tried and the legs measured
+        clock().charge(evaluated * INSERTION_WORK_S + len(pairs) * LEG_WORK_S, "relay-search",
+                       time.perf_counter() - wall, insertions=evaluated, legs=len(pairs))
+
+
+def _insert(legs, points, block_runs, gaps, start_step, start_box, land_step, leg):
+    """One way of inserting the relay runs before the route's points (``gaps``: the point index each
+    run comes before): (leg steps, [(item, box)]) with the slack spread, or None where a relay
+    visit cannot be reached in time or the route cannot land by ``land_step``."""
+    seq = []
+    k = 0
+    for g, pt in enumerate(points):
+        while k < len(block_runs) and gaps[k] == g:
+            seq += [("relay", block) for block in block_runs[k]]
+            k += 1
+        seq.append(("point", pt))
+    t = start_step
+    key_prev, box_prev = "start", start_box
+    out = []
+    steps, need, movable = [], [], []
+    for kind, item in seq:
+        if kind == "relay":
+            step, where = item
+            box, key = (where, where), ("relay", step)
+            least, frac = leg(key_prev, box_prev, key, box)
+            if t + least > step:
+                return None
+            steps.append(step - t)
+            movable.append(False)
+            t = step
+        else:
+            box, key = legs.boxes[item], item
+            least, frac = leg(key_prev, box_prev, key, box)
+            least = max(least, 1)
+            steps.append(least)
+            movable.append(True)
+            t += least
+        need.append(frac)
+        out.append((item if kind == "point" else ("relay", item[0]), box))
+        key_prev, box_prev = key, box
+    if t > land_step:
+        return None
+    last_fixed = max([j for j, m in enumerate(movable) if not m], default=-1)
+    movable = [m and j > last_fixed for j, m in enumerate(movable)]
+    steps = spread(steps, need, land_step - t, movable)
+    return None if steps is None else (steps, out)
 
 
 def toward_base(data: PlannerData, server_m: np.ndarray, reach_m: float) -> np.ndarray:

@@ -57,7 +57,7 @@ class StrategyOptions:
         search goes on, past the least mission + 3 steps up to the horizon, until only the final
         solve's share is left (t_delay may force relays that take many steps more than the bound)
     no_plan_share : where no start completed, the share of what is left when the final solve begins
-        that is kept to find out what "no plan" would mean (planner.strategy.no_plan: relaxations
+        that is kept (at least 15 s, within half of it) to find out what "no plan" would mean (planner.strategy.no_plan: relaxations
         left out one at a time, for a proof of infeasibility or the group to relax first); used only
         where the final solve finds no plan either
 

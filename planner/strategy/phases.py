@@ -241,7 +241,7 @@ def _solve_with_strategy(data, options, strategy, built, started_at) -> Strategy
             eta_fixed = _horizon_probes(data, built, strategy, budget, reserve, best, probes)
     if eta_fixed is not None:
         m.tasks__eta.fix(eta_fixed)
-    keep = 0.0 if best.exists else strategy.no_plan_share * budget.left()  # to explain a solve without a plan
+    keep = 0.0 if best.exists else kept_for_finding(budget.left(), strategy.no_plan_share)  # to explain no plan
     with budget.phase("final"):
         result = _final_phase(data, built, strategy, options, budget, reserve, best, keep)
     if eta_fixed is not None:
@@ -326,6 +326,21 @@ def _horizon_probes(data, built, strategy, budget, reserve, best: _Incumbent, pr
         best.improved(done.objective, budget.elapsed(), "probes")
         eta = int(round(m.tasks__eta.value))
     return None
+
+
+#: seconds kept for the finding without a plan at least (within half of what is left): a relaxed model
+#: of 10 000-16 000 binaries takes about 10 work s to build (generated four-004 had 6 s kept and no
+#: relaxation tried)
+NO_PLAN_FLOOR_S = 15.0
+
+
+def kept_for_finding(left_s: float, share: float) -> float:
+    """Seconds kept, of ``left_s`` when the final solve begins without a plan, for the finding:
+    ``share`` of them, at least NO_PLAN_FLOOR_S where that is at most half of them; none where the
+    share is 0."""
+    if share <= 0 or left_s <= 0:
+        return 0.0
+    return max(share * left_s, min(NO_PLAN_FLOOR_S, 0.5 * left_s))
 
 
 def _explain(data, options, budget, result: SolveResult, best: _Incumbent, kept_s: float) -> None:

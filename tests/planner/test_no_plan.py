@@ -61,3 +61,12 @@ def test_no_time_left_is_undecided_and_says_so(tin):
     assert f.verdict == "undecided" and f.tried == [] and f.relax_first is None
     assert NoPlanFinding(**f.as_dict()).lines() == [
         "undecided within the time limit: 2 start(s) tried, none completed", "no relaxation tried: no time was left"]
+
+
+def test_the_share_kept_for_the_finding():
+    from planner.strategy.phases import NO_PLAN_FLOOR_S, kept_for_finding
+
+    assert kept_for_finding(100.0, 0.25) == 25.0
+    assert kept_for_finding(24.0, 0.25) == 12.0 and NO_PLAN_FLOOR_S > 12.0  # at most half of what is left
+    assert kept_for_finding(40.0, 0.25) == NO_PLAN_FLOOR_S  # the floor: a relaxed model's build and a solve
+    assert kept_for_finding(40.0, 0.0) == 0.0 and kept_for_finding(-1.0, 0.25) == 0.0

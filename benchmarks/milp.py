@@ -25,8 +25,10 @@ scenario and method follows, with the keys scenario, method, binaries, continuou
 build_s, first_feasible_s, gap_1pct_s, incumbent, bound, gap, mission_s, checker_ok, total_s,
 limit_share, phases (null where there is no plan), and deterministic, work_s and plan_sha256 (the first 16
 hex digits of the trajectory's Parquet bytes) for ``--deterministic``, in which the time limit counts
-work seconds (planner.model.clock) and total_s stays wall seconds. The incumbent and bound
-over time are written to DIR/milp_trace.parquet and DIR/milp_trace.png.
+work seconds (planner.model.clock) and total_s stays wall seconds; gap_at_120s (the gap at 120 s of
+a longer run) and corridors (the full model too large to build in the time limit, so the strategy
+solved in corridors: planner.strategy.corridor; the sizes are then the best corridor's model). The
+incumbent and bound over time are written to DIR/milp_trace.parquet and DIR/milp_trace.png.
 """
 
 from __future__ import annotations
@@ -62,6 +64,7 @@ from planner import (  # noqa: E402
 from planner.model.build import estimated_binaries  # noqa: E402
 from planner.model.clock import deterministic_clock, now  # noqa: E402
 from planner.scenario.terrain_setup import scenario_dem, scenario_terrain  # noqa: E402
+from planner.strategy.corridor import applies as corridor_applies  # noqa: E402
 from planner.strategy.phases import solve_with_strategy  # noqa: E402
 from terrain.atomic import atomic_path  # noqa: E402
 
@@ -80,7 +83,7 @@ FORMULATIONS = {"plain": FormulationOptions(mission_bound_cut=False), "no-bound-
 DEFAULT_METHODS = ("plain", "strategy")
 KEYS = ("scenario", "method", "binaries", "continuous", "constraints", "build_s", "first_feasible_s", "gap_1pct_s",
         "incumbent", "bound", "gap", "mission_s", "checker_ok", "total_s", "limit_share", "phases", "deterministic",
-        "work_s", "plan_sha256", "status", "found_by")
+        "work_s", "plan_sha256", "status", "found_by", "corridors", "gap_at_120s")
 
 
 def gap_time(trace, target=0.01):
@@ -90,19 +93,33 @@ def gap_time(trace, target=0.01):
     return None
 
 
+def gap_at(trace, at_s: float) -> float | None:
+    """The gap of the best plan and the best bound known by ``at_s`` seconds (None: no plan by then)."""
+    incumbents = [inc for t, inc, _ in trace if t <= at_s and inc is not None]
+    bounds = [bnd for t, _, bnd in trace if t <= at_s and bnd is not None]
+    if not incumbents or not bounds:
+        return None
+    best = min(incumbents)
+    return (best - max(bounds)) / max(abs(best), 1e-9)
+
+
 def run(name, method, time_limit_s, threads, progress, directory, deterministic=False, terrain=None):
     scenario = load_scenario(name)
     grid, tin = scenario_terrain(scenario, *scenario_dem(scenario, directory, terrain))
     data = PlannerData(scenario, tin, options=FORMULATIONS.get(method, FormulationOptions()))
     wall_started = time.perf_counter()
+    levers = METHODS[method]
     with deterministic_clock(deterministic) as clock:
         started = now()  # the time limit covers the build too (in deterministic mode: work seconds)
-        built = build_model(data)
-        size = built.size()
+        # as plan_once: a model too large to build in the time limit is solved in corridors (built there)
+        whole = not levers.corridors or not corridor_applies(data, time_limit_s, levers.corridor_build_share)
+        built = build_model(data) if whole else None
         options = SolveOptions(time_limit_s=time_limit_s, mip_gap=scenario.solver.mip_gap,
                                threads=1 if deterministic else threads, seed=scenario.solver.seed, progress=progress,
                                deterministic=deterministic)
-        strategy = solve_with_strategy(data, options, METHODS[method], built=built, started_at=started)
+        strategy = solve_with_strategy(data, options, levers, built=built, started_at=started)
+        built = strategy.built
+        size = built.size() if built is not None else dict.fromkeys(("binaries", "continuous", "constraints"), 0)
         work_s = now() - started if deterministic else None
     total_s = time.perf_counter() - wall_started
     result = strategy.solve
@@ -112,9 +129,11 @@ def run(name, method, time_limit_s, threads, progress, directory, deterministic=
         checker_ok = bool(verify_plan(scenario, plan, tin=tin, grid=grid, r_con_m=data.r_con_m).empty)
         mission_s = plan.mission_s
         plan_sha256 = hashlib.sha256(plan.trajectory.to_parquet(index=False)).hexdigest()[:16]
-    phases = {"build": built.build_s, **strategy.phases}
-    row = {"scenario": scenario.name, "method": method, **size, "build_s": round(built.build_s, 3),
+    build_s = built.build_s if whole else 0.0  # in corridors the builds are the starts' (their phase)
+    phases = {"build": build_s, **strategy.phases}
+    row = {"scenario": scenario.name, "method": method, **size, "build_s": round(build_s, 3), "corridors": not whole,
            "first_feasible_s": result.first_plan_s, "gap_1pct_s": gap_time(result.trace) if result.has_plan else None,
+           "gap_at_120s": gap_at(result.trace, 120.0) if result.has_plan else None,
            "incumbent": result.objective, "bound": result.bound, "gap": result.gap, "mission_s": mission_s,
            "checker_ok": checker_ok, "total_s": round(total_s, 2), "limit_share": round(total_s / time_limit_s, 3),
            "phases": {k: round(v / time_limit_s, 3) for k, v in phases.items()},
@@ -130,11 +149,11 @@ def run(name, method, time_limit_s, threads, progress, directory, deterministic=
     return row, trace
 
 
-def write_trace(traces: pd.DataFrame, out: Path) -> None:
+def write_trace(traces: pd.DataFrame, out: Path, names: list[str]) -> None:
+    """The trace table and one panel per scenario of ``names`` (empty where no method had a plan)."""
     out.mkdir(parents=True, exist_ok=True)
     with atomic_path(out / "milp_trace.parquet") as tmp:
         pq.write_table(pa.Table.from_pandas(traces, preserve_index=False), tmp)
-    names = list(dict.fromkeys(traces.scenario))
     fig, axes = plt.subplots(1, len(names), figsize=(5 * len(names), 3.6), squeeze=False)
     for ax, name in zip(axes[0], names):
         for method, style in (("plain", "--"), ("strategy", "-")):
@@ -174,7 +193,7 @@ def main() -> None:
                                  args.terrain)
                 rows.append(row)
                 traces.append(trace)
-    write_trace(pd.concat(traces, ignore_index=True), args.out)
+    write_trace(pd.concat(traces, ignore_index=True), args.out, list(dict.fromkeys(r["scenario"] for r in rows)))
     f = lambda v, spec: "-" if v is None else format(v, spec)  # noqa: E731
     print(f"\n{'scenario':13} {'method':8} {'bin':>6} {'cont':>6} {'cons':>6} {'build':>6} {'1st plan':>8} {'1% gap':>7} "
           f"{'incumbent':>9} {'bound':>8} {'gap %':>6} {'mission':>7} {'checker':>7} {'total':>6} {'limit':>6}  phases")

@@ -17,6 +17,7 @@ from planner.model.solution import Plan, extract_plan
 from planner.scenario.clearance import check_ground
 from planner.scenario.schema import Scenario
 from planner.strategy.options import StrategyOptions
+from planner.strategy.corridor import applies as corridor_applies
 from planner.strategy.phases import solve_with_strategy
 from planner.strategy.retime import solve_from_previous
 from planner.verify import verify_plan
@@ -29,7 +30,7 @@ class PlanResult:
     solve: SolveResult
     plan: Plan | None
     violations: pd.DataFrame | None
-    built: BuiltModel
+    built: BuiltModel | None  # the corridor's model where the strategy solved in corridors; None without a plan there
     started_from: str = "afresh"  # how the solve started: afresh, or how the previous plan was resumed
 
     @property
@@ -85,19 +86,24 @@ def _plan_once(scenario, tin, r_con_m, grid, options, formulation, start, strate
         check_ground(scenario, grid)
     data = PlannerData(scenario, tin, r_con_m=r_con_m, link_shadows=link_shadows,
                        options=formulation or FormulationOptions())
-    built = build_model(data)
     strategy = strategy or StrategyOptions()
+    plain = start is not None or strategy == StrategyOptions.plain()
+    # too large to build in the time limit: the strategy solves in corridors (planner.strategy.corridor)
+    in_corridors = (not plain and strategy.corridors
+                    and corridor_applies(data, options.time_limit_s, strategy.corridor_build_share))
+    built = None if in_corridors else build_model(data)
     resumed = None
-    if previous is not None:
+    if previous is not None and built is not None:
         resumed = solve_from_previous(data, built, previous, options, started)
     if resumed is not None:
         result, how = resumed
-    elif start is not None or strategy == StrategyOptions.plain():
+    elif plain:
         result, how = solve_model(built.model, options, start=start), "mip start" if start is not None else "plain"
     else:
-        if previous is not None:  # the previous plan could not be resumed: a fresh model, afresh
+        if previous is not None and built is not None:  # the previous plan could not be resumed: afresh
             built = build_model(data)
-        result, how = solve_with_strategy(data, options, strategy, built=built, started_at=started).solve, "afresh"
+        solved = solve_with_strategy(data, options, strategy, built=built, started_at=started)
+        result, built, how = solved.solve, solved.built, "afresh" if not in_corridors else "afresh, in corridors"
     if not result.has_plan:
         return PlanResult(result, None, None, built, how)
     plan = extract_plan(built)

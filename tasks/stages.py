@@ -191,7 +191,7 @@ def solve_milp(scenario_json: str, tin: ArtifactRef, grid: ArtifactRef, r_con: A
                            previous=None if start is None else json.loads(open(start.path).read()),
                            link_shadows=load_shadows(shadows))
     out = {"summary": {**result.solve.summary(), "start": result.started_from}, "trace": result.solve.trace,
-           "size": result.built.size()}
+           "size": None if result.built is None else result.built.size()}
     if result.plan is None:
         return {**out, "plan": None, "solution": None, "violations": None}
     solution = store_bytes(json.dumps(result.values(), sort_keys=True).encode(), ".json", "solution")

@@ -59,7 +59,7 @@ def run(args: argparse.Namespace) -> int:
             shutil.copyfile(it["outputs"]["mps"]["path"], tmp)
     s = result["solve"]
     has_plan = result["status"] == PLANNED
-    summary = {"scenario": scenario.name, "run_id": result["run_id"], "run_dir": result["run_dir"], **result["size"],
+    summary = {"scenario": scenario.name, "run_id": result["run_id"], "run_dir": result["run_dir"], **(result["size"] or {}),
                "status": s["status"], "objective": s["objective"], "bound": s["bound"], "gap": s["gap"],
                "first_plan_s": s["first_plan_s"], "solve_s": s["solve_s"], "wall_s": s["wall_s"],
                "deterministic": s["deterministic"], "mission_s": it.get("mission_s"),

@@ -40,6 +40,8 @@ class FormulationOptions:
         same feasible plans and LP relaxation
     terrain_local_triangles : per vehicle and step only the triangles that meet its position bounds'
         rectangle (planner.model.terrain_sets); the same feasible positions
+    late_message_class : the messages whose t_delay window reaches the horizon's end share one class
+        of variables (planner.model.constraints.dataflow); the same feasible plans
     """
 
     reachable_bounds: bool = True
@@ -50,6 +52,7 @@ class FormulationOptions:
     turn_bound_cut: bool = True
     terrain_encoding: str = "log"
     terrain_local_triangles: bool = True
+    late_message_class: bool = True
 
 
 def r_con_cap_m(scenario: Scenario) -> float | None:
@@ -90,6 +93,10 @@ class PlannerData:
     #: regions whose links to a base cannot carry data (planner.model.link_shadows), found by the loop
     link_shadows: tuple = ()
     options: FormulationOptions = field(default_factory=FormulationOptions)
+    #: a corridor around a plan, (vehicles, N + 1, 3, 2) lower and upper position limits [m] that the
+    #: position bounds are intersected with (planner.strategy.corridor): the corridor's model holds a
+    #: subset of the plans, so each of its plans is a plan of the scenario; None: no corridor
+    corridor_m: np.ndarray | None = field(default=None, repr=False, compare=False)
     #: results other modules derive from these data once (the mission bound's ranking, leg lengths);
     #: kept here so that this module imports none of them
     derived: dict = field(default_factory=dict, repr=False, compare=False)
@@ -171,7 +178,8 @@ class PlannerData:
     # --- bounds -----------------------------------------------------------------------------
     @cached_property
     def position_bounds(self) -> np.ndarray:
-        """(vehicles, N + 1, 3, 2) lower and upper bounds of each position [m]."""
+        """(vehicles, N + 1, 3, 2) lower and upper bounds of each position [m], within the corridor
+        where there is one."""
         s = self.scenario
         lim = s.limits
         box_lo = np.array([lim.x_min_m, lim.y_min_m, lim.z_min_m])
@@ -189,6 +197,13 @@ class PlannerData:
                     hi = np.minimum.reduce([hi, start + reach, landing + back])
                 out[p, i, :, 0], out[p, i, :, 1] = lo, hi
             out[p, 0, :, 0] = out[p, 0, :, 1] = start
+        if self.corridor_m is not None:
+            lo = np.maximum(out[..., 0], self.corridor_m[..., 0])
+            hi = np.minimum(out[..., 1], self.corridor_m[..., 1])
+            if np.any(lo > hi + 1e-9):
+                p, i, d = np.argwhere(lo > hi + 1e-9)[0]
+                raise ValueError(f"the corridor leaves no position for vehicle {p} at step {i} (axis {d})")
+            out[..., 0], out[..., 1] = lo, np.maximum(hi, lo)
         return out
 
     @cached_property

@@ -9,6 +9,7 @@ import pandas as pd
 import pyomo.environ as pyo
 
 from planner.model.build import BuiltModel
+from planner.model.constraints.dataflow import late_step
 
 TOL = 1e-6
 
@@ -79,11 +80,21 @@ def extract_plan(built: BuiltModel) -> Plan:
 
     flows, buffers, links = [], [], []
     if comm:
+        late = late_step(data)
+        pooled = []  # the late class's flows: (step, tx, rx, source, rate)
         for (p, q, i, src, j) in m.dataflow__c.index_set():
             rate = _v(m.dataflow__c[p, q, i, src, j])
             if rate > TOL:
+                if j == late:
+                    pooled.append((i, p, q, src, rate))
+                    continue
                 flows.append({"step": i, "tx": names[p], "rx": names[q], "source": names[src], "created_step": j,
                               "rate_mbps": rate})
+        if pooled:
+            sensed = {(p, i) for p in data.vehicles for i in range(late, N + 1) if _v(m.sensing__b[p, i]) > 0.5}
+            flows += [{**row, "tx": names[row["tx"]], "rx": names[row["rx"]], "source": names[row["source"]]}
+                      for row in split_late_class(pooled, sensed, late, N, s.dt_s, s.communication.sensing_rate_mbps,
+                                                  set(data.vehicles))]
         stored = {}
         for (p, i, src, j) in m.dataflow__m.index_set():
             stored[(p, i)] = stored.get((p, i), 0.0) + _v(m.dataflow__m[p, i, src, j])
@@ -101,3 +112,56 @@ def extract_plan(built: BuiltModel) -> Plan:
                 buffers=pd.DataFrame(buffers, columns=["step", "node", "stored_mbit"]),
                 links=pd.DataFrame(links, columns=["step", "tx", "rx", "r_con_m", "connected", "planned_rate_mbps"]),
                 mission_steps=int(round(_v(m.tasks__eta))), objective=_v(m.objective))
+
+
+def split_late_class(pooled, sensed, late: int, n: int, dt_s: float, sensing_rate_mbps: float, vehicles: set) -> list:
+    """The late class's flows (planner.model.constraints.dataflow) as the messages they carry, first
+    in, first out: ``pooled`` [(step, tx, rx, source, rate_mbps)] of node indices, ``sensed`` the
+    (vehicle, step) pairs that gather a message (dt_s x sensing_rate_mbps [Mbit]) from step ``late``
+    on. Within a step a transfer goes once its sender holds what it sends, so that a relay passes on
+    what it received in the same step; what rounding leaves short is taken from the sender's newest
+    message. Returns flow rows (step, tx, rx, source, created_step, rate_mbps)."""
+    from collections import defaultdict, deque
+
+    out = []
+    for src in sorted({row[3] for row in pooled}):
+        queues = defaultdict(deque)  # node -> deque of [created step, Mbit]
+        by_step = defaultdict(list)
+        for i, p, q, s_, rate in pooled:
+            if s_ == src:
+                by_step[i].append([p, q, dt_s * rate])
+        for i in range(late, n + 1):
+            if (src, i) in sensed:
+                queues[src].append([i, dt_s * sensing_rate_mbps])
+            todo = by_step.get(i, [])
+            while todo:
+                ready = [t for t in todo if sum(a for _, a in queues[t[0]]) >= t[2] - 1e-6] or todo[:1]
+                for t in ready:
+                    todo.remove(t)
+                    out += _send(queues, t, i, src, dt_s, vehicles)
+    return out
+
+
+def _send(queues, transfer, step: int, src: int, dt_s: float, vehicles: set) -> list:
+    """One transfer (tx, rx, Mbit) taken from the front of the sender's queue: its flow rows."""
+    tx, rx, amount = transfer
+    rows, queue = [], queues[tx]
+    while amount > 1e-12:
+        if not queue:  # rounding: charge the remainder to the last message sent
+            if not rows:
+                break
+            rows[-1]["rate_mbps"] += amount / dt_s
+            if rx in vehicles:
+                queues[rx][-1][1] += amount
+            break
+        j, held = queue[0]
+        take = min(held, amount)
+        rows.append({"step": step, "tx": tx, "rx": rx, "source": src, "created_step": j, "rate_mbps": take / dt_s})
+        if rx in vehicles:
+            queues[rx].append([j, take])
+        amount -= take
+        if take >= held - 1e-12:
+            queue.popleft()
+        else:
+            queue[0][1] = held - take
+    return rows

@@ -60,6 +60,10 @@ class StrategyOptions:
         that is kept (at least 15 s, within half of it) to find out what "no plan" would mean (planner.strategy.no_plan: relaxations
         left out one at a time, for a proof of infeasibility or the group to relax first); used only
         where the final solve finds no plan either
+    corridors, corridor_build_share : where the full model is too large to build in the time limit
+        (its terrain and data-flow groups alone would take more than this share of it at the build
+        rate), each start is completed, and the best improved, in a model narrowed to a corridor
+        around its positions (planner.strategy.corridor); the bound stays the whole problem's
 
     What each option was measured to do is in docs/results.md, with dates.
     """
@@ -89,9 +93,11 @@ class StrategyOptions:
     probe_time_limit_s: float = 30.0
     search_on_without_plan: bool = True
     no_plan_share: float = 0.25
+    corridors: bool = True
+    corridor_build_share: float = 0.15
 
     @classmethod
     def plain(cls) -> "StrategyOptions":
         return cls(bound_guided_start=False, constructed_start=False, compress_constructed=False,
                    assignment_probes=False, fix_proven_eta=False, incumbent_reduction=False, mission_probes=False,
-                   no_plan_share=0.0)
+                   no_plan_share=0.0, corridors=False)

@@ -22,6 +22,7 @@ from planner.strategy.candidate import Candidate
 from planner.strategy.completion import complete_candidate, probe_mission, snapshot
 from planner.strategy.compress import compress
 from planner.strategy.construct import best_first, constructed_search
+from planner.strategy.corridor import applies as corridor_applies
 from planner.strategy.final import final_solve, objective_floor, settle
 from planner.strategy.no_plan import explain_no_plan
 from planner.strategy.options import StrategyOptions
@@ -210,7 +211,11 @@ def _solve_with_strategy(data, options, strategy, built, started_at) -> Strategy
     s = data.scenario
     budget.say(f"{s.name}: {len(s.vehicles)} UAVs, {len(s.tasks)} tasks, N = {data.n}; "
                f"time limit {options.time_limit_s:g} s")
-    if built is None:
+    in_corridors = (built is None and strategy.corridors
+                    and corridor_applies(data, options.time_limit_s, strategy.corridor_build_share))
+    if in_corridors:
+        budget.say("the full model is too large to build in the time limit: each start in its corridor")
+    elif built is None:
         with budget.phase("build"):
             built = build_model(data)
         budget.say(f"model built ({built.build_s:.1f} s)")
@@ -219,6 +224,9 @@ def _solve_with_strategy(data, options, strategy, built, started_at) -> Strategy
         floor = objective_floor(data, ranking.least_eta_steps, seconds=min(SEARCH_S, 0.05 * options.time_limit_s))
     budget.say(f"mission bound {ranking.least_eta_steps} steps over "
                f"{len(ranking) if ranking.exhaustive else 'too many to list'} assignments; J >= {floor:.2f}")
+    if in_corridors:
+        from planner.strategy.long_missions import solve_in_corridors  # it builds on this module's starts
+        return solve_in_corridors(data, options, strategy, budget, ranking.least_eta_steps)
     reserve = strategy.final_share * options.time_limit_s
     quiet = replace(options, progress_every_s=max(options.progress_every_s, budget.every_s))
     with budget.phase("starts"):

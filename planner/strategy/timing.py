@@ -155,6 +155,20 @@ class SafeLegs(Legs):
         for key, (lo, hi) in self.boxes.items():
             if key != "start":
                 self.boxes[key] = (lo + LP_CUBE_MARGIN_M, hi - LP_CUBE_MARGIN_M)
+        #: the zig-zag's hop [m] (reference_track): a leg of one step must fly at least this far
+        self.hop_m = 1.5 * data.v_min(p) * data.scenario.dt_s
+
+    def steps(self, a, b, at_least: int = 0) -> int:
+        """As :meth:`Legs.steps`, but a leg of one step whose boxes' farthest points are closer than
+        the zig-zag's hop takes two: flown at the minimum speed, one step leaves the box it must
+        reach (the same tower twice, two waypoints a few metres apart), and the LP's minimum-speed
+        direction along a leg of no length is none; over two steps the reference goes out and back."""
+        least = super().steps(a, b, at_least)
+        if least != 1 or self.hop_m <= 0:
+            return least
+        (a_lo, a_hi), (b_lo, b_hi) = self.boxes[a], self.boxes[b]
+        farthest = np.maximum(np.abs(b_hi - a_lo), np.abs(a_hi - b_lo))
+        return 2 if float(np.sqrt(farthest @ farthest)) < self.hop_m else 1
 
 
 def safe_legs(data: PlannerData, p: int) -> SafeLegs:
@@ -232,11 +246,17 @@ def route_legs(data: PlannerData, p: int, route) -> tuple[list[int], list[float]
 
 
 def task_route(data: PlannerData, legs: Legs, order) -> list[tuple[object, int]]:
-    """The route through ``order``'s tasks one after the other: [(point, least steps of the leg)]."""
+    """The route through ``order``'s tasks one after the other: [(point, least steps of the leg)].
+
+    A leg between two tasks may take no step (adjacent spans' shared tower) without communication;
+    with it, one task's sensing window ends at its last visit and the next one's begins at its first,
+    and a vehicle serves one task at a time (44)-(45): the next task's first visit comes a step later."""
+    between_tasks = 1 if data.scenario.communication is not None else 0
     out, last = [], "start"
     for t in order:
         for k, w in enumerate(data.task_waypoints(t)):
-            out.append((w.index, legs.steps(last, w.index, at_least=1 if (k > 0 or last == "start") else 0)))
+            least = 1 if (k > 0 or last == "start") else between_tasks
+            out.append((w.index, legs.steps(last, w.index, at_least=least)))
             last = w.index
     out.append(("land", legs.steps(last, "land", at_least=1 if last == "start" else 0)))
     return out

@@ -6,6 +6,14 @@ By (52) no part of a message remains on any vehicle from step j + t_delay on, no
 end, so storage variables exist only for i in [j, j + t_delay - 1] and rates only for i in
 [j, j + t_delay] (exact: the others are zero). The base station only receives (53): it has no storage
 and sends nothing. One conservation equation serves every vehicle and every i >= j (48)-(49).
+
+**The late messages share one class** (``FormulationOptions.late_message_class``): a message whose
+t_delay window reaches the horizon's end (j + t_delay >= N) has the end as its only deadline (52), as
+every later one has; their variables are summed into one class, indexed by the first such step
+(:func:`late_step`), that gathers at each of its steps. Exact: the sum of a feasible flow is feasible
+for the class, and a class flow splits into the messages first in, first out
+(planner.model.solution), each delivered by the end. With t_delay = the horizon (data ferried home) a
+message's variables grow with N, not N^2: the 12 km example's 196 020 rates become 3 240.
 """
 
 from __future__ import annotations
@@ -13,18 +21,29 @@ from __future__ import annotations
 import pyomo.environ as pyo
 
 
+def late_step(data) -> int:
+    """The first creation step whose message's window reaches the horizon's end (the late class's
+    index); N + 1 (no class) where ``late_message_class`` is off."""
+    if not data.options.late_message_class:
+        return data.n + 1
+    return max(data.n - data.scenario.t_delay_steps, 1)
+
+
 def message_windows(data):
-    """(storage index (p, i, s, j), rate index (p, q, i, s, j)) of the variables that can be nonzero."""
+    """(storage index (p, i, s, j), rate index (p, q, i, s, j)) of the variables that can be nonzero;
+    j of the late class is :func:`late_step`."""
     N = data.n
     delay = data.scenario.t_delay_steps
+    late = late_step(data)
     P = list(data.vehicles)
     nodes = list(data.nodes)
     store, rate = [], []
     for s in P:
-        for j in range(1, N + 1):
-            for i in range(j, min(j + delay - 1, N - 1) + 1):
+        for j in range(1, min(late, N) + 1):
+            last = N if j == late else j + delay
+            for i in range(j, min(last - 1, N - 1) + 1):
                 store += [(p, i, s, j) for p in P]
-            for i in range(j, min(j + delay, N) + 1):
+            for i in range(j, min(last, N) + 1):
                 rate += [(p, q, i, s, j) for p in P for q in nodes if q != p]
     return store, rate
 
@@ -50,8 +69,11 @@ def add_dataflow(m, data) -> None:
 
     balance_index = sorted({(p, i, s, j) for (_p, _q, i, s, j) in rate for p in P})
 
+    late = late_step(data)
+
     def balance(_, p, i, s, j):
-        gathered = comm.sensing_rate_mbps * m.sensing__b[s, j] if (p == s and i == j) else 0.0
+        gathers = p == s and (i == j or j == late)  # the late class gathers at each of its steps
+        gathered = comm.sensing_rate_mbps * m.sensing__b[s, i] if gathers else 0.0
         inflow = sum(c(q, p, i, s, j) for q in P if q != p)
         outflow = sum(c(p, q, i, s, j) for q in nodes if q != p)
         return held(p, i, s, j) == (held(p, i - 1, s, j) if i > j else 0.0) + dt * (gathered + inflow - outflow)
@@ -61,8 +83,8 @@ def add_dataflow(m, data) -> None:
     m.dataflow__buffer = pyo.Constraint(P, range(1, N + 1), rule=lambda _, p, i: (
         sum(held(p, i, s, j) for s in P for j in range(1, i + 1)) <= s_.vehicles[p].buffer_mbit)
         if any((p, i, s, j) in stored for s in P for j in range(1, i + 1)) else pyo.Constraint.Skip)  # (50)
-    m.dataflow__message_exists = pyo.Constraint(store, rule=lambda _, p, i, s, j: (
-        m.dataflow__m[p, i, s, j] <= data.bigm_message() * m.sensing__b[s, j]))  # (51)
+    m.dataflow__message_exists = pyo.Constraint([k for k in store if k[3] != late], rule=lambda _, p, i, s, j: (
+        m.dataflow__m[p, i, s, j] <= data.bigm_message() * m.sensing__b[s, j]))  # (51); the late class: by (48)
 
     linked = hasattr(m, "connectivity__b")  # left out only when diagnosing an infeasible model
     m.dataflow__rate_link = pyo.Constraint(rate, rule=lambda _, p, q, i, s, j: (

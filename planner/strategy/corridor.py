@@ -1,0 +1,117 @@
+"""Long missions in a corridor: route first, then time and link the whole mission with the MILP
+restricted to a corridor around a start's positions (issue 30).
+
+The paper's model grows with the TIN's triangles per vehicle and step (17)-(24) and with N x t_delay
+messages (46)-(56): the 12 km example (3 UAVs, N = 120, 2 778 triangles) has 1.26 million continuous
+variables and 764 000 constraints; Pyomo builds it in 45 s and translates it into HiGHS in about
+100 s, which no 120 s limit holds. Where the full model is that large (:func:`applies`), the
+starts are built from the data alone (the mission bound's routes, the trajectory LP, the data's way
+home), and each is completed by HiGHS in a model whose position bounds are a corridor around the
+start's own positions (:func:`corridor_around`): at step i the box spanned by the start's positions at
+steps i - k .. i + k, widened by ``corridor_m`` (PlannerData.corridor_m). A corridor only narrows the
+bounds, so each of its plans is a plan of the whole model, and the independent checker sees the
+scenario, not the corridor. The best completed start is then improved for what is left of the time
+limit by HiGHS on its corridor's model: a neighbourhood of the start, where it may fly other
+positions, turn less, and land up to k steps earlier.
+
+The bound is the whole problem's, never HiGHS's bound on the corridor (that one holds for the
+corridor's plans only): gamma times the mission bound (planner.bounds.mission) raised by the turns'
+bound (planner.bounds.turns), both over every plan of the scenario (planner.strategy.final.objective_floor).
+"""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+import numpy as np
+
+from planner.model.build import build_model, check_horizon, check_size
+from planner.model.clock import BUILT_COMPONENTS_PER_S
+from planner.model.constraints.dataflow import message_windows
+from planner.model.data import PlannerData
+from planner.model.highs import FEASIBLE, NO_PLAN, SolveResult, relative_gap
+from planner.scenario.clearance import check_clearance
+
+#: the corridor's half-width [m] around the start's positions (each axis)
+CORRIDOR_M = 50.0
+#: the corridor at step i spans the start's positions at steps i - k .. i + k (k steps of retiming)
+CORRIDOR_STEPS = 1
+
+
+def growing_components(data: PlannerData) -> int:
+    """Variables and constraints of the groups that grow with the TIN and with N x t_delay: the
+    terrain's weights and vertex rows (17)-(24) (per vehicle, step and triangle or vertex of its set)
+    and the data flow's rates and stores with their rows (46)-(56). Counted from the index sets, before
+    anything is built."""
+    terrain = sum(len(t.triangles) + 2 * len(t.vertices) for t in data.terrain_sets.values())
+    flows = 0
+    if data.scenario.communication is not None:
+        store, rate = message_windows(data)
+        flows = 2 * (len(store) + len(rate))
+    return terrain + flows
+
+
+def applies(data: PlannerData, time_limit_s: float, share: float) -> bool:
+    """Whether the full model is too large to build within ``share`` of the time limit (a corridor's
+    model is solved instead; StrategyOptions.corridor_build_share)."""
+    return growing_components(data) / BUILT_COMPONENTS_PER_S > share * time_limit_s
+
+
+def corridor_around(positions_m: np.ndarray, steps: int = CORRIDOR_STEPS, half_width_m: float = CORRIDOR_M) -> np.ndarray:
+    """(vehicles, N + 1, 3, 2) lower and upper limits [m]: at step i the box of the positions at steps
+    i - ``steps`` .. i + ``steps`` (within the horizon), ``half_width_m`` wider on each side."""
+    n = positions_m.shape[1]
+    lo, hi = positions_m.copy(), positions_m.copy()
+    for k in range(1, steps + 1):
+        lo[:, k:] = np.minimum(lo[:, k:], positions_m[:, :-k])
+        hi[:, k:] = np.maximum(hi[:, k:], positions_m[:, :-k])
+        lo[:, : n - k] = np.minimum(lo[:, : n - k], positions_m[:, k:])
+        hi[:, : n - k] = np.maximum(hi[:, : n - k], positions_m[:, k:])
+    return np.stack([lo - half_width_m, hi + half_width_m], axis=-1)
+
+
+def corridor_data(data: PlannerData, positions_m: np.ndarray, steps: int = CORRIDOR_STEPS,
+                  half_width_m: float = CORRIDOR_M) -> PlannerData:
+    """``data`` with its position bounds narrowed to the corridor around ``positions_m``. It shares
+    ``data.derived`` (the bounds' and routes' memos depend on the scenario and TIN, not on position
+    bounds), and its model has no turns' cut: that cut only helps HiGHS's bound, and the corridor's
+    bound is not the one reported (:func:`as_whole_problem`); over the 12 km example its search took
+    13.6 s of a corridor's 25 s build."""
+    return PlannerData(data.scenario, data.tin, r_con_m=data.r_con_m, link_shadows=data.link_shadows,
+                       options=replace(data.options, turn_bound_cut=False), derived=data.derived,
+                       corridor_m=corridor_around(positions_m, steps, half_width_m))
+
+
+def check_full_model(data: PlannerData) -> None:
+    """The checks build_model makes of the whole scenario (size, horizon, clearance), made without
+    building it: the same errors as a full build gives."""
+    check_size(data)
+    check_horizon(data)
+    check_clearance(data)
+
+
+def build_corridor(data: PlannerData, candidate) -> tuple:
+    """The corridor's data and model around ``candidate``'s positions."""
+    inner = corridor_data(data, candidate.positions)
+    return inner, build_model(inner)
+
+
+def as_whole_problem(result: SolveResult, floor: float, mip_gap: float) -> SolveResult:
+    """A corridor solve's result with the whole problem's bound ``floor`` in place of HiGHS's (valid
+    for the corridor's plans only), in the result and in its trace; optimal only within ``mip_gap``
+    of it."""
+    result.trace = [(t, inc, None if bnd is None else floor) for t, inc, bnd in result.trace]
+    if not result.has_plan:
+        return result
+    gap = relative_gap(result.objective, floor)
+    status = result.status if gap is not None and gap <= mip_gap else FEASIBLE
+    return replace(result, bound=floor, gap=gap, status=status)
+
+
+def no_corridor_plan(tried: int, solve_s: float) -> SolveResult:
+    """No start completed: undecided, and why the whole model was not tried."""
+    return SolveResult(NO_PLAN, None, None, None, solve_s, None, [],
+                       f"no plan: {tried} start(s) tried, none completed in its corridor; the whole model is too "
+                       "large to build within the time limit, so feasibility is undecided")
+
+

@@ -390,10 +390,16 @@ def _record_kept_failing(run: _Run, results: list) -> None:
 def _solve_iteration(run: _Run, k: int, record: dict, tin, grid, r_con, start, shadows) -> dict:
     """Build and solve iteration ``k`` (from ``start``, the previous plan), recorded in ``record``."""
     model, hit = run.stage(build_milp, f"build-milp [iteration {k}]", scenario_json=run.scenario_json, tin=tin,
-                           r_con=r_con, shadows=shadows)
+                           r_con=r_con, shadows=shadows,  # what decides whether the solve builds it whole
+                           solver={"time_limit_s": run.solver["time_limit_s"], "strategy": run.solver.get("strategy", {})})
     record["cache_hit"]["build-milp"] = hit
-    run.say(f"iteration {k}: MILP {model['size']['binaries']} binaries, {model['size']['constraints']} "
-            "constraints; solving ...")
+    if model.get("corridors"):
+        run.say(f"iteration {k}: MILP of about {model['size']['binaries']} binaries and "
+                f"{model['size']['growing_components']:,} terrain and data-flow components, too large to build in "
+                "the time limit (no MPS file): solved in corridors around its starts; solving ...")
+    else:
+        run.say(f"iteration {k}: MILP {model['size']['binaries']} binaries, {model['size']['constraints']} "
+                "constraints; solving ...")
     solved, hit = run.stage(solve_milp, f"solve-milp [iteration {k}]", scenario_json=run.scenario_json, tin=tin,
                             grid=grid, r_con=r_con, start=start, solver=run.solver, shadows=shadows)
     record["cache_hit"]["solve-milp"] = hit

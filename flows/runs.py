@@ -61,7 +61,8 @@ def recorded_artifacts(manifest: dict) -> list[tuple[str, dict]]:
             out += [(f"{name} {item}", r) for item, r in output.items()]
     for it in manifest["iterations"]:
         for name, ref in it.get("outputs", {}).items():
-            out.append((f"iteration {it['iteration']} {name}", ref))
+            if ref is not None:  # the MPS of a model too large to build (solved in corridors): none
+                out.append((f"iteration {it['iteration']} {name}", ref))
     return out
 
 

@@ -17,6 +17,9 @@ from prefect import task
 from prefect.cache_policies import NO_CACHE
 
 from planner import PlannerData, SolveOptions, StrategyOptions, build_model, plan_once, write_mps
+from planner.model.build import estimated_binaries
+from planner.strategy.corridor import applies as corridor_applies
+from planner.strategy.corridor import check_full_model, growing_components
 from planner.loop.plan_links import analyse_plan, tighten_plan_links
 from planner.model import progress
 from planner.loop.shadows import coverage_maps
@@ -165,14 +168,25 @@ def coverage_stage(scenario_json: str, grid: ArtifactRef) -> dict:
 
 
 @task(name="build-milp", persist_result=True)
-def build_milp(scenario_json: str, tin: ArtifactRef, r_con: ArtifactRef | None, shadows: ArtifactRef | None = None) -> dict:
-    """The MILP as an MPS file (for audit and for any other solver), and its size."""
+def build_milp(scenario_json: str, tin: ArtifactRef, r_con: ArtifactRef | None, shadows: ArtifactRef | None = None,
+               solver: dict | None = None) -> dict:
+    """The MILP as an MPS file (for audit and for any other solver), and its size. Where the solve
+    will not build it either (``solver``: the run's SolveOptions and strategy fields; the model too
+    large to build within its time limit, planner.strategy.corridor), no MPS: ``mps`` None,
+    ``corridors`` True and the estimated binaries and growing components in ``size``."""
     data = PlannerData(scenario_of(scenario_json), load_tin(tin.path),
                        r_con_m=None if r_con is None else load_array(r_con), link_shadows=load_shadows(shadows))
+    if solver is not None:
+        strategy = StrategyOptions(**solver.get("strategy", {}))
+        if strategy.corridors and strategy != StrategyOptions.plain() and \
+                corridor_applies(data, solver["time_limit_s"], strategy.corridor_build_share):
+            check_full_model(data)  # the same errors as a build
+            return {"mps": None, "corridors": True, "build_s": 0.0,
+                    "size": {"binaries": estimated_binaries(data), "growing_components": growing_components(data)}}
     built = build_model(data)
     with scratch(".mps") as tmp:
         write_mps(built.model, tmp)
-    return {"mps": commit(tmp, "model-mps"), "size": built.size(), "build_s": built.build_s}
+    return {"mps": commit(tmp, "model-mps"), "size": built.size(), "build_s": built.build_s, "corridors": False}
 
 
 @task(name="solve-milp", persist_result=True)

@@ -39,8 +39,9 @@ def rerun_iteration(m: dict, k: int, resolve: bool) -> list[dict]:
         rows.append({"stage": what, "recorded": recorded["sha256"][:12], "rerun": fresh.sha256[:12],
                      "match": recorded["sha256"] == fresh.sha256})
 
-    model = stages.build_milp.fn(scenario_json=scenario_json, tin=tin, r_con=r_con, shadows=shadows)
-    compare("build-milp (MPS)", it["outputs"]["mps"], model["mps"])
+    if it["outputs"]["mps"] is not None:  # None: too large to build, solved in corridors (no MPS to compare)
+        model = stages.build_milp.fn(scenario_json=scenario_json, tin=tin, r_con=r_con, shadows=shadows)
+        compare("build-milp (MPS)", it["outputs"]["mps"], model["mps"])
     if "plan" in it["outputs"]:
         plan = ref(it["outputs"]["plan"])
         if "links" in it["outputs"]:  # a single solve of a scenario without radios has none

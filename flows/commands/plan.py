@@ -10,6 +10,7 @@ import argparse
 import dataclasses
 import json
 import shutil
+import sys
 from pathlib import Path
 
 from .common import add_deterministic, add_scenario_and_terrain
@@ -53,7 +54,10 @@ def run(args: argparse.Namespace) -> int:
     directory, manifest = load_manifest(result["run_dir"])
     scenario = Scenario.model_validate_json((directory / "scenario.json").read_text())  # as the run planned it
     it = manifest["iterations"][0]
-    if args.mps:
+    if args.mps and it["outputs"]["mps"] is None:
+        print(f"no MPS file written to {args.mps}: the model is too large to build within the time limit "
+              "(solved in corridors around its starts)", file=sys.stderr)
+    elif args.mps:
         args.mps.parent.mkdir(parents=True, exist_ok=True)
         with atomic_path(args.mps, suffix=".mps") as tmp:
             shutil.copyfile(it["outputs"]["mps"]["path"], tmp)

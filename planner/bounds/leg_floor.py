@@ -16,9 +16,12 @@ valid lower bound for every plan.
 
 from __future__ import annotations
 
+import time
+
 import numpy as np
 import shapely
 
+from planner.model.clock import LEG_FLOOR_PAIR_WORK_S, LEG_FLOOR_REGION_WORK_S, clock
 from planner.model.data import PlannerData
 from planner.model.directions import polytope_vertices
 
@@ -46,6 +49,7 @@ class LegFloor:
         xy = tin.vertices_m[:, :2]
         self.domain = limits.intersection(shapely.MultiPoint(xy).convex_hull)
         self.triangles = shapely.polygons(xy[tin.triangles])
+        self.tree = shapely.STRtree(self.triangles)  # the pairs whose boxes meet, not every region x triangle
         a, b, c = (tin.vertices_m[tin.triangles[:, k]] for k in range(3))
         normal = np.cross(b - a, c - a)  # h = h_a - (n_x (x - x_a) + n_y (y - y_a)) / n_z on each triangle
         self.planes = np.column_stack([-normal[:, 0] / normal[:, 2], -normal[:, 1] / normal[:, 2],
@@ -68,16 +72,22 @@ class LegFloor:
         j = np.arange(1, tau)
         out = np.full(len(j), -np.inf)
         if len(j):
+            started = time.perf_counter()
             region = shapely.intersection(shapely.intersection(self._reach(box_a, j), self._reach(box_b, tau - j)),
                                           self.domain)
-            pieces = shapely.intersection(region[:, None], self.triangles[None, :])  # (J, T)
-            coords, flat = shapely.get_coordinates(pieces.ravel(), return_index=True)
+            # the pairs of a step's region and a triangle whose bounding boxes meet: the others' pieces
+            # are empty (over the 12 km example's 2 778 triangles, J x T pairs took 0.17 s a leg)
+            at, near = self.tree.query(region)
+            pieces = shapely.intersection(region[at], self.triangles[near])
+            coords, flat = shapely.get_coordinates(pieces, return_index=True)
             if len(coords):
-                step, tri = np.divmod(flat, len(self.triangles))
+                step, tri = at[flat], near[flat]
                 plane = self.planes[tri]
                 height = plane[:, 0] * coords[:, 0] + plane[:, 1] * coords[:, 1] + plane[:, 2]
                 least = np.full(len(j), np.inf)
                 np.minimum.at(least, step, height)
                 out = np.where(np.isfinite(least), least + self.clearance_m, -np.inf)
+            clock().charge(len(j) * LEG_FLOOR_REGION_WORK_S + len(at) * LEG_FLOOR_PAIR_WORK_S, "leg-floor",
+                           time.perf_counter() - started, regions=len(j), pairs=len(at))
         self._memo[key] = out
         return out

@@ -64,6 +64,12 @@ LP_NONZERO_ITERATIONS_PER_S = 5.9e8
 LP_NONZEROS_SET_UP_PER_S = 1.6e6
 #: work seconds of one state of the turn-bound searches (planner.bounds.turns; measured below)
 BOUND_STATE_WORK_S = 2.7e-4
+#: work seconds of a leg floor's reachable region (one step inside a leg, planner.bounds.leg_floor) and
+#: of each of its pairs with a TIN triangle whose boxes meet (measured 2026-12-22: 246 regions and
+#: 1 898 pairs in 0.15 s on paper-s1; 1 208 and 162 293 in 2.24 s over the 12 km jacksboro-line's
+#: 2 778 triangles, where before they were charged nothing and a 6 work-s turns' bound took 83 s)
+LEG_FLOOR_REGION_WORK_S = 6e-4
+LEG_FLOOR_PAIR_WORK_S = 1e-5
 #: model columns whose values are moved between Pyomo and HiGHS per work second (a MIP start given,
 #: a plan read back; measured below)
 MODEL_IO_COLUMNS_PER_S = 2.5e6

@@ -111,11 +111,12 @@ def iteration_record(k: int, r_con, start, shadows=None) -> dict:
 
 def record_solve(record: dict, summary: dict, mps) -> None:
     """The solve stage's result into an iteration's record: objective, bound, gap, seconds, status, how
-    it started, and the model's MPS file among its outputs."""
+    it started, and the model's MPS file among its outputs (None: too large to build, solved in
+    corridors)."""
     record.update({"objective": summary["objective"], "bound": summary["bound"], "gap": summary["gap"],
                    "solve_s": summary["solve_s"], "wall_s": summary.get("wall_s"),
                    "deterministic": summary.get("deterministic"), "status": summary["status"],
-                   "started_from": summary.get("start"), "outputs": {"mps": mps.model_dump()}})
+                   "started_from": summary.get("start"), "outputs": {"mps": None if mps is None else mps.model_dump()}})
 
 
 def record_links(record: dict, solved: dict, links, tight: dict) -> None:

@@ -69,17 +69,25 @@ def pair_r_con_m(data: PlannerData, a: int, b: int, step: int, r_con_m=None) -> 
     return float(r_con_m[a, b, step])
 
 
-def triangles_meeting_square(corners: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+def triangles_meeting_square(corners: np.ndarray, lo: np.ndarray, hi: np.ndarray, boxes=None) -> np.ndarray:
     """Which triangles (T, 3, 2) meet the axis-aligned square [lo, hi] (separating-axis test: the
-    two axes and the three edge normals of each triangle)."""
-    meets = np.all(corners.min(axis=1) <= hi, axis=1) & np.all(corners.max(axis=1) >= lo, axis=1)
+    two axes and the three edge normals of each triangle). ``boxes``: the triangles' (lower, upper)
+    corners (T, 2) each, where computed once for many squares; the edge normals are tested only on
+    the triangles whose boxes meet the square (over the 12 km example's 2 778 triangles the test on
+    every one took 80 s of a deterministic solve's starts)."""
+    t_lo, t_hi = boxes if boxes is not None else (corners.min(axis=1), corners.max(axis=1))
+    meets = np.all(t_lo <= hi, axis=1) & np.all(t_hi >= lo, axis=1)
+    near = np.flatnonzero(meets)
+    sub = corners[near]
     square = np.array([[lo[0], lo[1]], [hi[0], lo[1]], [hi[0], hi[1]], [lo[0], hi[1]]])
+    keep = np.ones(len(near), dtype=bool)
     for e in range(3):
-        edge = corners[:, (e + 1) % 3] - corners[:, e]
+        edge = sub[:, (e + 1) % 3] - sub[:, e]
         normal = np.stack([-edge[:, 1], edge[:, 0]], axis=1)
-        tri = np.einsum("tk,tvk->tv", normal, corners)
+        tri = np.einsum("tk,tvk->tv", normal, sub)
         sq = normal @ square.T
-        meets &= (tri.min(axis=1) <= sq.max(axis=1)) & (tri.max(axis=1) >= sq.min(axis=1))
+        keep &= (tri.min(axis=1) <= sq.max(axis=1)) & (tri.max(axis=1) >= sq.min(axis=1))
+    meets[near[~keep]] = False
     return meets
 
 

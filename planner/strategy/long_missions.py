@@ -7,7 +7,8 @@ from __future__ import annotations
 from dataclasses import replace
 
 from planner.model.data import PlannerData
-from planner.model.highs import SolveOptions
+from planner.model.clock import clock
+from planner.model.highs import NO_PLAN, SolveOptions, SolveResult
 from planner.strategy.budget import Budget
 from planner.strategy.completion import complete_candidate
 from planner.strategy.corridor import as_whole_problem, build_corridor, check_full_model, no_corridor_plan
@@ -21,7 +22,9 @@ def solve_in_corridors(data: PlannerData, options: SolveOptions, strategy: Strat
     """Plan ``data`` without its full model: each start (best kind first, as planner.strategy.phases
     offers them) completed by HiGHS in the model of its corridor, until one lands within
     ``improve_above_bound_steps`` of the mission bound or the starts' time is up; then HiGHS on the
-    best one's corridor, warm-started from it, for what is left. The bound is the whole problem's."""
+    best one's corridor, warm-started from it, for what is left (not in deterministic mode: the work
+    meter does not see HiGHS's root node there, and on the 12 km example the final solve ran to the
+    promise, 165 wall s for a 120 s limit, and found nothing better). The bound is the whole problem's."""
     check_full_model(data)
     reserve = strategy.final_share * options.time_limit_s
     quiet = replace(options, progress_every_s=max(options.progress_every_s, budget.every_s))
@@ -55,7 +58,12 @@ def solve_in_corridors(data: PlannerData, options: SolveOptions, strategy: Strat
         return StrategyResult(no_corridor_plan(best.tried, budget.elapsed()), None, None, best.tried, None,
                               phases=dict(budget.phases))
     with budget.phase("final"):
-        result = final_solve(best_built, options, budget, warm=True, floor_s=reserve)
+        if clock().deterministic:  # its root node is beyond the work meter (planner.model.clock)
+            budget.say("no final solve in deterministic mode: HiGHS's root node on a corridor's model runs "
+                       "uncounted by the work meter; the best completed start is the plan")
+            result = SolveResult(NO_PLAN, None, None, None, 0.0, None, [], "")
+        else:
+            result = final_solve(best_built, options, budget, warm=True, floor_s=reserve)
     final_found = result.has_plan and result.objective < best.objective - 1e-6
     result = settle(result, data, best_built, budget, best.first_s, best.objective, best.events)
     result = as_whole_problem(result, objective_floor(data, least_eta_steps), options.mip_gap)

@@ -135,12 +135,17 @@ class _Lp:
         return np.array(h.getSolution().col_value)
 
 
-def _triangle_planes(tin) -> tuple[np.ndarray, np.ndarray]:
-    """Per triangle: plane coefficients (a, b, c) with h = a x + b y + c, and the corners' xy (T, 3, 2)."""
-    v = tin.vertices_m[tin.triangles]  # (T, 3, 3)
-    ones = np.ones((len(v), 3, 1))
-    coef = np.linalg.solve(np.concatenate([v[:, :, :2], ones], axis=2), v[:, :, 2:])[:, :, 0]
-    return coef, v[:, :, :2]
+def _triangle_planes(data: PlannerData) -> tuple[np.ndarray, np.ndarray, tuple]:
+    """Per triangle of the TIN: plane coefficients (a, b, c) with h = a x + b y + c, the corners' xy
+    (T, 3, 2) and their boxes ((T, 2) lower and upper corners); made once per ``data``."""
+    if "triangle_planes" not in data.derived:
+        tin = data.tin
+        v = tin.vertices_m[tin.triangles]  # (T, 3, 3)
+        ones = np.ones((len(v), 3, 1))
+        coef = np.linalg.solve(np.concatenate([v[:, :, :2], ones], axis=2), v[:, :, 2:])[:, :, 0]
+        corners = v[:, :, :2]
+        data.derived["triangle_planes"] = coef, corners, (corners.min(axis=1), corners.max(axis=1))
+    return data.derived["triangle_planes"]
 
 
 def plan_trajectories(data: PlannerData, routes: list[TimedRoute], reference_m: np.ndarray, links: list[Link] = (),
@@ -184,7 +189,7 @@ def _solve_once(data, routes, reference, links, trust_m, skip=(), margins: LpMar
     P = list(data.vehicles)
     xi = data.speed_directions
     box_lo, box_hi = box_bounds(data)
-    planes, corners = _triangle_planes(data.tin)
+    planes, corners, boxes = _triangle_planes(data)
     clearance = s.terrain_clearance_m + margins.terrain_m
 
     lp = _Lp()
@@ -232,7 +237,7 @@ def _solve_once(data, routes, reference, links, trust_m, skip=(), margins: LpMar
             hi = np.minimum(ref + trust_m, box_hi[:2])
             for d in range(2):
                 lp.bound(x[p][i, d], lo[d], hi[d])
-            meets = triangles_meeting_square(corners, lo, hi)
+            meets = triangles_meeting_square(corners, lo, hi, boxes)
             for a, b, c in (planes[meets] if "terrain" not in skip else []):
                 lp.row([x[p][i, 2], x[p][i, 0], x[p][i, 1]], [1.0, -a, -b], lower=c + clearance)
     for zone in s.no_fly_zones if "nofly" not in skip else []:  # outside a face of each zone, from the reference

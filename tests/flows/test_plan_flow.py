@@ -532,3 +532,20 @@ def test_a_full_disk_is_a_named_error_that_leaves_nothing_partial_and_the_next_r
     assert again["status"] == done["status"]
     h = hits(manifest(again))
     assert h["ingest-dem"] and h["build-tin"] and h["coverage-maps"], h
+
+
+def test_a_model_too_large_to_build_is_solved_in_corridors_with_no_mps_and_audits(artifacts, tmp_path):
+    """planner.strategy.corridor as the flow runs it (the share 0 makes any model too large): the
+    build stage writes no MPS file, every iteration's plan passes the checker, and audit --resolve
+    reproduces the deterministic plan."""
+    inputs = write_inputs(tmp_path)
+    result = run(inputs, "in-corridors", strategy={"corridor_build_share": 0.0}, max_iterations=2, deterministic=None)
+    m = manifest(result)
+    assert m["iterations"], m
+    for it in m["iterations"]:
+        assert it["outputs"]["mps"] is None
+        assert it["started_from"] == "afresh, in corridors"
+        assert it["n_checker_violations"] == 0
+    code, text = audit(artifacts, "in-corridors", "--resolve", "--iteration", "1")
+    assert code == 0, text
+    assert "reproduces the recorded plan byte for byte" in text

@@ -128,6 +128,9 @@ class TurnSearch:
             (a_lo, a_hi), (b_lo, b_hi) = self.legs.boxes[a], self.legs.boxes[b]
             span = tau * self.dt
             lo, hi = (b_lo - a_hi) / span, (b_hi - a_lo) / span
+            if self.floor is not None and self.late():  # past the search's time: no new floors (a leg
+                self.exact = False  # into the landing alone tried every tau to N = 360, each with its floors)
+                return Leg(lo, hi, lo, hi)  # the one-block leg, valid and weaker; not memoised
             self._leg[key] = self._split(a, b, tau, lo, hi) or Leg(lo, hi, lo, hi)
         return self._leg[key]
 
@@ -261,8 +264,8 @@ class TurnSearch:
         self._states += 1
         if self._states % 1024 == 0:
             self._charge_states(1024)
-            if self.late():
-                raise _SearchOverLimit
+        if self.late():  # every state: over a TIN of thousands of triangles one state's leg floors can
+            raise _SearchOverLimit  # take 0.3 s, and 1 024 of them ran minutes past the search's time
         if self._states > self.max_states:
             raise _SearchOverLimit
         into = self.leg(*into_key) if into_key is not None else None

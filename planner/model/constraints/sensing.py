@@ -8,6 +8,8 @@ the two visits: sum_i i b_{p,i,last} - sum_i i b_{p,i,first} + b_task_{p,t}.
 
 from __future__ import annotations
 
+from bisect import bisect_left
+
 import pyomo.environ as pyo
 
 
@@ -19,8 +21,19 @@ def add_sensing(m, data) -> None:
     m.sensing__lam = pyo.Var(P, steps, tasks, bounds=(0.0, 1.0))
     m.sensing__b = pyo.Var(P, steps, domain=pyo.Binary)
 
+    # the visits a step can have: those fixed at 0 (out of reach, FormulationOptions.fix_unreachable_visits)
+    # are left out of the sums, as HiGHS's translation folds them into constants anyway; over N = 360
+    # steps the sums of (43) alone were 18 million terms, most of them fixed
+    open_steps = {(p, w.index): [k for k in steps if not (m.tasks__bwp[p, k, w.index].fixed
+                                                         and m.tasks__bwp[p, k, w.index].value == 0)]
+                  for p in P for t in tasks for w in data.task_waypoints(t)}
+
     def visits(p, t, ks):
-        return sum(m.tasks__bwp[p, k, w.index] for w in data.task_waypoints(t) for k in ks)
+        out = []
+        for w in data.task_waypoints(t):
+            open_ = open_steps[p, w.index]
+            out += [m.tasks__bwp[p, k, w.index] for k in open_[bisect_left(open_, ks.start):bisect_left(open_, ks.stop)]]
+        return sum(out)
 
     m.sensing__after_first = pyo.Constraint(P, steps, tasks, rule=lambda _, p, i, t: (
         m.sensing__lam[p, i, t] <= visits(p, t, range(1, i + 1))))  # (43) left

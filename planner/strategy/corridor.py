@@ -26,7 +26,7 @@ from dataclasses import replace
 import numpy as np
 
 from planner.model.build import build_model, check_horizon, check_size
-from planner.model.clock import BUILT_COMPONENTS_PER_S
+from planner.model.clock import BUILT_COMPONENTS_PER_S, translation_work_s
 from planner.model.constraints.dataflow import message_windows
 from planner.model.data import PlannerData
 from planner.model.highs import FEASIBLE, NO_PLAN, SolveResult, relative_gap
@@ -80,6 +80,19 @@ def corridor_data(data: PlannerData, positions_m: np.ndarray, steps: int = CORRI
     return PlannerData(data.scenario, data.tin, r_con_m=data.r_con_m, link_shadows=data.link_shadows,
                        options=replace(data.options, turn_bound_cut=False), derived=data.derived,
                        corridor_m=corridor_around(positions_m, steps, half_width_m))
+
+
+#: a corridor model's translation into HiGHS [s] per the work clock's rate, times this (measured on
+#: jacksboro-line's corridor: 10.6 wall s for 4.8 work s), with about this many nonzeros per row
+TRANSLATION_WALL_FACTOR = 2.5
+NONZEROS_PER_ROW = 4
+
+
+def translation_s(size: dict) -> float:
+    """Seconds a corridor model of ``size`` (BuiltModel.size()) is expected to take to translate into
+    HiGHS: that translation cannot be stopped, so a completion starts only where it fits."""
+    columns = size["binaries"] + size["continuous"]
+    return TRANSLATION_WALL_FACTOR * translation_work_s(NONZEROS_PER_ROW * size["constraints"], columns)
 
 
 def check_full_model(data: PlannerData) -> None:

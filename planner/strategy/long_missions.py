@@ -10,11 +10,10 @@ from planner.model.data import PlannerData
 from planner.model.clock import clock
 from planner.model.highs import NO_PLAN, SolveOptions, SolveResult
 from planner.strategy.budget import Budget
-from planner.strategy.completion import complete_candidate
-from planner.strategy.corridor import as_whole_problem, build_corridor, check_full_model, no_corridor_plan
+from planner.strategy.corridor import as_whole_problem, build_corridor, check_full_model, no_corridor_plan, translation_s
 from planner.strategy.final import final_solve, objective_floor, settle
 from planner.strategy.options import StrategyOptions
-from planner.strategy.phases import StrategyResult, _Goal, _Incumbent, _starts
+from planner.strategy.phases import StrategyResult, _Goal, _Incumbent, _starts, completed_better
 
 
 def solve_in_corridors(data: PlannerData, options: SolveOptions, strategy: StrategyOptions, budget: Budget,
@@ -39,14 +38,16 @@ def solve_in_corridors(data: PlannerData, options: SolveOptions, strategy: Strat
             budget.say(f"start: plan {best.tried} ({candidate.mission_steps} steps): its corridor's model")
             _, built = build_corridor(data, candidate)
             limit = budget.allow(strategy.completion_time_limit_s, reserve_s=reserve)
-            budget.say(f"start: completing plan {best.tried} in its corridor ({built.size()['binaries']:,} binaries)")
-            done = complete_candidate(built, candidate, limit,
-                                      replace(quiet, progress_label="completion", clock_offset_s=budget.elapsed()))
-            if not done.has_plan or (best.exists and done.objective >= best.objective):
+            size = built.size()
+            if translation_s(size) > budget.left():  # it could not be stopped: the limit is a promise
+                budget.say(f"start: plan {best.tried}'s corridor ({size['constraints']:,} constraints) would take about "
+                           f"{translation_s(size):.0f} s to pass to HiGHS, more than the {budget.left():.0f} s left")
+                break
+            budget.say(f"start: completing plan {best.tried} in its corridor ({size['binaries']:,} binaries)")
+            done = completed_better(built, candidate, limit, quiet, budget, best)
+            if done is None:
                 continue
-            best.first_s = budget.elapsed() if best.first_s is None else best.first_s
-            best.improved(done.objective, budget.elapsed(), "start")
-            best.mission_steps, best_built = candidate.mission_steps, built
+            best_built = built
             goal.shorter_than = candidate.mission_steps
             goal.until_s = strategy.improve_share * options.time_limit_s
             budget.best = f"objective {done.objective:.2f} ({candidate.mission_steps} steps)"

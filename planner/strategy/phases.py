@@ -280,13 +280,10 @@ def _start_phase(data, built, strategy, options, budget, reserve, quiet, least_e
         if limit < 1.0:
             break
         budget.say(f"start: completing plan {best.tried} ({candidate.mission_steps} steps)")
-        done = complete_candidate(built, candidate, limit,
-                                  replace(quiet, progress_label="completion", clock_offset_s=budget.elapsed()))
-        if not done.has_plan or (best.exists and done.objective >= best.objective):
+        done = completed_better(built, candidate, limit, quiet, budget, best)
+        if done is None:
             continue
-        best.first_s = budget.elapsed() if best.first_s is None else best.first_s
-        best.improved(done.objective, budget.elapsed(), "start")
-        best.mission_steps, best.values = candidate.mission_steps, snapshot(m)
+        best.values = snapshot(m)
         goal.shorter_than = candidate.mission_steps
         wide = candidate.mission_steps - least_eta_steps >= strategy.wide_gap_steps
         share = strategy.wide_gap_improve_share if wide and strategy.wide_gap_improve_share is not None \
@@ -309,6 +306,20 @@ def _start_phase(data, built, strategy, options, budget, reserve, quiet, least_e
         best.objective = smoothed(built, best.objective, budget, reserve, strategy, quiet, best.events)
         best.found_by = "smoothing" if best.objective < before else best.found_by
     return best
+
+
+def completed_better(built, candidate, limit_s: float, quiet: SolveOptions, budget: Budget, best: _Incumbent):
+    """HiGHS completes ``candidate`` on ``built`` within ``limit_s``; where that beats ``best``, it is
+    recorded there (its first plan's time, the improvement, the mission) and the result returned,
+    else None."""
+    done = complete_candidate(built, candidate, limit_s,
+                              replace(quiet, progress_label="completion", clock_offset_s=budget.elapsed()))
+    if not done.has_plan or (best.exists and done.objective >= best.objective):
+        return None
+    best.first_s = budget.elapsed() if best.first_s is None else best.first_s
+    best.improved(done.objective, budget.elapsed(), "start")
+    best.mission_steps = candidate.mission_steps
+    return done
 
 
 def _horizon_probes(data, built, strategy, budget, reserve, best: _Incumbent, probes: list) -> int | None:

@@ -57,7 +57,8 @@ def applies(data: PlannerData, time_limit_s: float, share: float) -> bool:
     return growing_components(data) / BUILT_COMPONENTS_PER_S > share * time_limit_s
 
 
-def corridor_around(positions_m: np.ndarray, steps: int = CORRIDOR_STEPS, half_width_m: float = CORRIDOR_M) -> np.ndarray:
+def corridor_around(positions_m: np.ndarray, steps: int = CORRIDOR_STEPS,
+                    half_width_m: float = CORRIDOR_M) -> np.ndarray:
     """(vehicles, N + 1, 3, 2) lower and upper limits [m]: at step i the box of the positions at steps
     i - ``steps`` .. i + ``steps`` (within the horizon), ``half_width_m`` wider on each side."""
     n = positions_m.shape[1]

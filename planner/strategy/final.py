@@ -17,14 +17,14 @@ from planner.strategy.reduction import Reduction, holding_eta
 
 
 def final_solve(built, options: SolveOptions, budget: Budget, warm: bool, floor_s: float = 0.0,
-                reduction: Reduction | None = None, keep_s: float = 0.0) -> SolveResult:
+                reduction: Reduction | None = None, keep_s: float = 0.0, what: str = "the full model") -> SolveResult:
     """The final phase: the full model on the HiGHS session the completions translated (eta's bound
     synced: probes raise it), warm-started from the plan loaded in the model where ``warm``, for what
     is left of ``budget``; with the incumbent's ``reduction`` held (its binaries and
     eta's upper bound, planner.strategy.reduction). In deterministic mode it gets ``floor_s`` work seconds
     at least: there HiGHS cannot stop an earlier run inside its root node (planner.model.clock), and a run
     that overran must not take the final solve's share. ``keep_s`` seconds of the budget are left
-    over (the floor lowered by as much)."""
+    over (the floor lowered by as much). ``what``: the model's name in the progress line."""
     if built.data.options.turn_bound_cut and budget.left() > 2.0:  # probes raised eta's bound: the cut too
         raised = raise_turn_bound(built.model, built.data, seconds=min(1.0, 0.1 * budget.left()))
         if raised is not None:
@@ -33,7 +33,7 @@ def final_solve(built, options: SolveOptions, budget: Budget, warm: bool, floor_
     left = budget.left() - keep_s
     if clock().deterministic:
         left = max(left, floor_s - keep_s)
-    budget.say(f"final solve of the full model ({left:.0f} s left)")
+    budget.say(f"final solve of {what} ({left:.0f} s left)")
     if left < 0.5:
         return SolveResult(NO_PLAN, None, None, None, 0.0, None, [], "no time left for the final solve")
     # keep_s wall seconds of the promise too: the work meter sees little of a root node without a plan

@@ -10,7 +10,8 @@ from planner.model.data import PlannerData
 from planner.model.clock import clock
 from planner.model.highs import NO_PLAN, SolveOptions, SolveResult
 from planner.strategy.budget import Budget
-from planner.strategy.corridor import as_whole_problem, build_corridor, check_full_model, no_corridor_plan, translation_s
+from planner.strategy.corridor import (as_whole_problem, build_corridor, check_full_model, no_corridor_plan,
+                                      translation_s)
 from planner.strategy.final import final_solve, objective_floor, settle
 from planner.strategy.options import StrategyOptions
 from planner.strategy.phases import StrategyResult, _Goal, _Incumbent, _starts, completed_better
@@ -37,11 +38,13 @@ def solve_in_corridors(data: PlannerData, options: SolveOptions, strategy: Strat
             best.tried += 1
             budget.say(f"start: plan {best.tried} ({candidate.mission_steps} steps): its corridor's model")
             _, built = build_corridor(data, candidate)
-            limit = budget.allow(strategy.completion_time_limit_s, reserve_s=reserve)
             size = built.size()
+            # the completion's limit counts its translation (planner.model.highs): HiGHS gets its own share
+            limit = budget.allow(strategy.completion_time_limit_s + translation_s(size), reserve_s=reserve)
             if translation_s(size) > budget.left():  # it could not be stopped: the limit is a promise
-                budget.say(f"start: plan {best.tried}'s corridor ({size['constraints']:,} constraints) would take about "
-                           f"{translation_s(size):.0f} s to pass to HiGHS, more than the {budget.left():.0f} s left")
+                budget.say(f"start: plan {best.tried}'s corridor ({size['constraints']:,} constraints) would take "
+                           f"about {translation_s(size):.0f} s to pass to HiGHS, more than the "
+                           f"{budget.left():.0f} s left")
                 break
             budget.say(f"start: completing plan {best.tried} in its corridor ({size['binaries']:,} binaries)")
             done = completed_better(built, candidate, limit, quiet, budget, best)
@@ -64,7 +67,8 @@ def solve_in_corridors(data: PlannerData, options: SolveOptions, strategy: Strat
                        "uncounted by the work meter; the best completed start is the plan")
             result = SolveResult(NO_PLAN, None, None, None, 0.0, None, [], "")
         else:
-            result = final_solve(best_built, options, budget, warm=True, floor_s=reserve)
+            result = final_solve(best_built, options, budget, warm=True, floor_s=reserve,
+                                 what="the best start's corridor")
     final_found = result.has_plan and result.objective < best.objective - 1e-6
     result = settle(result, data, best_built, budget, best.first_s, best.objective, best.events)
     result = as_whole_problem(result, objective_floor(data, least_eta_steps), options.mip_gap)

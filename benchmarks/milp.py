@@ -112,7 +112,7 @@ def run(name, method, time_limit_s, threads, progress, directory, deterministic=
     with deterministic_clock(deterministic) as clock:
         started = now()  # the time limit covers the build too (in deterministic mode: work seconds)
         # as plan_once: a model too large to build in the time limit is solved in corridors (built there)
-        whole = not levers.corridors or not corridor_applies(data, time_limit_s, levers.corridor_build_share)
+        whole = not corridor_applies(data, time_limit_s, levers)
         built = build_model(data) if whole else None
         options = SolveOptions(time_limit_s=time_limit_s, mip_gap=scenario.solver.mip_gap,
                                threads=1 if deterministic else threads, seed=scenario.solver.seed, progress=progress,

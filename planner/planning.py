@@ -89,8 +89,7 @@ def _plan_once(scenario, tin, r_con_m, grid, options, formulation, start, strate
     strategy = strategy or StrategyOptions()
     plain = start is not None or strategy == StrategyOptions.plain()
     # too large to build in the time limit: the strategy solves in corridors (planner.strategy.corridor)
-    in_corridors = (not plain and strategy.corridors
-                    and corridor_applies(data, options.time_limit_s, strategy.corridor_build_share))
+    in_corridors = not plain and corridor_applies(data, options.time_limit_s, strategy)
     built = None if in_corridors else build_model(data)
     resumed = None
     if previous is not None and built is not None:

@@ -17,9 +17,9 @@ from prefect import task
 from prefect.cache_policies import NO_CACHE
 
 from planner import PlannerData, SolveOptions, StrategyOptions, build_model, plan_once, write_mps
-from planner.model.build import estimated_binaries
+from planner.model.build import check_buildable, estimated_binaries
 from planner.strategy.corridor import applies as corridor_applies
-from planner.strategy.corridor import check_full_model, growing_components
+from planner.strategy.corridor import growing_components
 from planner.loop.plan_links import analyse_plan, tighten_plan_links
 from planner.model import progress
 from planner.loop.shadows import coverage_maps
@@ -177,10 +177,8 @@ def build_milp(scenario_json: str, tin: ArtifactRef, r_con: ArtifactRef | None, 
     data = PlannerData(scenario_of(scenario_json), load_tin(tin.path),
                        r_con_m=None if r_con is None else load_array(r_con), link_shadows=load_shadows(shadows))
     if solver is not None:
-        strategy = StrategyOptions(**solver.get("strategy", {}))
-        if strategy.corridors and strategy != StrategyOptions.plain() and \
-                corridor_applies(data, solver["time_limit_s"], strategy.corridor_build_share):
-            check_full_model(data)  # the same errors as a build
+        if corridor_applies(data, solver["time_limit_s"], StrategyOptions(**solver.get("strategy", {}))):
+            check_buildable(data)  # the same errors as a build
             return {"mps": None, "corridors": True, "build_s": 0.0,
                     "size": {"binaries": estimated_binaries(data), "growing_components": growing_components(data)}}
     built = build_model(data)

@@ -128,15 +128,21 @@ def model_groups(data: PlannerData) -> tuple[str, ...]:
                  and (n != "turns" or data.options.turn_bound_cut))
 
 
+def check_buildable(data: PlannerData, terrain: bool = True) -> None:
+    """The checks :func:`build_model` makes before it builds (size, horizon and, with ``terrain``, the
+    clearance of every start, waypoint and landing): ScenarioError where one fails."""
+    check_size(data)
+    check_horizon(data)
+    if terrain:
+        check_clearance(data)
+
+
 def build_model(data: PlannerData, skip_groups: tuple[str, ...] = ()) -> BuiltModel:
     """The full model for ``data``; ``skip_groups`` leaves groups out (for diagnosis only). Raises
     ScenarioError where the model would be too large (:func:`check_size`), the horizon cannot hold
     the tasks (:func:`check_horizon`) or a start, waypoint or landing site cannot clear the terrain
     (planner.scenario.clearance)."""
-    check_size(data)
-    check_horizon(data)
-    if "terrain" not in skip_groups:
-        check_clearance(data)
+    check_buildable(data, terrain="terrain" not in skip_groups)
     t0 = time.perf_counter()
     m = pyo.ConcreteModel(name=data.scenario.name)
     communication = data.scenario.communication is not None

@@ -25,12 +25,11 @@ from dataclasses import replace
 
 import numpy as np
 
-from planner.model.build import build_model, check_horizon, check_size
+from planner.model.build import build_model
 from planner.model.clock import BUILT_COMPONENTS_PER_S, translation_work_s
 from planner.model.constraints.dataflow import message_windows
 from planner.model.data import PlannerData
 from planner.model.highs import FEASIBLE, NO_PLAN, SolveResult, relative_gap
-from planner.scenario.clearance import check_clearance
 
 #: the corridor's half-width [m] around the start's positions (each axis)
 CORRIDOR_M = 50.0
@@ -51,10 +50,11 @@ def growing_components(data: PlannerData) -> int:
     return terrain + flows
 
 
-def applies(data: PlannerData, time_limit_s: float, share: float) -> bool:
-    """Whether the full model is too large to build within ``share`` of the time limit (a corridor's
-    model is solved instead; StrategyOptions.corridor_build_share)."""
-    return growing_components(data) / BUILT_COMPONENTS_PER_S > share * time_limit_s
+def applies(data: PlannerData, time_limit_s: float, strategy) -> bool:
+    """Whether ``strategy`` (StrategyOptions) solves ``data`` in corridors: its ``corridors`` on, and
+    the full model too large to build within its ``corridor_build_share`` of the time limit."""
+    return strategy.corridors and \
+        growing_components(data) / BUILT_COMPONENTS_PER_S > strategy.corridor_build_share * time_limit_s
 
 
 def corridor_around(positions_m: np.ndarray, steps: int = CORRIDOR_STEPS,
@@ -96,18 +96,9 @@ def translation_s(size: dict) -> float:
     return TRANSLATION_WALL_FACTOR * translation_work_s(NONZEROS_PER_ROW * size["constraints"], columns)
 
 
-def check_full_model(data: PlannerData) -> None:
-    """The checks build_model makes of the whole scenario (size, horizon, clearance), made without
-    building it: the same errors as a full build gives."""
-    check_size(data)
-    check_horizon(data)
-    check_clearance(data)
-
-
-def build_corridor(data: PlannerData, candidate) -> tuple:
-    """The corridor's data and model around ``candidate``'s positions."""
-    inner = corridor_data(data, candidate.positions)
-    return inner, build_model(inner)
+def build_corridor(data: PlannerData, candidate):
+    """The model (BuiltModel) of the corridor around ``candidate``'s positions."""
+    return build_model(corridor_data(data, candidate.positions))
 
 
 def as_whole_problem(result: SolveResult, floor: float, mip_gap: float) -> SolveResult:

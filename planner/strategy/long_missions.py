@@ -6,12 +6,12 @@ from __future__ import annotations
 
 from dataclasses import replace
 
-from planner.model.data import PlannerData
+from planner.model.build import check_buildable
 from planner.model.clock import clock
+from planner.model.data import PlannerData
 from planner.model.highs import NO_PLAN, SolveOptions, SolveResult
 from planner.strategy.budget import Budget
-from planner.strategy.corridor import (as_whole_problem, build_corridor, check_full_model, no_corridor_plan,
-                                      translation_s)
+from planner.strategy.corridor import as_whole_problem, build_corridor, no_corridor_plan, translation_s
 from planner.strategy.final import final_solve, objective_floor, settle
 from planner.strategy.options import StrategyOptions
 from planner.strategy.phases import StrategyResult, _Goal, _Incumbent, _starts, completed_better
@@ -25,7 +25,7 @@ def solve_in_corridors(data: PlannerData, options: SolveOptions, strategy: Strat
     best one's corridor, warm-started from it, for what is left (not in deterministic mode: the work
     meter does not see HiGHS's root node there, and on the 12 km example the final solve ran to the
     promise, 165 wall s for a 120 s limit, and found nothing better). The bound is the whole problem's."""
-    check_full_model(data)
+    check_buildable(data)  # the whole model's checks: the same errors as its build
     reserve = strategy.final_share * options.time_limit_s
     quiet = replace(options, progress_every_s=max(options.progress_every_s, budget.every_s))
     goal, best, best_built = _Goal(budget), _Incumbent(), None
@@ -37,7 +37,7 @@ def solve_in_corridors(data: PlannerData, options: SolveOptions, strategy: Strat
                 break
             best.tried += 1
             budget.say(f"start: plan {best.tried} ({candidate.mission_steps} steps): its corridor's model")
-            _, built = build_corridor(data, candidate)
+            built = build_corridor(data, candidate)
             size = built.size()
             # the completion's limit counts its translation (planner.model.highs): HiGHS gets its own share
             limit = budget.allow(strategy.completion_time_limit_s + translation_s(size), reserve_s=reserve)

@@ -211,8 +211,7 @@ def _solve_with_strategy(data, options, strategy, built, started_at) -> Strategy
     s = data.scenario
     budget.say(f"{s.name}: {len(s.vehicles)} UAVs, {len(s.tasks)} tasks, N = {data.n}; "
                f"time limit {options.time_limit_s:g} s")
-    in_corridors = (built is None and strategy.corridors
-                    and corridor_applies(data, options.time_limit_s, strategy.corridor_build_share))
+    in_corridors = built is None and corridor_applies(data, options.time_limit_s, strategy)
     if in_corridors:
         budget.say("the full model is too large to build in the time limit: each start in its corridor")
     elif built is None:

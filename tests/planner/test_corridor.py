@@ -41,8 +41,9 @@ def test_a_corridor_only_narrows_the_bounds_and_the_model():
     full, narrow = data.position_bounds, inner.position_bounds
     assert np.all(narrow[..., 0] >= full[..., 0] - 1e-9) and np.all(narrow[..., 1] <= full[..., 1] + 1e-9)
     assert growing_components(inner) < growing_components(data)
-    assert not applies(data, 120.0, 0.15)  # a small model is built whole
-    assert applies(data, 120.0, 0.0)
+    assert not applies(data, 120.0, StrategyOptions())  # a small model is built whole
+    assert applies(data, 120.0, StrategyOptions(corridor_build_share=0.0))
+    assert not applies(data, 120.0, StrategyOptions.plain())
 
 
 @pytest.mark.parametrize("case", ["ferried", "direct"])

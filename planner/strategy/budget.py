@@ -10,9 +10,18 @@ from __future__ import annotations
 
 import sys
 from contextlib import contextmanager
+from dataclasses import dataclass
 
 from planner.model import progress
 from planner.model.clock import clock, now
+
+
+@dataclass
+class _Said:
+    """The last line a budget (or one of its sub-budgets) printed: when (the budget's clock, since
+    its start) and what; :meth:`Budget.tick` decides by ``at_s``, the heartbeat shows ``message``."""
+    at_s: float = -1e9
+    message: str | None = None
 
 
 class Budget:
@@ -30,8 +39,9 @@ class Budget:
         self.out = out or sys.stdout
         self.phases: dict[str, float] = {}
         self.best: str | None = None  # one line on the best plan so far, shown by tick()
+        self.bound: str | None = None  # the whole problem's bound, once known (shown by the heartbeat)
         self._phase: str | None = None
-        self._lines = [-1e9]  # when the last line was printed (shared with sub-budgets)
+        self._said = _Said()  # the last line printed (shared with sub-budgets)
 
     def elapsed(self) -> float:
         return now() - self.t0
@@ -58,7 +68,7 @@ class Budget:
         child = Budget(self.time_limit_s, self.t0, self.progress, self.every_s, self.out)
         child.created = now()
         child.deadline = min(self.deadline, child.created + max(0.0, wanted_s))
-        child.best, child._phase, child._lines = self.best, self._phase, self._lines
+        child.best, child.bound, child._phase, child._said = self.best, self.bound, self._phase, self._said
         return child
 
     def extend(self, seconds: float) -> None:
@@ -66,15 +76,23 @@ class Budget:
         self.created = now()
         self.deadline = self.created + max(0.0, seconds)
 
+    @property
+    def last_message(self) -> str | None:
+        return self._said.message
+
+    @property
+    def last_said_s(self) -> float:
+        return self._said.at_s
+
     def say(self, message: str) -> None:
-        self._lines[0] = self.elapsed()
+        self._said.at_s, self._said.message = self.elapsed(), message
         if self.progress:
-            print(f"  {self._lines[0]:7.1f} s  {message}", file=self.out, flush=True)
-            progress.report(message, self._lines[0], self.time_limit_s)
+            print(f"  {self._said.at_s:7.1f} s  {message}", file=self.out, flush=True)
+            progress.report(message, self._said.at_s, self.time_limit_s)
 
     def tick(self, detail: str = "") -> None:
         """A line if none was printed for ``every_s`` seconds: the phase, what it is doing, the best so far."""
-        if self.elapsed() - self._lines[0] >= self.every_s:
+        if self.elapsed() - self._said.at_s >= self.every_s:
             parts = [p for p in (self._phase, detail, self.best and f"best: {self.best}") if p]
             self.say("; ".join(parts) or "working")
 

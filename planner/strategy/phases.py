@@ -24,6 +24,7 @@ from planner.strategy.compress import compress
 from planner.strategy.construct import best_first, constructed_search
 from planner.strategy.corridor import applies as corridor_applies
 from planner.strategy.final import final_solve, objective_floor, settle
+from planner.strategy.heartbeat import Heartbeat
 from planner.strategy.no_plan import explain_no_plan
 from planner.strategy.options import StrategyOptions
 from planner.strategy.probes import probe_missions
@@ -208,6 +209,11 @@ class _Incumbent:
 
 def _solve_with_strategy(data, options, strategy, built, started_at) -> StrategyResult:
     budget = Budget(options.time_limit_s, started_at, progress=options.progress)
+    with Heartbeat(budget):  # a line at least every budget.every_s wall seconds
+        return _phases(data, options, strategy, built, budget)
+
+
+def _phases(data, options, strategy, built, budget: Budget) -> StrategyResult:
     s = data.scenario
     budget.say(f"{s.name}: {len(s.vehicles)} UAVs, {len(s.tasks)} tasks, N = {data.n}; "
                f"time limit {options.time_limit_s:g} s")
@@ -221,6 +227,7 @@ def _solve_with_strategy(data, options, strategy, built, started_at) -> Strategy
     with budget.phase("bound"):
         ranking = assignment_bounds(data)
         floor = objective_floor(data, ranking.least_eta_steps, seconds=min(SEARCH_S, 0.05 * options.time_limit_s))
+    budget.bound = f"J >= {floor:.2f}"
     budget.say(f"mission bound {ranking.least_eta_steps} steps over "
                f"{len(ranking) if ranking.exhaustive else 'too many to list'} assignments; J >= {floor:.2f}")
     if in_corridors:

@@ -157,6 +157,41 @@ def test_each_solve_stage_shows_its_progress_as_a_prefect_progress_artefact(firs
         assert " s: " in (artifact.description or ""), artifact.description
 
 
+def test_the_heartbeat_reaches_the_task_progress_from_its_thread(harness):
+    """A step that runs silent inside a solve stage still moves its progress artefact: the heartbeat's
+    thread (planner.strategy.heartbeat) hands its lines to the task's listener."""
+    import io
+    import time
+
+    from prefect import flow, task
+    from prefect.client.orchestration import get_client
+    from prefect.client.schemas.filters import ArtifactFilter, ArtifactFilterType
+
+    from planner.model import progress
+    from planner.strategy.budget import Budget
+    from planner.strategy.heartbeat import Heartbeat
+    from tasks.stages import task_progress
+
+    @task
+    def silent_step() -> int:
+        budget = Budget(60.0, progress=True, every_s=0.2, out=io.StringIO())
+        with budget.phase("starts"):
+            budget.say("heartbeat-test: a corridor's model")  # said before anyone listens
+            with progress.listening(task_progress()), Heartbeat(budget) as beat:
+                time.sleep(1.0)
+        return beat.beats
+
+    @flow
+    def silent() -> int:
+        return silent_step()
+
+    assert silent() >= 2
+    with get_client(sync_client=True) as client:
+        found = client.read_artifacts(artifact_filter=ArtifactFilter(type=ArtifactFilterType(any_=["progress"])))
+    texts = [a.description or "" for a in found]
+    assert any("starts; still on: heartbeat-test: a corridor's model" in t and " of 60 s: " in t for t in texts), texts
+
+
 def test_report_html_opens_in_headless_chromium_with_every_figure(first):
     # the page a reviewer opens: Debian's chromium renders it and its script counts the loaded figures
     import re

@@ -66,6 +66,48 @@ def test_assignment_ranking_matches_brute_force(tin):
     assert ranking.least_eta_steps == min(brute.values())
 
 
+def _interleavings(seqs):
+    """Every order of the waypoints of ``seqs`` that keeps each sequence's own order."""
+    if not any(seqs):
+        yield ()
+        return
+    for k, seq in enumerate(seqs):
+        if seq:
+            for rest in _interleavings(seqs[:k] + [seq[1:]] + seqs[k + 1:]):
+                yield (seq[0],) + rest
+
+
+def _brute_route_steps(data, p, tasks):
+    """The least landing step over every interleaving, leg by leg (a second implementation of the DP)."""
+    legs = mb.Legs(data, p)
+    seqs = [[w.index for w in data.task_waypoints(t)] for t in tasks]
+    task_of = {w: k for k, seq in enumerate(seqs) for w in seq}
+    best = None
+    for order in _interleavings(seqs):
+        last, total = "start", 0
+        for w in order:
+            same_task = last != "start" and task_of[last] == task_of[w]
+            total += legs.steps(last, w, at_least=1 if (same_task or last == "start") else 0)
+            last = w
+        total += legs.steps(last, "land", at_least=1 if last == "start" else 0)
+        best = total if best is None else min(best, total)
+    return best
+
+
+@pytest.mark.parametrize("speeds", [(10.0, 10.0, 10.0), (10.0, 14.0, 10.0)])
+def test_vehicles_of_one_speed_share_the_route_dp_and_it_stays_exact(tin, speeds):
+    sc = fleet_scenario(tasks=SPREAD_TASKS, t_delay_s=30.0)
+    sc = sc.model_copy(update={"vehicles": [v.model_copy(update={"v_max_mps": speed})
+                                            for v, speed in zip(sc.vehicles, speeds)]})
+    data = PlannerData(sc, tin)
+    for p in range(3):
+        for mask in range(8):
+            tasks = mb.tasks_of(mask)
+            assert mb.route_steps(data, p, tasks) == _brute_route_steps(data, p, tasks), (p, tasks)
+    assert len(data.derived["route_memo"]) == len(set(speeds))  # one memo per speed, shared past the start
+    assert all(len(mb.route_dp(data, p)._memo) > 0 for p in range(3))  # each its own start states
+
+
 def test_local_search_assignments_serve_every_task_once(tin):
     data = PlannerData(fleet_scenario(tasks=SPREAD_TASKS, t_delay_s=30.0), tin)
     found = list(local_search_assignments(data, Budget(10.0)))

@@ -42,6 +42,11 @@ class FormulationOptions:
         rectangle (planner.model.terrain_sets); the same feasible positions
     late_message_class : the messages whose t_delay window reaches the horizon's end share one class
         of variables (planner.model.constraints.dataflow); the same feasible plans
+    prune_by_bounds : a pair of vehicles whose position bounds keep them apart at a step gets no
+        collision binaries or rows (13)-(16) there, and a link (57) the bounds put out of reach is
+        fixed off, without rows; the same feasible plans. On in corridors (planner.strategy.corridor),
+        whose narrow bounds keep most pairs apart; off elsewhere, where it would change the model HiGHS
+        searches (and so the examples' plans) for little gain
     """
 
     reachable_bounds: bool = True
@@ -53,6 +58,7 @@ class FormulationOptions:
     terrain_encoding: str = "log"
     terrain_local_triangles: bool = True
     late_message_class: bool = True
+    prune_by_bounds: bool = False
 
 
 def r_con_cap_m(scenario: Scenario) -> float | None:
@@ -270,6 +276,32 @@ class PlannerData:
         hi = bp[:, 1] - bq[:, 0]
         top = float(np.sum(np.where(xi >= 0, xi * hi, xi * lo)))
         return max(top - float(self.r_con_m[p, q, i]), 0.0)
+
+    def link_reach(self, p: int, q: int, i: int) -> tuple[np.ndarray, np.ndarray]:
+        """(57) for every direction xi_kl at once: (least, largest) chi_pqi . xi over the bounds [m]."""
+        bp = self.position_bounds[p, i]
+        bq = self.position_bounds[q, i] if self.is_vehicle(q) else np.repeat(self.base_position(q)[:, None], 2, 1)
+        lo, hi = bp[:, 0] - bq[:, 1], bp[:, 1] - bq[:, 0]
+        xi = self.con_directions
+        return np.where(xi >= 0, xi * lo, xi * hi).sum(axis=1), np.where(xi >= 0, xi * hi, xi * lo).sum(axis=1)
+
+    def link_out_of_reach(self, p: int, q: int, i: int) -> bool:
+        """Whether the bounds put node q beyond R_con[p, q, i] of vehicle p in some direction of (57),
+        so that no plan has the link (p, q) at step i (only with ``prune_by_bounds``; memoised)."""
+        if not self.options.prune_by_bounds:
+            return False
+        memo = self.__dict__.setdefault("_out_of_reach", {})
+        key = (p, q, i)
+        if key not in memo:
+            memo[key] = bool(np.any(self.link_reach(p, q, i)[0] > float(self.r_con_m[p, q, i]) + 1e-9))
+        return memo[key]
+
+    def apart(self, p: int, q: int, i: int) -> bool:
+        """Whether the bounds keep vehicles p and q at least the safety distance apart on some axis at
+        step i, so that (13)-(16) hold for every position they allow."""
+        bp, bq = self.position_bounds[p, i], self.position_bounds[q, i]
+        dist = np.asarray(self.scenario.safety_distance_m)
+        return bool(np.any((bp[:, 0] - bq[:, 1] >= dist) | (bq[:, 0] - bp[:, 1] >= dist)))
 
     def bigm_message(self) -> float:
         """(51): the largest message, dt * c_sensor [Mbit]."""

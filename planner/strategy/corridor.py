@@ -77,9 +77,11 @@ def corridor_data(data: PlannerData, positions_m: np.ndarray, steps: int = CORRI
     ``data.derived`` (the bounds' and routes' memos depend on the scenario and TIN, not on position
     bounds), and its model has no turns' cut: that cut only helps HiGHS's bound, and the corridor's
     bound is not the one reported (:func:`as_whole_problem`); over the 12 km example its search took
-    13.6 s of a corridor's 25 s build."""
+    13.6 s of a corridor's 25 s build. It prunes by its bounds (FormulationOptions.prune_by_bounds):
+    the vehicle pairs a corridor keeps apart need no collision rows, and the links it puts out of
+    reach no rows of (57)."""
     return PlannerData(data.scenario, data.tin, r_con_m=data.r_con_m, link_shadows=data.link_shadows,
-                       options=replace(data.options, turn_bound_cut=False), derived=data.derived,
+                       options=replace(data.options, turn_bound_cut=False, prune_by_bounds=True), derived=data.derived,
                        corridor_m=corridor_around(positions_m, steps, half_width_m))
 
 

@@ -61,3 +61,40 @@ def test_in_corridors_the_plan_is_checked_and_the_bound_lies_below_the_whole_mod
     assert narrow.solve.bound <= whole.solve.objective + 1e-6
     assert narrow.solve.gap == pytest.approx((narrow.solve.objective - narrow.solve.bound) / narrow.solve.objective)
     assert "whole problem" in narrow.solve.message
+
+
+def test_pruning_by_a_corridors_bounds_keeps_its_optimum(terrain):
+    """FormulationOptions.prune_by_bounds (on in corridors): the vehicle pairs the corridor keeps apart
+    lose their collision rows, the links it puts out of reach their rows and rates; HiGHS proves the
+    same optimum with and without on the corridor around a checked plan."""
+    from dataclasses import replace
+
+    from planner import build_model, extract_plan, verify_plan
+    from planner.model.highs import solve_model
+
+    grid, tin = terrain
+    far = relay_scenario(t_delay_s=0.0, vehicles=2).model_dump()
+    far["tasks"][0]["waypoints_m"] = [[1400.0, 500.0, 200.0]]  # 1 300 m from the base: a relay, and links out of reach
+    far["horizon_s"] = 200.0
+    data = PlannerData(type(relay_scenario())(**far), tin)
+    options = SolveOptions(time_limit_s=60.0, mip_gap=1e-6, progress=False, deterministic=True)
+    first = plan_once(data.scenario, tin, grid=grid, solve_options=replace(options, time_limit_s=20.0, mip_gap=0.05))
+    assert first.solve.has_plan and first.checker_ok
+    m = first.built.model
+    pos = np.array([[[m.vehicle__pos[p, i, d].value for d in range(3)] for i in range(data.n + 1)]
+                    for p in data.vehicles])
+    pruned = corridor_data(data, pos, steps=0, half_width_m=10.0)  # narrow: HiGHS proves its optimum fast
+    kept = PlannerData(data.scenario, tin, options=replace(pruned.options, prune_by_bounds=False),
+                       derived=data.derived, corridor_m=pruned.corridor_m)
+    a, b = build_model(pruned), build_model(kept)
+    assert a.data.options.prune_by_bounds and not b.data.options.prune_by_bounds
+    assert len(a.model.collision__b) < len(b.model.collision__b)  # pairs kept apart
+    assert any(v.fixed for v in a.model.connectivity__b.values())  # links out of reach
+    assert len(a.model.dataflow__c) < len(b.model.dataflow__c)
+    assert a.size()["binaries"] < b.size()["binaries"] and a.size()["constraints"] < b.size()["constraints"]
+    results = [solve_model(built.model, options) for built in (a, b)]
+    assert all(r.status == "optimal" for r in results), [r.message for r in results]
+    assert results[0].objective == pytest.approx(results[1].objective, abs=1e-6)
+    assert results[0].objective <= first.solve.objective + 1e-6  # the corridor holds the plan it is around
+    plan = extract_plan(a)
+    assert verify_plan(data.scenario, plan, tin=tin, grid=grid, r_con_m=data.r_con_m).empty

@@ -55,7 +55,9 @@ def add_dataflow(m, data) -> None:
     P = list(data.vehicles)
     N = data.n
     nodes = list(data.nodes)
-    store, rate = message_windows(data)
+    store, windows = message_windows(data)
+    # no rates over links the bounds put out of reach (PlannerData.link_out_of_reach, prune_by_bounds)
+    rate = [k for k in windows if not data.link_out_of_reach(k[0], k[1], k[2])]
     m.dataflow__m = pyo.Var(store, domain=pyo.NonNegativeReals)  # (46)
     m.dataflow__c = pyo.Var(rate, domain=pyo.NonNegativeReals)  # (47); (53): none leave the base
     stored = set(store)
@@ -67,7 +69,7 @@ def add_dataflow(m, data) -> None:
     def c(p, q, i, s, j):
         return m.dataflow__c[p, q, i, s, j] if (p, q, i, s, j) in rates else 0.0
 
-    balance_index = sorted({(p, i, s, j) for (_p, _q, i, s, j) in rate for p in P})
+    balance_index = sorted({(p, i, s, j) for (_p, _q, i, s, j) in windows for p in P})
 
     late = late_step(data)
 
@@ -80,9 +82,18 @@ def add_dataflow(m, data) -> None:
 
     m.dataflow__conservation = pyo.Constraint(balance_index, rule=balance)  # (48)-(49), with (52)
 
+    # the sums of (50), (55) and (56) over the messages a node holds, sends or receives at a step, read
+    # from the variables' own index (in the order of the sums over s and j, q first for the rates):
+    # scanning every (s, j <= i) for every (p, i) was O(N^2) lookups, 14 s of a corridor's build at N = 360
+    order = {q: k for k, q in enumerate(nodes)}
+    held_at = _grouped(store, key=lambda k: (k[0], k[1]), order=lambda k: (k[2], k[3]))
+    sent_at = _grouped(rate, key=lambda k: (k[0], k[2]), order=lambda k: (order[k[1]], k[3], k[4]))
+    got_at = _grouped([k for k in rate if data.is_vehicle(k[1])], key=lambda k: (k[1], k[2]),
+                      order=lambda k: (k[0], k[3], k[4]))
+
     m.dataflow__buffer = pyo.Constraint(P, range(1, N + 1), rule=lambda _, p, i: (
-        sum(held(p, i, s, j) for s in P for j in range(1, i + 1)) <= s_.vehicles[p].buffer_mbit)
-        if any((p, i, s, j) in stored for s in P for j in range(1, i + 1)) else pyo.Constraint.Skip)  # (50)
+        sum(m.dataflow__m[k] for k in held_at[p, i]) <= s_.vehicles[p].buffer_mbit)
+        if held_at.get((p, i)) else pyo.Constraint.Skip)  # (50)
     m.dataflow__message_exists = pyo.Constraint([k for k in store if k[3] != late], rule=lambda _, p, i, s, j: (
         m.dataflow__m[p, i, s, j] <= data.bigm_message() * m.sensing__b[s, j]))  # (51); the late class: by (48)
 
@@ -90,7 +101,18 @@ def add_dataflow(m, data) -> None:
     m.dataflow__rate_link = pyo.Constraint(rate, rule=lambda _, p, q, i, s, j: (
         m.dataflow__c[p, q, i, s, j] <= comm.c_max_mbps * (m.connectivity__b[p, q, i] if linked else 1)))  # (54)
     m.dataflow__rate_out = pyo.Constraint(P, range(1, N + 1), rule=lambda _, p, i: (
-        sum(c(p, q, i, s, j) for q in nodes if q != p for s in P for j in range(1, i + 1)) <= comm.c_max_out_mbps))  # (55)
+        sum(m.dataflow__c[k] for k in sent_at[p, i]) <= comm.c_max_out_mbps)
+        if sent_at.get((p, i)) else pyo.Constraint.Skip)  # (55)
     m.dataflow__rate_in = pyo.Constraint(P, range(1, N + 1), rule=lambda _, p, i: (
-        sum(c(q, p, i, s, j) for q in P if q != p for s in P for j in range(1, i + 1)) <= comm.c_max_in_mbps)
-        if len(P) > 1 else pyo.Constraint.Skip)  # (56)
+        sum(m.dataflow__c[k] for k in got_at[p, i]) <= comm.c_max_in_mbps)
+        if len(P) > 1 and got_at.get((p, i)) else pyo.Constraint.Skip)  # (56)
+
+
+def _grouped(keys, key, order) -> dict:
+    """``keys`` grouped by ``key(k)``, each group sorted by ``order(k)``."""
+    out: dict = {}
+    for k in keys:
+        out.setdefault(key(k), []).append(k)
+    for group in out.values():
+        group.sort(key=order)
+    return out

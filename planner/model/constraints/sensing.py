@@ -21,12 +21,9 @@ def add_sensing(m, data) -> None:
     m.sensing__lam = pyo.Var(P, steps, tasks, bounds=(0.0, 1.0))
     m.sensing__b = pyo.Var(P, steps, domain=pyo.Binary)
 
-    # the visits a step can have: those fixed at 0 (out of reach, FormulationOptions.fix_unreachable_visits)
-    # are left out of the sums, as HiGHS's translation folds them into constants anyway; over N = 360
+    # the visits a step can have (planner.model.constraints.tasks.open_visit_steps): over N = 360
     # steps the sums of (43) alone were 18 million terms, most of them fixed
-    open_steps = {(p, w.index): [k for k in steps if not (m.tasks__bwp[p, k, w.index].fixed
-                                                         and m.tasks__bwp[p, k, w.index].value == 0)]
-                  for p in P for t in tasks for w in data.task_waypoints(t)}
+    open_steps = m._visit_steps
 
     def visits(p, t, ks):
         out = []
@@ -43,8 +40,8 @@ def add_sensing(m, data) -> None:
     def window(_, p, t):
         first, last = data.task_waypoints(t)[0].index, data.task_waypoints(t)[-1].index
         return (sum(m.sensing__lam[p, i, t] for i in steps)
-                == sum(i * m.tasks__bwp[p, i, last] for i in steps) - sum(i * m.tasks__bwp[p, i, first] for i in steps)
-                + m.tasks__btask[p, t])
+                == sum(i * m.tasks__bwp[p, i, last] for i in open_steps[p, last])
+                - sum(i * m.tasks__bwp[p, i, first] for i in open_steps[p, first]) + m.tasks__btask[p, t])
 
     m.sensing__window = pyo.Constraint(P, tasks, rule=window)  # (44), sign as intended
     m.sensing__serving = pyo.Constraint(P, steps, rule=lambda _, p, i: (

@@ -34,6 +34,24 @@ def _cube(m, data, prefix, index, binary, point):
     setattr(m, f"{prefix}_lower", pyo.Constraint(full, rule=lower))
 
 
+def open_visit_steps(m, data) -> dict:
+    """(vehicle, waypoint index) -> the steps whose visit binary is not fixed at 0 (out of reach,
+    FormulationOptions.fix_unreachable_visits): the sums over visits (31), (34), (41), (43)-(44) leave
+    the fixed ones out, as HiGHS's translation folds them into constants anyway (the same HiGHS model).
+    On a corridor of ``jacksboro-two-lines`` 105 507 of 105 840 visits are fixed. A waypoint no
+    vehicle can visit at any step keeps every step (its rows then say so, as before)."""
+    P, steps = list(data.vehicles), range(1, data.n + 1)
+
+    def open_(b) -> bool:
+        return not (b.fixed and b.value == 0)
+    out = {(p, w.index): [i for i in steps if open_(m.tasks__bwp[p, i, w.index])] for p in P for w in data.waypoints}
+    for w in data.waypoints:
+        if not any(out[p, w.index] for p in P):
+            for p in P:
+                out[p, w.index] = list(steps)
+    return out
+
+
 def add_tasks(m, data) -> None:
     s = data.scenario
     N = data.n
@@ -54,19 +72,20 @@ def add_tasks(m, data) -> None:
                 if not data.visit_possible(p, i, landing):
                     m.tasks__bland[p, i].fix(0)
 
+    m._visit_steps = visit_steps = open_visit_steps(m, data)
     live = [(p, i, w.index) for p in P for i in steps for w in W if not m.tasks__bwp[p, i, w.index].fixed]
     _cube(m, data, "tasks__cube", live, lambda p, i, w: m.tasks__bwp[p, i, w], lambda w: W[w].position_m)  # (25)-(30)
     live_land = [(p, i, 0) for p in P for i in steps if not m.tasks__bland[p, i].fixed]
     _cube(m, data, "tasks__landing_cube", live_land, lambda p, i, _k: m.tasks__bland[p, i], lambda _k: landing)
 
     m.tasks__visit_once = pyo.Constraint([w.index for w in W], rule=lambda _, w: (
-        sum(m.tasks__bwp[p, i, w] for p in P for i in steps) == 1))  # (31)
+        sum(m.tasks__bwp[p, i, w] for p in P for i in visit_steps[p, w]) == 1))  # (31)
     m.tasks__land = pyo.Constraint(P, rule=lambda _, p: sum(m.tasks__bland[p, i] for i in steps) >= 1)  # (32)
     m.tasks__stay_landed = pyo.Constraint(P, range(1, N), rule=lambda _, p, i: (
         m.tasks__bland[p, i + 1] >= m.tasks__bland[p, i]))  # (33)
 
     def theta(w):
-        return sum(i * m.tasks__bwp[p, i, w] for p in P for i in steps)  # (34)
+        return sum(i * m.tasks__bwp[p, i, w] for p in P for i in visit_steps[p, w])  # (34)
 
     order = [(a.index, b.index) for t in tasks for a, b in zip(data.task_waypoints(t), data.task_waypoints(t)[1:])]
     m.tasks__order = pyo.Constraint(order, rule=lambda _, a, b: theta(b) >= theta(a) + 1)  # (35)
@@ -101,6 +120,6 @@ def add_tasks(m, data) -> None:
 
     m.tasks__btask = pyo.Var(P, tasks, domain=pyo.Binary)
     m.tasks__served_whole = pyo.Constraint(P, tasks, rule=lambda _, p, t: (
-        -sum(m.tasks__bwp[p, i, w.index] for w in data.task_waypoints(t) for i in steps)
+        -sum(m.tasks__bwp[p, i, w.index] for w in data.task_waypoints(t) for i in visit_steps[p, w.index])
         <= -len(data.task_waypoints(t)) * m.tasks__btask[p, t]))  # (41)
     m.tasks__one_vehicle = pyo.Constraint(tasks, rule=lambda _, t: sum(m.tasks__btask[p, t] for p in P) == 1)  # (42)

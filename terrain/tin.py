@@ -86,9 +86,23 @@ class Tin:
                 sets[int(v)].append(t)
         return tuple(tuple(s) for s in sets)
 
+    @cached_property
+    def trifinder(self):
+        """matplotlib's point locator over the triangles, made once per TIN: making it costs about
+        30 ms on 8 000 triangles, and the strategy asks for heights hundreds of times per plan."""
+        return Triangulation(self.vertices_m[:, 0], self.vertices_m[:, 1], self.triangles).get_trifinder()
+
+    def __getstate__(self) -> dict:
+        state = dict(self.__dict__)
+        state.pop("trifinder", None)  # a C++ object: made again where needed
+        return state
+
+    def __setstate__(self, state: dict) -> None:
+        self.__dict__.update(state)
+
     def height_at(self, x_m, y_m) -> np.ndarray:
         """TIN surface height [m] at ENU points; NaN outside the TIN."""
-        tri, bary = locate(self.vertices_m[:, :2], self.triangles, x_m, y_m)
+        tri, bary = locate(self.vertices_m[:, :2], self.triangles, x_m, y_m, self.trifinder)
         h = self.vertices_m[:, 2]
         out = np.einsum("...k,...k->...", bary, h[self.triangles[np.maximum(tri, 0)]])
         return np.where(tri >= 0, out, np.nan)
@@ -101,10 +115,11 @@ class Tin:
                 "stop_reason": self.stop_reason}
 
 
-def locate(xy: np.ndarray, triangles: np.ndarray, x_m, y_m) -> tuple[np.ndarray, np.ndarray]:
-    """Triangle index (-1 outside) and barycentric coordinates (..., 3) of many points."""
+def locate(xy: np.ndarray, triangles: np.ndarray, x_m, y_m, finder=None) -> tuple[np.ndarray, np.ndarray]:
+    """Triangle index (-1 outside) and barycentric coordinates (..., 3) of many points (``finder``:
+    the triangles' trifinder where one is made already, Tin.trifinder)."""
     x, y = np.broadcast_arrays(np.asarray(x_m, dtype=float), np.asarray(y_m, dtype=float))
-    finder = Triangulation(xy[:, 0], xy[:, 1], triangles).get_trifinder()
+    finder = finder or Triangulation(xy[:, 0], xy[:, 1], triangles).get_trifinder()
     tri = np.asarray(finder(x, y))
     corners = xy[triangles[np.maximum(tri, 0)]]  # (..., 3, 2)
     a, b, c = corners[..., 0, :], corners[..., 1, :], corners[..., 2, :]

@@ -70,13 +70,32 @@ def pair_r_con_m(data: PlannerData, a: int, b: int, step: int, r_con_m=None) -> 
 
 
 def triangles_meeting_square(corners: np.ndarray, lo: np.ndarray, hi: np.ndarray, boxes=None) -> np.ndarray:
-    """Which triangles (T, 3, 2) meet the axis-aligned square [lo, hi] (separating-axis test: the
+    """Which triangles (T, 3, 2) meet the axis-aligned square [lo, hi] (:func:`triangles_meeting_squares`)."""
+    return triangles_meeting_squares(corners, np.asarray(lo)[None], np.asarray(hi)[None], boxes)[0]
+
+
+#: squares whose box tests run as one array (squares x triangles booleans each)
+SQUARES_PER_CHUNK = 64
+
+
+def triangles_meeting_squares(corners: np.ndarray, los: np.ndarray, his: np.ndarray, boxes=None) -> list[np.ndarray]:
+    """For each square [los[k], his[k]], which triangles (T, 3, 2) meet it (separating-axis test: the
     two axes and the three edge normals of each triangle). ``boxes``: the triangles' (lower, upper)
-    corners (T, 2) each, where computed once for many squares; the edge normals are tested only on
-    the triangles whose boxes meet the square (over the 12 km example's 2 778 triangles the test on
-    every one took 80 s of a deterministic solve's starts)."""
+    corners (T, 2) each, where computed once for many squares. The box test runs for many squares at
+    once, the edge normals only on the triangles whose boxes meet the square (over the 12 km
+    example's 2 778 triangles the test on every one took 80 s of a deterministic solve's starts; one
+    square at a time, the box tests over jacksboro-two-lines' 8 315 took 30 s of its first start)."""
     t_lo, t_hi = boxes if boxes is not None else (corners.min(axis=1), corners.max(axis=1))
-    meets = np.all(t_lo <= hi, axis=1) & np.all(t_hi >= lo, axis=1)
+    out = []
+    for first in range(0, len(los), SQUARES_PER_CHUNK):
+        lo, hi = los[first:first + SQUARES_PER_CHUNK], his[first:first + SQUARES_PER_CHUNK]
+        boxes_meet = (t_lo[None] <= hi[:, None]).all(axis=2) & (t_hi[None] >= lo[:, None]).all(axis=2)
+        out += [_edge_normals_meet(corners, meets, a, b) for meets, a, b in zip(boxes_meet, lo, hi)]
+    return out
+
+
+def _edge_normals_meet(corners: np.ndarray, meets: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+    """``meets`` (the triangles whose boxes meet the square) less those an edge normal separates."""
     near = np.flatnonzero(meets)
     sub = corners[near]
     square = np.array([[lo[0], lo[1]], [hi[0], lo[1]], [hi[0], hi[1]], [lo[0], hi[1]]])
@@ -87,6 +106,7 @@ def triangles_meeting_square(corners: np.ndarray, lo: np.ndarray, hi: np.ndarray
         tri = np.einsum("tk,tvk->tv", normal, sub)
         sq = normal @ square.T
         keep &= (tri.min(axis=1) <= sq.max(axis=1)) & (tri.max(axis=1) >= sq.min(axis=1))
+    meets = meets.copy()
     meets[near[~keep]] = False
     return meets
 

@@ -36,7 +36,7 @@ from scipy.sparse import coo_matrix
 from planner.model.clock import clock, lp_work_s
 from planner.model.constraints.nofly import zone_faces
 from planner.model.data import PlannerData
-from planner.strategy.geometry import box_bounds, pair_r_con_m, triangles_meeting_square
+from planner.strategy.geometry import box_bounds, pair_r_con_m, triangles_meeting_squares
 from planner.strategy.margins import LP_MARGINS, NARROW_TRUST_SQUARES_M, TIGHT_LP, TRUST_SQUARE_M, LpMargins
 
 
@@ -231,14 +231,14 @@ def _solve_once(data, routes, reference, links, trust_m, skip=(), margins: LpMar
         half = s.waypoint_tolerance_m - margins.cube_m
         for d in range(3):
             lp.bound(x[p][land, d], landing[d] - half, landing[d] + half)
+        los = np.maximum(reference[p, 1:, :2] - trust_m, box_lo[:2])  # the trust squares of steps 1..N
+        his = np.minimum(reference[p, 1:, :2] + trust_m, box_hi[:2])
+        under = triangles_meeting_squares(corners, los, his, boxes) if "terrain" not in skip else None
         for i in range(1, N + 1):  # (17)-(24) inside the trust square
-            ref = reference[p, i, :2]
-            lo = np.maximum(ref - trust_m, box_lo[:2])
-            hi = np.minimum(ref + trust_m, box_hi[:2])
+            lo, hi = los[i - 1], his[i - 1]
             for d in range(2):
                 lp.bound(x[p][i, d], lo[d], hi[d])
-            meets = triangles_meeting_square(corners, lo, hi, boxes)
-            for a, b, c in (planes[meets] if "terrain" not in skip else []):
+            for a, b, c in (planes[under[i - 1]] if under is not None else []):
                 lp.row([x[p][i, 2], x[p][i, 0], x[p][i, 1]], [1.0, -a, -b], lower=c + clearance)
     for zone in s.no_fly_zones if "nofly" not in skip else []:  # outside a face of each zone, from the reference
         faces = zone_faces(zone)

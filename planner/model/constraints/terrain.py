@@ -69,7 +69,7 @@ def triangle_choice_for(m, data, positions_m, free=frozenset()) -> list:
     if not held:
         return out
     xy = np.array([positions_m[p, i, :2] for (p, i), _ in held])
-    under, _ = locate(tin.vertices_m[:, :2], tin.triangles, xy[:, 0], xy[:, 1])  # one point location for all
+    under, _ = locate(tin.vertices_m[:, :2], tin.triangles, xy[:, 0], xy[:, 1], tin.trifinder)  # one point location for all
     for ((p, i), s), tri in zip(held, under):
         where = np.flatnonzero(s.triangles == int(tri)) if tri >= 0 else []
         if len(where) == 0:

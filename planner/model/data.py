@@ -13,7 +13,7 @@ from functools import cached_property
 import numpy as np
 
 from planner.model.directions import polytope_factor, unit_directions
-from planner.model.terrain_sets import ENCODINGS, morton_order, triangle_set, triangles_meeting
+from planner.model.terrain_sets import ENCODINGS, morton_order, ordered_boxes, triangle_set, triangles_meeting
 from planner.scenario.schema import Scenario, free_space_range_m
 from terrain.tin import Tin
 
@@ -218,11 +218,12 @@ class PlannerData:
         if self.options.terrain_encoding not in ENCODINGS:
             raise ValueError(f"terrain_encoding {self.options.terrain_encoding!r} is not one of {ENCODINGS}")
         order = morton_order(self.tin)
+        boxes = ordered_boxes(self.tin, order)
         out = {}
         for p in self.vehicles:
             for i in range(1, self.n + 1):
                 b = self.position_bounds[p, i]
-                tris = (triangles_meeting(self.tin, order, b[0, 0], b[0, 1], b[1, 0], b[1, 1])
+                tris = (triangles_meeting(self.tin, order, b[0, 0], b[0, 1], b[1, 0], b[1, 1], boxes)
                         if self.options.terrain_local_triangles else order)
                 out[p, i] = triangle_set(self.tin, tris, self.options.terrain_encoding)
         return out

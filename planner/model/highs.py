@@ -113,6 +113,7 @@ class _Progress:
         self.t0 = time.perf_counter()
         self.work = clocks.clock().deterministic  # times from the run's work, not the wall clock
         self.nonzeros = 1  # the model's nonzeros, set by the run (the work of a node)
+        self.before_s = 0.0  # the solve's seconds before the run (translation, start): in the lines' times
 
     def _elapsed(self, event=None) -> float:
         if self.work:  # the node count: the only measure of work HiGHS's MIP callbacks give
@@ -143,11 +144,12 @@ class _Progress:
             gap = relative_gap(self.incumbent, self.bound)
             inc = "none" if self.incumbent is None else f"{self.incumbent:.2f}"
             bnd = "-inf" if self.bound is None else f"{self.bound:.2f}"
-            left_s = max(float(self.options.time_limit_s) - now, 0.0)
+            since_s = now + self.before_s  # since the solve began (its time limit counts from there)
+            left_s = max(float(self.options.time_limit_s) - since_s, 0.0)
             line = (f"{self.options.progress_label}: incumbent {inc:>10}  bound {bnd:>10}  gap "
                     f"{'-' if gap is None else f'{100 * gap:.2f} %':>8}  {left_s:5.0f} s left")
-            print(f"  {now + self.options.clock_offset_s:7.1f} s  {line}", file=self.out or sys.stdout, flush=True)
-            progress.report(line, now + self.options.clock_offset_s,
+            print(f"  {since_s + self.options.clock_offset_s:7.1f} s  {line}", file=self.out or sys.stdout, flush=True)
+            progress.report(line, since_s + self.options.clock_offset_s,
                             self.options.clock_offset_s + float(self.options.time_limit_s))
 
 
@@ -273,6 +275,7 @@ def _run(opt, options: SolveOptions, t0: float, warm: bool) -> SolveResult:
     """Run HiGHS on a translated model under ``options`` (the time limit counted from ``t0``):
     options and limits set, the callbacks subscribed, the run, and its result read back."""
     progress = _Progress(options)
+    progress.before_s = max(clocks.clock().peek() - t0, 0.0)  # the translation's seconds (a peek: no work)
     # Pyomo's interface translated the model; HiGHS is run here directly (Pyomo's own run would
     # capture the progress lines into its logger)
     highs = pyomo_highs.highs_of(opt)

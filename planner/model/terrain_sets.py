@@ -57,12 +57,18 @@ def morton_order(tin: Tin) -> np.ndarray:
     return np.argsort(key, kind="stable")
 
 
-def triangles_meeting(tin: Tin, order: np.ndarray, x_lo_m: float, x_hi_m: float, y_lo_m: float,
-                      y_hi_m: float) -> np.ndarray:
-    """The triangles of ``order`` whose bounding box meets the rectangle (a superset of those that
-    meet it, so no position in the rectangle loses its triangle)."""
+def ordered_boxes(tin: Tin, order: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The (lower, upper) xy corners [m] of the bounding boxes of the triangles of ``order``, (T, 2) each."""
     corners = tin.vertices_m[tin.triangles[order]][:, :, :2]
-    lo, hi = corners.min(axis=1), corners.max(axis=1)
+    return corners.min(axis=1), corners.max(axis=1)
+
+
+def triangles_meeting(tin: Tin, order: np.ndarray, x_lo_m: float, x_hi_m: float, y_lo_m: float,
+                      y_hi_m: float, boxes=None) -> np.ndarray:
+    """The triangles of ``order`` whose bounding box meets the rectangle (a superset of those that
+    meet it, so no position in the rectangle loses its triangle). ``boxes``: :func:`ordered_boxes`,
+    where made once for many rectangles (2 160 of them over 8 315 triangles took 7 s made each time)."""
+    lo, hi = boxes if boxes is not None else ordered_boxes(tin, order)
     meets = (lo[:, 0] <= x_hi_m) & (hi[:, 0] >= x_lo_m) & (lo[:, 1] <= y_hi_m) & (hi[:, 1] >= y_lo_m)
     return order[meets]
 

@@ -47,9 +47,11 @@ class Heartbeat:
         bound, seconds left (all on the solve's clock: work seconds in deterministic mode)."""
         b = self.budget
         elapsed_s = clock().peek() - b.t0
-        parts = [b._phase or "working"]
-        if b.last_message:
-            parts.append(f"still on: {b.last_message} (since {b.last_said_s:.0f} s)")
+        phase = b._phase or "working"
+        parts = [phase]
+        if b.last_message:  # a tick's line names the phase already
+            said = b.last_message.removeprefix(f"{phase}; ")
+            parts.append(f"still on: {said} (since {b.last_said_s:.0f} s)")
         parts.append(f"best: {b.best}" if b.best else "no plan yet")
         if b.bound:
             parts.append(f"bound {b.bound}")

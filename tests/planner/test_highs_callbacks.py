@@ -69,3 +69,23 @@ def test_the_task_progress_listener_does_nothing_outside_a_prefect_task_run():
     from tasks.stages import task_progress
 
     assert task_progress()("a line", 1.0, 10.0) is None  # no run context: no artefact, no API call
+
+
+def test_progress_lines_count_the_translation_before_the_run():
+    """A line's time is the seconds since the solve began, translation included, and its time left
+    what the limit leaves of that (a corridor's 22 s translation went unseen in the lines before)."""
+    from planner.model import clock as clocks
+    from planner.model import progress
+
+    heard = []
+    options = solver.SolveOptions(time_limit_s=20, mip_gap=0.0, progress=True, progress_every_s=0.0,
+                                  highs_options=SEARCH, deterministic=True)
+    with clocks.deterministic_clock() as work, \
+            progress.listening(lambda line, elapsed_s, total_s: heard.append((line, elapsed_s))):
+        solver.solve_model(knapsack(), options)
+        translated_s = work.ledger["translate"]["work_s"]
+    assert translated_s > 0 and heard
+    assert all(elapsed >= translated_s for _, elapsed in heard)
+    for line, elapsed in heard:
+        left = float(line.rsplit("s left", 1)[0].split()[-1])
+        assert left == pytest.approx(max(20.0 - elapsed, 0.0), abs=0.51)

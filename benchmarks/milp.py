@@ -25,10 +25,12 @@ scenario and method follows, with the keys scenario, method, binaries, continuou
 build_s, first_feasible_s, gap_1pct_s, incumbent, bound, gap, mission_s, checker_ok, total_s,
 limit_share, phases (null where there is no plan), and deterministic, work_s and plan_sha256 (the first 16
 hex digits of the trajectory's Parquet bytes) for ``--deterministic``, in which the time limit counts
-work seconds (planner.model.clock) and total_s stays wall seconds; gap_at_120s (the gap at 120 s of
+work seconds (planner.model.clock) and total_s stays wall seconds; gap_at_120s and gap_at_300s (the gap at 120 and 300 s of
 a longer run) and corridors (the full model too large to build in the time limit, so the strategy
 solved in corridors: planner.strategy.corridor; the sizes are then the best corridor's model). The
-incumbent and bound over time are written to DIR/milp_trace.parquet and DIR/milp_trace.png.
+incumbent and bound over time are written to DIR/milp_trace.parquet and DIR/milp_trace.png. With
+``--workers N`` the strategy hands its independent work (a long mission's corridor completions,
+planner.strategy.workers) to a local Dask cluster of N processes; each row says how many (``workers``).
 """
 
 from __future__ import annotations
@@ -51,6 +53,7 @@ import pandas as pd  # noqa: E402
 import pyarrow as pa  # noqa: E402
 import pyarrow.parquet as pq  # noqa: E402
 
+from flows.workers import plan_workers  # noqa: E402
 from planner import (  # noqa: E402
     FormulationOptions,
     PlannerData,
@@ -83,7 +86,7 @@ FORMULATIONS = {"plain": FormulationOptions(mission_bound_cut=False), "no-bound-
 DEFAULT_METHODS = ("plain", "strategy")
 KEYS = ("scenario", "method", "binaries", "continuous", "constraints", "build_s", "first_feasible_s", "gap_1pct_s",
         "incumbent", "bound", "gap", "mission_s", "checker_ok", "total_s", "limit_share", "phases", "deterministic",
-        "work_s", "plan_sha256", "status", "found_by", "corridors", "gap_at_120s")
+        "work_s", "plan_sha256", "status", "found_by", "corridors", "gap_at_120s", "gap_at_300s", "workers")
 
 
 def gap_time(trace, target=0.01):
@@ -134,6 +137,7 @@ def run(name, method, time_limit_s, threads, progress, directory, deterministic=
     row = {"scenario": scenario.name, "method": method, **size, "build_s": round(build_s, 3), "corridors": not whole,
            "first_feasible_s": result.first_plan_s, "gap_1pct_s": gap_time(result.trace) if result.has_plan else None,
            "gap_at_120s": gap_at(result.trace, 120.0) if result.has_plan else None,
+           "gap_at_300s": gap_at(result.trace, 300.0) if result.has_plan else None,
            "incumbent": result.objective, "bound": result.bound, "gap": result.gap, "mission_s": mission_s,
            "checker_ok": checker_ok, "total_s": round(total_s, 2), "limit_share": round(total_s / time_limit_s, 3),
            "phases": {k: round(v / time_limit_s, 3) for k, v in phases.items()},
@@ -183,15 +187,17 @@ def main() -> None:
                              "total_s stays wall seconds; work_s and the plan's sha256 are reported")
     parser.add_argument("--terrain", help="a DEM file or built-in terrain (builtin:headland) instead of each scenario's")
     parser.add_argument("--out", type=Path, default=Path("artifacts/benchmarks"))
+    parser.add_argument("--workers", type=int, help="the strategy's independent work on a local Dask cluster of N "
+                                                    "workers (planner.strategy.workers; default: in-process)")
     args = parser.parse_args()
     rows, traces = [], []
-    with tempfile.TemporaryDirectory() as tmp:
+    with tempfile.TemporaryDirectory() as tmp, plan_workers(args.workers):
         for name in args.scenario or SCENARIOS:
             for method in args.method or DEFAULT_METHODS:
                 print(f"{name} / {method}: solving (time limit {args.time_limit:g} s) ...", flush=True)
                 row, trace = run(name, method, args.time_limit, args.threads, not args.quiet, tmp, args.deterministic,
                                  args.terrain)
-                rows.append(row)
+                rows.append({**row, "workers": args.workers})
                 traces.append(trace)
     write_trace(pd.concat(traces, ignore_index=True), args.out, list(dict.fromkeys(r["scenario"] for r in rows)))
     f = lambda v, spec: "-" if v is None else format(v, spec)  # noqa: E731

@@ -38,3 +38,12 @@ def north_up(west: float, north: float, cell_x: float, cell_y: float):
     from affine import Affine
 
     return Affine(cell_x, 0.0, west, 0.0, -cell_y, north)
+
+
+@pytest.fixture(scope="session")
+def flat_terrain():
+    """(grid, TIN) of the tiny tests' flat terrain (tests/planner/tiny.py)."""
+    from tests.planner.tiny import flat_grid, flat_tin
+
+    grid = flat_grid()
+    return grid, flat_tin(grid)

@@ -35,22 +35,40 @@ def add_parser(sub) -> None:
                    help="seconds per constraint group when an infeasible model is diagnosed after the solve (default 10; "
                         "0: not): only where the solve did not find out within its time limit what its lack "
                         "of a plan means (a solve resumed from a given start)")
+    p.add_argument("--workers", type=int, metavar="N",
+                   help="hand the strategy's independent work (a long mission's corridor completions) to a local "
+                        "Dask cluster of N worker processes (default: in-process); in deterministic mode the "
+                        "plan is the same for any N")
+    p.add_argument("--dask-address", help="an existing Dask scheduler for that work, e.g. tcp://HOST:8786")
     p.set_defaults(handler=run)
 
 
 def run(args: argparse.Namespace) -> int:
-    from flows.plan_flow import PLANNED, plan_single_run
-    from flows.runs import load_manifest
+    from flows.workers import plan_workers
     from planner import StrategyOptions
+
+    strategy = dataclasses.asdict(StrategyOptions.plain()) if args.plain else None
+    with plan_workers(args.workers, args.dask_address):
+        result = _plan(args, strategy)
+    return _report(args, result)
+
+
+def _plan(args: argparse.Namespace, strategy: dict | None) -> dict:
+    from flows.plan_flow import plan_single_run
+
+    return plan_single_run(args.scenario, terrain=args.terrain, origin=args.origin, local_metric=args.local_metric,
+                           time_limit_s=args.time_limit, deterministic=args.deterministic, run_id=args.run_id,
+                           run_dir=args.out, strategy=strategy, threads=args.threads, diagnose_s=args.diagnose_time,
+                           progress=not args.json)
+
+
+def _report(args: argparse.Namespace, result: dict) -> int:
+    from flows.plan_flow import PLANNED
+    from flows.runs import load_manifest
     from planner.reporting.tables import read_table
     from planner.scenario.schema import Scenario
     from terrain.atomic import atomic_path
 
-    strategy = dataclasses.asdict(StrategyOptions.plain()) if args.plain else None
-    result = plan_single_run(args.scenario, terrain=args.terrain, origin=args.origin, local_metric=args.local_metric,
-                             time_limit_s=args.time_limit, deterministic=args.deterministic, run_id=args.run_id,
-                             run_dir=args.out, strategy=strategy, threads=args.threads, diagnose_s=args.diagnose_time,
-                             progress=not args.json)
     directory, manifest = load_manifest(result["run_dir"])
     scenario = Scenario.model_validate_json((directory / "scenario.json").read_text())  # as the run planned it
     it = manifest["iterations"][0]

@@ -4,14 +4,20 @@ improved there for the rest of the limit, and the whole problem's bound beside i
 
 from __future__ import annotations
 
-from dataclasses import replace
+from dataclasses import dataclass, replace
 
-from planner.model.build import check_buildable
-from planner.model.clock import clock
+import pyomo.environ as pyo
+
+from planner.model.build import build_model, check_buildable
+from planner.model.clock import clock, deterministic_clock
 from planner.model.data import PlannerData
-from planner.model.highs import NO_PLAN, SolveOptions, SolveResult
+from planner.model.highs import NO_PLAN, SolveOptions, SolveResult, apply_start
+from planner.strategy import workers
 from planner.strategy.budget import Budget
-from planner.strategy.corridor import as_whole_problem, build_corridor, no_corridor_plan, translation_s
+from planner.strategy.candidate import Candidate
+from planner.strategy.completion import complete_candidate
+from planner.strategy.corridor import (as_whole_problem, build_corridor, corridor_data, no_corridor_plan,
+                                       translation_s)
 from planner.strategy.final import final_solve, objective_floor, settle
 from planner.strategy.options import StrategyOptions
 from planner.strategy.phases import StrategyResult, _Goal, _Incumbent, _starts, completed_better
@@ -28,35 +34,12 @@ def solve_in_corridors(data: PlannerData, options: SolveOptions, strategy: Strat
     check_buildable(data)  # the whole model's checks: the same errors as its build
     reserve = strategy.final_share * options.time_limit_s
     quiet = replace(options, progress_every_s=max(options.progress_every_s, budget.every_s))
-    goal, best, best_built = _Goal(budget), _Incumbent(), None
+    executor = workers.current()
     with budget.phase("starts"):
-        for candidate in _starts(data, strategy, budget, reserve, goal):
-            if best.exists and budget.elapsed() > goal.until_s:
-                break
-            if budget.allow(strategy.completion_time_limit_s, reserve_s=reserve) < 1.0:
-                break
-            best.tried += 1
-            budget.say(f"start: plan {best.tried} ({candidate.mission_steps} steps): its corridor's model")
-            built = build_corridor(data, candidate)
-            size = built.size()
-            # the completion's limit counts its translation (planner.model.highs): HiGHS gets its own share
-            limit = budget.allow(strategy.completion_time_limit_s + translation_s(size), reserve_s=reserve)
-            if translation_s(size) > budget.left():  # it could not be stopped: the limit is a promise
-                budget.say(f"start: plan {best.tried}'s corridor ({size['constraints']:,} constraints) would take "
-                           f"about {translation_s(size):.0f} s to pass to HiGHS, more than the "
-                           f"{budget.left():.0f} s left")
-                break
-            budget.say(f"start: completing plan {best.tried} in its corridor ({size['binaries']:,} binaries)")
-            done = completed_better(built, candidate, limit, quiet, budget, best)
-            if done is None:
-                continue
-            best_built = built
-            goal.shorter_than = candidate.mission_steps
-            goal.until_s = strategy.improve_share * options.time_limit_s
-            budget.best = f"objective {done.objective:.2f} ({candidate.mission_steps} steps)"
-            budget.say(f"start: plan {best.tried} completed, {budget.best}")
-            if candidate.mission_steps - least_eta_steps <= strategy.improve_above_bound_steps:
-                break
+        if executor is None:
+            best, best_built = _starts_in_order(data, strategy, budget, reserve, quiet, least_eta_steps)
+        else:
+            best, best_built = _starts_on_workers(data, strategy, budget, reserve, quiet, least_eta_steps, executor)
     if not best.exists:
         budget.say(f"start: none of {best.tried} plans completed in its corridor")
         return StrategyResult(no_corridor_plan(best.tried, budget.elapsed()), None, None, best.tried, None,
@@ -77,3 +60,130 @@ def solve_in_corridors(data: PlannerData, options: SolveOptions, strategy: Strat
     budget.say(f"done: {result.status}, objective {result.objective:.2f}, bound {result.bound:.2f} (whole problem)")
     return StrategyResult(result, best.first_s, best.objective, best.tried, best_built, False, [], dict(budget.phases),
                           "final" if final_found else best.found_by)
+
+
+def _starts_in_order(data, strategy, budget, reserve, quiet, least_eta_steps):
+    """Each start built and completed in its corridor here, one after the other: (the best, its model)."""
+    goal, best, best_built = _Goal(budget), _Incumbent(), None
+    for candidate in _starts(data, strategy, budget, reserve, goal):
+        if best.exists and budget.elapsed() > goal.until_s:
+            break
+        if budget.allow(strategy.completion_time_limit_s, reserve_s=reserve) < 1.0:
+            break
+        best.tried += 1
+        budget.say(f"start: plan {best.tried} ({candidate.mission_steps} steps): its corridor's model")
+        built = build_corridor(data, candidate)
+        size = built.size()
+        # the completion's limit counts its translation (planner.model.highs): HiGHS gets its own share
+        limit = budget.allow(strategy.completion_time_limit_s + translation_s(size), reserve_s=reserve)
+        if translation_s(size) > budget.left():  # it could not be stopped: the limit is a promise
+            budget.say(f"start: plan {best.tried}'s corridor ({size['constraints']:,} constraints) would take "
+                       f"about {translation_s(size):.0f} s to pass to HiGHS, more than the "
+                       f"{budget.left():.0f} s left")
+            break
+        budget.say(f"start: completing plan {best.tried} in its corridor ({size['binaries']:,} binaries)")
+        done = completed_better(built, candidate, limit, quiet, budget, best)
+        if done is None:
+            continue
+        best_built = built
+        goal.shorter_than = candidate.mission_steps
+        if _took_in(best, candidate, done.objective, goal, strategy, budget, best.tried, least_eta_steps):
+            break
+    return best, best_built
+
+
+def _took_in(best: _Incumbent, candidate, objective: float, goal: _Goal, strategy, budget, number: int,
+             least_eta_steps: int) -> bool:
+    """A completed start is the best so far (already recorded in ``best``): the goal now asks for
+    shorter missions, for the improving share of the limit. Whether it is near enough to the bound
+    to stop looking."""
+    goal.shorter_than = candidate.mission_steps
+    goal.until_s = strategy.improve_share * budget.time_limit_s
+    budget.best = f"objective {objective:.2f} ({candidate.mission_steps} steps)"
+    budget.say(f"start: plan {number} completed, {budget.best}")
+    return candidate.mission_steps - least_eta_steps <= strategy.improve_above_bound_steps
+
+
+@dataclass
+class CorridorOutcome:
+    """A start completed in its corridor by a worker (:func:`complete_in_corridor`)."""
+    objective: float | None
+    values: dict | None    # the completed plan's variable values by name (None without one)
+    work_s: float          # seconds on the job's own clock: work seconds in deterministic mode
+    size: dict             # the corridor model's size (BuiltModel.size())
+
+
+def complete_in_corridor(data: PlannerData, positions, least_eta_steps: int, cap_s: float,
+                         completion_s: float, options: SolveOptions) -> CorridorOutcome:
+    """The job a worker runs: the corridor's model around ``positions`` built and completed by HiGHS
+    within ``completion_s`` plus its expected translation, at most ``cap_s``, on a clock of its own
+    (work seconds where ``options.deterministic``). ``data`` comes without its derived results (they
+    do not travel): the mission bound's cut is set from ``least_eta_steps``, not computed again."""
+    with deterministic_clock(options.deterministic, cap_s) as job_clock:
+        started = job_clock.now()
+        built = build_model(corridor_data(replace(data, options=replace(data.options, mission_bound_cut=False)),
+                                          positions))
+        built.model.tasks__eta.setlb(least_eta_steps)  # the cut (planner.model.constraints.tasks)
+        size = built.size()
+        limit = min(cap_s - (job_clock.now() - started), completion_s + translation_s(size))
+        candidate = Candidate(positions, [], 0, ())
+        done = complete_candidate(built, candidate, max(limit, 0.0), options) if limit >= 1.0 else None
+        values = None
+        if done is not None and done.has_plan:
+            values = {v.name: v.value for v in built.model.component_data_objects(pyo.Var) if v.value is not None}
+        return CorridorOutcome(None if values is None else done.objective, values, job_clock.now() - started, size)
+
+
+def _starts_on_workers(data, strategy, budget, reserve, quiet, least_eta_steps, executor):
+    """The starts pipelined (planner.strategy.workers): each start's completion submitted to
+    ``executor`` as soon as it is found, its result taken in once the next start is found (or the
+    starts are over), its work then charged to the solve's clock. The best is then built here, with
+    its plan's values: (the best, its model)."""
+    goal, best = _Goal(budget), _Incumbent()
+    slim = PlannerData(data.scenario, data.tin, r_con_m=data.r_con_m, link_shadows=data.link_shadows,
+                       options=data.options)  # what travels: no derived results
+    job_options = replace(quiet, progress=False)
+    pending: list = []  # (number, candidate, future)
+    winner = None  # (candidate, values)
+
+    def take_in(number, candidate, future) -> bool:
+        nonlocal winner
+        out = future.result()
+        clock().charge(out.work_s, "corridor-job", None)  # nothing in wall-clock mode
+        if out.objective is None or (best.exists and out.objective >= best.objective):
+            budget.say(f"start: plan {number} not completed in its corridor" if out.objective is None else
+                       f"start: plan {number} completed, objective {out.objective:.2f}: no better")
+            return False
+        best.first_s = budget.elapsed() if best.first_s is None else best.first_s
+        best.improved(out.objective, budget.elapsed(), "start")
+        best.mission_steps = candidate.mission_steps
+        winner = (candidate, out.values)
+        return _took_in(best, candidate, out.objective, goal, strategy, budget, number, least_eta_steps)
+
+    near = False
+    for candidate in _starts(data, strategy, budget, reserve, goal):
+        if best.exists and budget.elapsed() > goal.until_s:
+            break
+        cap = budget.allow(float("inf"), reserve_s=reserve)
+        if budget.allow(strategy.completion_time_limit_s, reserve_s=reserve) < 1.0:
+            break
+        best.tried += 1
+        budget.say(f"start: plan {best.tried} ({candidate.mission_steps} steps): its corridor's completion "
+                   "handed to a worker")
+        pending.append((best.tried, candidate, executor.submit(
+            complete_in_corridor, slim, candidate.positions, least_eta_steps, cap,
+            strategy.completion_time_limit_s, job_options)))
+        if len(pending) > 1 and take_in(*pending.pop(0)):
+            near = True
+            break
+    while pending and not near:
+        near = take_in(*pending.pop(0))
+    for _, _, future in pending:  # not taken in, on any number of workers
+        future.cancel()
+    if winner is None:
+        return best, None
+    candidate, values = winner
+    budget.say("start: the best plan's corridor model built here, with its values")
+    built = build_corridor(data, candidate)
+    apply_start(built.model, values)
+    return best, built

@@ -13,13 +13,12 @@ from planner.strategy.corridor import applies, corridor_around, corridor_data, g
 
 from terrain import build_tin
 
-from .tiny import flat_grid, flat_tin, relay_scenario, ridge_grid, scenario
+from .tiny import relay_scenario, ridge_grid, scenario
 
 
 @pytest.fixture(scope="module")
-def terrain():
-    grid = flat_grid()
-    return grid, flat_tin(grid)
+def terrain(flat_terrain):
+    return flat_terrain
 
 
 def test_the_corridor_spans_the_neighbouring_steps_and_its_width():

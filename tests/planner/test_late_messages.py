@@ -9,13 +9,12 @@ import pytest
 from planner import FormulationOptions, PlannerData, SolveOptions, build_model, plan_once
 from planner.model.constraints.dataflow import late_step, message_windows
 
-from .tiny import flat_grid, flat_tin, relay_scenario
+from .tiny import relay_scenario
 
 
 @pytest.fixture(scope="module")
-def terrain():
-    grid = flat_grid()
-    return grid, flat_tin(grid)
+def terrain(flat_terrain):
+    return flat_terrain
 
 
 def test_data_ferried_home_need_variables_linear_in_the_horizon(terrain):

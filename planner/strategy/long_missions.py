@@ -134,11 +134,24 @@ def complete_in_corridor(data: PlannerData, positions, least_eta_steps: int, cap
         return CorridorOutcome(None if values is None else done.objective, values, job_clock.now() - started, size)
 
 
+#: completions submitted and not yet taken in, in wall-clock mode, past which the main process waits
+MAX_PENDING = 2
+
+
+def _take_now(pending: list, deterministic: bool) -> bool:
+    """Whether to take the oldest pending completion in now. Deterministic: once a later start is
+    found (the same order on any workers). Wall clock: as soon as it is done, or where more than
+    MAX_PENDING wait."""
+    if deterministic:
+        return len(pending) > 1
+    return pending[0][2].done() or len(pending) > MAX_PENDING
+
+
 def _starts_on_workers(data, strategy, budget, reserve, quiet, least_eta_steps, executor):
     """The starts pipelined (planner.strategy.workers): each start's completion submitted to
-    ``executor`` as soon as it is found, its result taken in once the next start is found (or the
-    starts are over), its work then charged to the solve's clock. The best is then built here, with
-    its plan's values: (the best, its model)."""
+    ``executor`` as soon as it is found (unless one no longer is pending), its result taken in as
+    :func:`_take_now` says or once the starts are over, its work then charged to the solve's clock.
+    The best is then built here, with its plan's values: (the best, its model)."""
     goal, best = _Goal(budget), _Incumbent()
     slim = PlannerData(data.scenario, data.tin, r_con_m=data.r_con_m, link_shadows=data.link_shadows,
                        options=data.options)  # what travels: no derived results
@@ -160,21 +173,26 @@ def _starts_on_workers(data, strategy, budget, reserve, quiet, least_eta_steps, 
         winner = (candidate, out.values)
         return _took_in(best, candidate, out.objective, goal, strategy, budget, number, least_eta_steps)
 
-    near = False
+    near, deterministic = False, clock().deterministic
     for candidate in _starts(data, strategy, budget, reserve, goal):
         if best.exists and budget.elapsed() > goal.until_s:
             break
         cap = budget.allow(float("inf"), reserve_s=reserve)
         if budget.allow(strategy.completion_time_limit_s, reserve_s=reserve) < 1.0:
             break
+        if any(c.mission_steps <= candidate.mission_steps for _, c, _ in pending):
+            continue  # the goal will ask for shorter than that one's (as once it is taken in)
         best.tried += 1
         budget.say(f"start: plan {best.tried} ({candidate.mission_steps} steps): its corridor's completion "
                    "handed to a worker")
         pending.append((best.tried, candidate, executor.submit(
             complete_in_corridor, slim, candidate.positions, least_eta_steps, cap,
             strategy.completion_time_limit_s, job_options)))
-        if len(pending) > 1 and take_in(*pending.pop(0)):
-            near = True
+        while pending and _take_now(pending, deterministic):
+            if take_in(*pending.pop(0)):
+                near = True
+                break
+        if near:
             break
     while pending and not near:
         near = take_in(*pending.pop(0))

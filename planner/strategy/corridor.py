@@ -105,9 +105,9 @@ def build_corridor(data: PlannerData, candidate):
 
 def as_whole_problem(result: SolveResult, floor: float, mip_gap: float) -> SolveResult:
     """A corridor solve's result with the whole problem's bound ``floor`` in place of HiGHS's (valid
-    for the corridor's plans only), in the result and in its trace; optimal only within ``mip_gap``
-    of it."""
-    result.trace = [(t, inc, None if bnd is None else floor) for t, inc, bnd in result.trace]
+    for the corridor's plans only), in the result and at every point of its trace (the floor is
+    known since the bound phase, before any plan); optimal only within ``mip_gap`` of it."""
+    result.trace = [(t, inc, floor) for t, inc, _ in result.trace]  # known since the bound phase
     if not result.has_plan:
         return result
     gap = relative_gap(result.objective, floor)

@@ -42,6 +42,7 @@ class Budget:
         self.bound: str | None = None  # the whole problem's bound, once known (shown by the heartbeat)
         self._phase: str | None = None
         self._said = _Said()  # the last line printed (shared with sub-budgets)
+        self.on_tick = None  # called by every tick(), where set (shared with sub-budgets made later)
 
     def elapsed(self) -> float:
         return now() - self.t0
@@ -69,6 +70,7 @@ class Budget:
         child.created = now()
         child.deadline = min(self.deadline, child.created + max(0.0, wanted_s))
         child.best, child.bound, child._phase, child._said = self.best, self.bound, self._phase, self._said
+        child.on_tick = self.on_tick
         return child
 
     def extend(self, seconds: float) -> None:
@@ -91,7 +93,10 @@ class Budget:
             progress.report(message, self._said.at_s, self.time_limit_s)
 
     def tick(self, detail: str = "") -> None:
-        """A line if none was printed for ``every_s`` seconds: the phase, what it is doing, the best so far."""
+        """A line if none was printed for ``every_s`` seconds: the phase, what it is doing, the best so
+        far; first ``on_tick`` where set (work done elsewhere taken in while a phase runs)."""
+        if self.on_tick is not None:
+            self.on_tick()
         if self.elapsed() - self._said.at_s >= self.every_s:
             parts = [p for p in (self._phase, detail, self.best and f"best: {self.best}") if p]
             self.say("; ".join(parts) or "working")

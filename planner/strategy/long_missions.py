@@ -148,60 +148,82 @@ def _take_now(pending: list, deterministic: bool) -> bool:
 
 
 def _starts_on_workers(data, strategy, budget, reserve, quiet, least_eta_steps, executor):
-    """The starts pipelined (planner.strategy.workers): each start's completion submitted to
-    ``executor`` as soon as it is found (unless one no longer is pending), its result taken in as
-    :func:`_take_now` says or once the starts are over, its work then charged to the solve's clock.
-    The best is then built here, with its plan's values: (the best, its model)."""
-    goal, best = _Goal(budget), _Incumbent()
-    slim = PlannerData(data.scenario, data.tin, r_con_m=data.r_con_m, link_shadows=data.link_shadows,
-                       options=data.options)  # what travels: no derived results
-    job_options = replace(quiet, progress=False)
-    pending: list = []  # (number, candidate, future)
-    winner = None  # (candidate, values)
+    """The starts pipelined (planner.strategy.workers, :class:`_Pipeline`): (the best, its model)."""
+    return _Pipeline(data, strategy, budget, reserve, quiet, least_eta_steps, executor).run()
 
-    def take_in(number, candidate, future) -> bool:
-        nonlocal winner
+
+class _Pipeline:
+    """Each start's completion submitted to the executor as soon as the start is found (unless one no
+    shorter is pending), its result taken in as :func:`_take_now` says (in wall-clock mode also as
+    soon as it is done, from the budget's ticks while the starts' search runs) or once the starts are
+    over, its work then charged to the solve's clock. The best is then built here, with its plan's
+    values."""
+
+    def __init__(self, data, strategy, budget, reserve, quiet, least_eta_steps, executor):
+        self.data, self.strategy, self.budget, self.reserve = data, strategy, budget, reserve
+        self.least, self.executor = least_eta_steps, executor
+        self.goal, self.best = _Goal(budget), _Incumbent()
+        self.slim = PlannerData(data.scenario, data.tin, r_con_m=data.r_con_m, link_shadows=data.link_shadows,
+                                options=data.options)  # what travels: no derived results
+        self.job_options = replace(quiet, progress=False)
+        self.pending: list = []  # (number, candidate, future)
+        self.winner = None  # (candidate, values)
+        self.near = False  # a plan near enough to the bound: no more starts
+        self.deterministic = clock().deterministic
+
+    def run(self):
+        if not self.deterministic:
+            self.budget.on_tick = self.take_in_done
+        try:
+            self.submit_starts()
+        finally:
+            self.budget.on_tick = None
+        while self.pending and not self.near:
+            self.take_in(*self.pending.pop(0))
+        for _, _, future in self.pending:  # not taken in, on any number of workers
+            future.cancel()
+        if self.winner is None:
+            return self.best, None
+        candidate, values = self.winner
+        self.budget.say("start: the best plan's corridor model built here, with its values")
+        built = build_corridor(self.data, candidate)
+        apply_start(built.model, values)
+        return self.best, built
+
+    def submit_starts(self) -> None:
+        best, budget, strategy = self.best, self.budget, self.strategy
+        for candidate in _starts(self.data, strategy, budget, self.reserve, self.goal):
+            if self.near or (best.exists and budget.elapsed() > self.goal.until_s):
+                return
+            if budget.allow(strategy.completion_time_limit_s, reserve_s=self.reserve) < 1.0:
+                return
+            if any(c.mission_steps <= candidate.mission_steps for _, c, _ in self.pending):
+                continue  # the goal will ask for shorter than that one's (as once it is taken in)
+            best.tried += 1
+            budget.say(f"start: plan {best.tried} ({candidate.mission_steps} steps): its corridor's completion "
+                       "handed to a worker")
+            cap = budget.allow(float("inf"), reserve_s=self.reserve)
+            self.pending.append((best.tried, candidate, self.executor.submit(
+                complete_in_corridor, self.slim, candidate.positions, self.least, cap,
+                strategy.completion_time_limit_s, self.job_options)))
+            while self.pending and not self.near and _take_now(self.pending, self.deterministic):
+                self.take_in(*self.pending.pop(0))
+
+    def take_in_done(self) -> None:
+        """Wall clock: the results that are done, taken in while the starts' search runs."""
+        while not self.near and self.pending and self.pending[0][2].done():
+            self.take_in(*self.pending.pop(0))
+
+    def take_in(self, number, candidate, future) -> None:
+        best, budget = self.best, self.budget
         out = future.result()
         clock().charge(out.work_s, "corridor-job", None)  # nothing in wall-clock mode
         if out.objective is None or (best.exists and out.objective >= best.objective):
             budget.say(f"start: plan {number} not completed in its corridor" if out.objective is None else
                        f"start: plan {number} completed, objective {out.objective:.2f}: no better")
-            return False
+            return
         best.first_s = budget.elapsed() if best.first_s is None else best.first_s
         best.improved(out.objective, budget.elapsed(), "start")
         best.mission_steps = candidate.mission_steps
-        winner = (candidate, out.values)
-        return _took_in(best, candidate, out.objective, goal, strategy, budget, number, least_eta_steps)
-
-    near, deterministic = False, clock().deterministic
-    for candidate in _starts(data, strategy, budget, reserve, goal):
-        if best.exists and budget.elapsed() > goal.until_s:
-            break
-        cap = budget.allow(float("inf"), reserve_s=reserve)
-        if budget.allow(strategy.completion_time_limit_s, reserve_s=reserve) < 1.0:
-            break
-        if any(c.mission_steps <= candidate.mission_steps for _, c, _ in pending):
-            continue  # the goal will ask for shorter than that one's (as once it is taken in)
-        best.tried += 1
-        budget.say(f"start: plan {best.tried} ({candidate.mission_steps} steps): its corridor's completion "
-                   "handed to a worker")
-        pending.append((best.tried, candidate, executor.submit(
-            complete_in_corridor, slim, candidate.positions, least_eta_steps, cap,
-            strategy.completion_time_limit_s, job_options)))
-        while pending and _take_now(pending, deterministic):
-            if take_in(*pending.pop(0)):
-                near = True
-                break
-        if near:
-            break
-    while pending and not near:
-        near = take_in(*pending.pop(0))
-    for _, _, future in pending:  # not taken in, on any number of workers
-        future.cancel()
-    if winner is None:
-        return best, None
-    candidate, values = winner
-    budget.say("start: the best plan's corridor model built here, with its values")
-    built = build_corridor(data, candidate)
-    apply_start(built.model, values)
-    return best, built
+        self.winner = (candidate, out.values)
+        self.near = _took_in(best, candidate, out.objective, self.goal, self.strategy, budget, number, self.least)

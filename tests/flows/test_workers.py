@@ -18,9 +18,9 @@ def terrain(flat_terrain):
     return flat_terrain
 
 
-def _plan(terrain):
+def _plan(terrain, deterministic=True):
     grid, tin = terrain
-    options = SolveOptions(time_limit_s=30.0, mip_gap=1e-6, progress=False, deterministic=True)
+    options = SolveOptions(time_limit_s=30.0, mip_gap=1e-6, progress=False, deterministic=deterministic)
     return plan_once(relay_scenario(t_delay_s=120.0, vehicles=2), tin, grid=grid, solve_options=options,
                      strategy=StrategyOptions(corridor_build_share=0.0))
 
@@ -46,3 +46,11 @@ def test_two_dask_workers_give_the_in_process_plan(terrain):
     assert here.solve.objective == there.solve.objective
     assert here.plan.trajectory.equals(there.plan.trajectory)
     assert here.solve.bound == there.solve.bound
+
+
+def test_in_wall_clock_mode_results_are_taken_in_as_they_are_done(terrain):
+    with workers.using(InProcess()):  # each job done at once: taken in from the budget's ticks, too
+        result = _plan(terrain, deterministic=False)
+    assert result.started_from == "afresh, in corridors"
+    assert result.solve.has_plan and result.checker_ok, (result.solve.message, result.violations)
+    assert result.solve.bound <= result.solve.objective

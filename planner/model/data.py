@@ -267,22 +267,23 @@ class PlannerData:
 
     def bigm_connectivity(self, p: int, q: int, i: int, xi: np.ndarray) -> float:
         """(57): the largest chi_pqi . xi over the bounds, minus R_con (0 if never binding)."""
+        lo, hi = self._link_box(p, q, i)
+        top = float(np.sum(np.where(xi >= 0, xi * hi, xi * lo)))
+        return max(top - float(self.r_con_m[p, q, i]), 0.0)
+
+    def _link_box(self, p: int, q: int, i: int) -> tuple[np.ndarray, np.ndarray]:
+        """The (lower, upper) corners of chi_pqi = x_p - x_q over the bounds at step i [m]."""
         bp = self.position_bounds[p, i]
         if self.is_vehicle(q):
             bq = self.position_bounds[q, i]
         else:
             pos = self.base_position(q)
             bq = np.stack([pos, pos], axis=1)
-        lo = bp[:, 0] - bq[:, 1]
-        hi = bp[:, 1] - bq[:, 0]
-        top = float(np.sum(np.where(xi >= 0, xi * hi, xi * lo)))
-        return max(top - float(self.r_con_m[p, q, i]), 0.0)
+        return bp[:, 0] - bq[:, 1], bp[:, 1] - bq[:, 0]
 
     def link_reach(self, p: int, q: int, i: int) -> tuple[np.ndarray, np.ndarray]:
         """(57) for every direction xi_kl at once: (least, largest) chi_pqi . xi over the bounds [m]."""
-        bp = self.position_bounds[p, i]
-        bq = self.position_bounds[q, i] if self.is_vehicle(q) else np.repeat(self.base_position(q)[:, None], 2, 1)
-        lo, hi = bp[:, 0] - bq[:, 1], bp[:, 1] - bq[:, 0]
+        lo, hi = self._link_box(p, q, i)
         xi = self.con_directions
         return np.where(xi >= 0, xi * lo, xi * hi).sum(axis=1), np.where(xi >= 0, xi * hi, xi * lo).sum(axis=1)
 

@@ -86,7 +86,6 @@ def _starts_in_order(data, strategy, budget, reserve, quiet, least_eta_steps):
         if done is None:
             continue
         best_built = built
-        goal.shorter_than = candidate.mission_steps
         if _took_in(best, candidate, done.objective, goal, strategy, budget, best.tried, least_eta_steps):
             break
     return best, best_built
@@ -110,7 +109,6 @@ class CorridorOutcome:
     objective: float | None
     values: dict | None    # the completed plan's variable values by name (None without one)
     work_s: float          # seconds on the job's own clock: work seconds in deterministic mode
-    size: dict             # the corridor model's size (BuiltModel.size())
 
 
 def complete_in_corridor(data: PlannerData, positions, least_eta_steps: int, cap_s: float,
@@ -131,7 +129,7 @@ def complete_in_corridor(data: PlannerData, positions, least_eta_steps: int, cap
         values = None
         if done is not None and done.has_plan:
             values = {v.name: v.value for v in built.model.component_data_objects(pyo.Var) if v.value is not None}
-        return CorridorOutcome(None if values is None else done.objective, values, job_clock.now() - started, size)
+        return CorridorOutcome(None if values is None else done.objective, values, job_clock.now() - started)
 
 
 #: completions submitted and not yet taken in, in wall-clock mode, past which the main process waits
@@ -222,8 +220,6 @@ class _Pipeline:
             budget.say(f"start: plan {number} not completed in its corridor" if out.objective is None else
                        f"start: plan {number} completed, objective {out.objective:.2f}: no better")
             return
-        best.first_s = budget.elapsed() if best.first_s is None else best.first_s
-        best.improved(out.objective, budget.elapsed(), "start")
-        best.mission_steps = candidate.mission_steps
+        best.completed(out.objective, budget.elapsed(), candidate.mission_steps)
         self.winner = (candidate, out.values)
         self.near = _took_in(best, candidate, out.objective, self.goal, self.strategy, budget, number, self.least)

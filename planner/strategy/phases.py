@@ -206,6 +206,12 @@ class _Incumbent:
         self.objective, self.found_by = objective, by
         self.events.append((seconds, objective))
 
+    def completed(self, objective: float, seconds: float, mission_steps: int) -> None:
+        """A completed start that beats the best so far, ``seconds`` into the solve."""
+        self.first_s = seconds if self.first_s is None else self.first_s
+        self.improved(objective, seconds, "start")
+        self.mission_steps = mission_steps
+
 
 def _solve_with_strategy(data, options, strategy, built, started_at) -> StrategyResult:
     budget = Budget(options.time_limit_s, started_at, progress=options.progress)
@@ -322,9 +328,7 @@ def completed_better(built, candidate, limit_s: float, quiet: SolveOptions, budg
                               replace(quiet, progress_label="completion", clock_offset_s=budget.elapsed()))
     if not done.has_plan or (best.exists and done.objective >= best.objective):
         return None
-    best.first_s = budget.elapsed() if best.first_s is None else best.first_s
-    best.improved(done.objective, budget.elapsed(), "start")
-    best.mission_steps = candidate.mission_steps
+    best.completed(done.objective, budget.elapsed(), candidate.mission_steps)
     return done
 
 

@@ -35,12 +35,23 @@ def add_parser(sub) -> None:
                    help="seconds per constraint group when an infeasible model is diagnosed after the solve (default 10; "
                         "0: not): only where the solve did not find out within its time limit what its lack "
                         "of a plan means (a solve resumed from a given start)")
-    p.add_argument("--workers", type=int, metavar="N",
+    p.add_argument("--workers", type=_worker_count, metavar="N",
                    help="hand the strategy's independent work (a long mission's corridor completions) to a local "
                         "Dask cluster of N worker processes (default: in-process); in deterministic mode the "
                         "plan is the same for any N")
     p.add_argument("--dask-address", help="an existing Dask scheduler for that work, e.g. tcp://HOST:8786")
     p.set_defaults(handler=run)
+
+
+def _worker_count(text: str) -> int:
+    """--workers: a whole number of worker processes, at least 1."""
+    try:
+        n = int(text)
+    except ValueError:
+        n = 0
+    if n < 1:
+        raise argparse.ArgumentTypeError(f"--workers {text!r}: give a whole number of worker processes, at least 1")
+    return n
 
 
 def run(args: argparse.Namespace) -> int:

@@ -1,6 +1,7 @@
 import json
 
 import pyarrow.parquet as pq
+import pytest
 
 from flows.cli import main
 
@@ -113,3 +114,11 @@ def test_an_infeasible_plan_names_the_group_and_the_inputs(tmp_path, monkeypatch
     assert proof.startswith("infeasible, proved by")
     assert cause.startswith("relax first: communication (43)-(57) (a plan exists without it)")
     assert "communication.t_delay_s = 0" in cause and "base_stations[0].position_m" in cause
+
+
+@pytest.mark.parametrize("value", ["0", "-2", "two"])
+def test_a_bad_worker_count_is_refused_naming_the_option(value, capsys):
+    with pytest.raises(SystemExit) as exit_:
+        main(["plan", "paper-s0", "--workers", value])
+    assert exit_.value.code == 2
+    assert f"--workers '{value}': give a whole number of worker processes, at least 1" in capsys.readouterr().err

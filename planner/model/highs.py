@@ -113,12 +113,15 @@ class _Progress:
         self.t0 = time.perf_counter()
         self.work = clocks.clock().deterministic  # times from the run's work, not the wall clock
         self.nonzeros = 1  # the model's nonzeros, set by the run (the work of a node)
+        #: the run's work meter (deterministic mode): its root checks count as well as its nodes
+        self.meter: clocks.WorkMeter | None = None
         self.before_s = 0.0  # the solve's seconds before the run (translation, start): in the lines' times
 
     def _elapsed(self, event=None) -> float:
-        if self.work:  # the node count: the only measure of work HiGHS's MIP callbacks give
+        if self.work:  # the node count and the root node's limit checks: what HiGHS's callbacks give
             nodes = 0 if event is None else max(int(event.data_out.mip_node_count), 0)
-            return nodes * self.nonzeros / clocks.NONZERO_NODES_PER_S
+            root_s = 0.0 if self.meter is None else self.meter.root_work_s()
+            return root_s + nodes * self.nonzeros / clocks.NONZERO_NODES_PER_S
         return time.perf_counter() - self.t0
 
     def on_solution(self, event) -> None:
@@ -285,6 +288,7 @@ def _run(opt, options: SolveOptions, t0: float, warm: bool) -> SolveResult:
     clock = clocks.clock()
     progress.nonzeros = highs.getNumNz()
     wall_limit_s, meter = _set_options(highs, options, t0, clock)
+    progress.meter = meter  # before, a run's lines stood still at 0 s through its root node
     _quiet_pyomo_on_interrupt()
     io_wall = time.perf_counter()
     if warm:

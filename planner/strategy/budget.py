@@ -9,6 +9,7 @@ solve began; a long phase prints a line at least every ``every_s`` seconds (:met
 from __future__ import annotations
 
 import sys
+import time
 from contextlib import contextmanager
 from dataclasses import dataclass
 
@@ -22,6 +23,7 @@ class _Said:
     its start) and what; :meth:`Budget.tick` decides by ``at_s``, the heartbeat shows ``message``."""
     at_s: float = -1e9
     message: str | None = None
+    wall: float = 0.0  # time.perf_counter() when it was said (a work clock's at_s stands still in HiGHS)
 
 
 class Budget:
@@ -87,7 +89,7 @@ class Budget:
         return self._said.at_s
 
     def say(self, message: str) -> None:
-        self._said.at_s, self._said.message = self.elapsed(), message
+        self._said.at_s, self._said.message, self._said.wall = self.elapsed(), message, time.perf_counter()
         if self.progress:
             print(f"  {self._said.at_s:7.1f} s  {message}", file=self.out, flush=True)
             progress.report(message, self._said.at_s, self.time_limit_s)

@@ -44,14 +44,18 @@ class Heartbeat:
 
     def line(self) -> tuple[float, str]:
         """(seconds since the solve began, the line): phase, last line and since when, best plan,
-        bound, seconds left (all on the solve's clock: work seconds in deterministic mode)."""
+        bound, seconds left (all on the solve's clock: work seconds in deterministic mode, where the
+        wall seconds since the last line are added: HiGHS's work is counted when its run ends)."""
         b = self.budget
         elapsed_s = clock().peek() - b.t0
         phase = b._phase or "working"
         parts = [phase]
         if b.last_message:  # a tick's line names the phase already
             said = b.last_message.removeprefix(f"{phase}; ")
-            parts.append(f"still on: {said} (since {b.last_said_s:.0f} s)")
+            since = f"since {b.last_said_s:.0f} s"
+            if clock().deterministic:  # work seconds stand still while HiGHS runs: say how long it has
+                since += f", {time.perf_counter() - b._said.wall:.0f} wall s ago"
+            parts.append(f"still on: {said} ({since})")
         parts.append(f"best: {b.best}" if b.best else "no plan yet")
         if b.bound:
             parts.append(f"bound {b.bound}")

@@ -63,3 +63,18 @@ def test_a_quiet_budget_gets_no_thread():
     with Heartbeat(budget) as beat:
         time.sleep(0.4)
     assert beat.beats == 0 and beat._thread is None
+
+
+def test_in_deterministic_mode_its_lines_say_how_long_the_step_has_run_in_wall_seconds():
+    """A work clock stands still while HiGHS runs (its work is charged when the run ends): the lines
+    of one long step then carry one time; each says how many wall seconds the step has run so far."""
+    out = io.StringIO()
+    with clocks.deterministic_clock():
+        budget = _budget(out, every_s=0.3)
+        with Heartbeat(budget) as beat, budget.phase("final"):
+            budget.say("final solve of the full model")
+            time.sleep(1.4)
+    waits = [int(line.rsplit("since 0 s, ", 1)[1].split(" wall s ago")[0])
+             for line in out.getvalue().splitlines() if "still on" in line]
+    assert beat.beats >= 3 and len(waits) == beat.beats
+    assert waits == sorted(waits) and waits[-1] >= 1  # they advance with the wall clock

@@ -89,3 +89,18 @@ def test_progress_lines_count_the_translation_before_the_run():
     for line, elapsed in heard:
         left = float(line.rsplit("s left", 1)[0].split()[-1])
         assert left == pytest.approx(max(20.0 - elapsed, 0.0), abs=0.51)
+
+
+def test_in_deterministic_mode_a_run_s_times_count_its_root_node():
+    """A deterministic run's lines and trace are timed by its work: the root node's limit checks count,
+    not only the nodes (before, a run stood at 0 s through its root: its lines stopped, and a plan the
+    root found came at 0 s)."""
+    from planner.model import clock as clocks
+
+    options = solver.SolveOptions(time_limit_s=20, mip_gap=0.0, deterministic=True)
+    with clocks.deterministic_clock() as work:
+        result = solver.solve_model(knapsack(60), options)
+        charged_s = sum(work.ledger.get(kind, {}).get("work_s", 0.0) for kind in ("mip-root", "mip-nodes"))
+    assert result.has_plan and work.ledger["mip-root"]["count"] == 1
+    assert 0.0 < result.first_plan_s <= charged_s + 1e-12
+    assert all(0.0 <= t <= charged_s + 1e-12 for t, _, _ in result.trace)

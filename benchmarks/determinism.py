@@ -3,7 +3,7 @@ limit, the default strategy, once under a wall-clock limit and once counted in w
 (planner.model.clock), then (``--repeat``) the deterministic solve again to check that it gives the
 same plan.
 
-    python benchmarks/determinism.py [--scenario NAME ...] [--time-limit 60] [--repeat]
+    python benchmarks/determinism.py [--scenario NAME ...] [--time-limit 60] [--repeat] [--fit-only]
 
 Per scenario: the wall-clock run's objective and wall seconds; the deterministic run's objective, its
 work and wall seconds, and its ratios to the wall-clock run (objective, wall seconds over the limit);
@@ -11,13 +11,16 @@ the family's median, 90th percentile and worst of each ratio. Then the work cloc
 the deterministic runs: per kind of work (MIP root node, MIP nodes, LPs, the build, the translation into
 HiGHS, the clock's readings) the work charged, the wall seconds spent and their ratio: a rate of
 planner.model.clock is calibrated where its ratio is 1 (a work second takes a wall second on this
-machine). One JSON line per scenario follows.
+machine). One JSON line per scenario follows. ``--fit-only`` leaves the wall-clock runs out: the
+deterministic runs alone give the ledger and the fitted rates (a scenario may be a file: a generated
+family's, so that the rates are fitted on scenarios nobody tuned for).
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import math
 import statistics
 import sys
 import tempfile
@@ -78,28 +81,67 @@ def fitted_rates(rows) -> dict:
     return out
 
 
+def print_fit(rows) -> None:
+    """The ledger summed over ``rows`` (each with its ``ledger``) per kind, and the fitted rates."""
+    ledger = {}
+    for r in rows:
+        for kind, v in (r["ledger"] or {}).items():
+            acc = ledger.setdefault(kind, {})
+            for key, value in v.items():
+                acc[key] = acc.get(key, 0.0) + value
+    print(f"\n{'work kind':16} {'work s':>9} {'wall s':>9} {'wall/work':>9} {'count':>8}")
+    for kind, v in sorted(ledger.items()):
+        w, t = v["work_s"], v["wall_s"]
+        print(f"{kind:16} {w:9.1f} {t:9.1f} {t / w if w else float('nan'):9.3f} {int(v['count']):8d}")
+    print("\nrates under which work = wall over this family (planner.model.clock: now -> fitted):")
+    for name, (now, fitted) in fitted_rates(rows).items():
+        print(f"  {name:28} {now:10.4g} -> {fitted:10.4g}")
+
+
+def fit_from_tables(paths) -> int:
+    """The fit over the deterministic rows of family tables (their ``ledger`` column)."""
+    import pandas as pd
+
+    rows = []
+    for path in paths:
+        table = pd.read_parquet(path)
+        if "ledger" not in table.columns:
+            print(f"{path}: no ledger column (a table of benchmarks/family.py before 2026-12-24)", file=sys.stderr)
+            return 2
+        rows += [{"ledger": json.loads(v)} for v in table.ledger if isinstance(v, str)]
+    if not rows:
+        print("no deterministic rows with a ledger in " + ", ".join(map(str, paths)), file=sys.stderr)
+        return 2
+    print(f"{len(rows)} deterministic solves")
+    print_fit(rows)
+    return 0
+
+
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--scenario", action="append")
     parser.add_argument("--time-limit", type=float, default=60.0)
     parser.add_argument("--repeat", action="store_true", help="solve each deterministically twice")
+    parser.add_argument("--fit-only", action="store_true", help="no wall-clock runs: the ledger and the fit only")
+    parser.add_argument("--ledgers", type=Path, action="append",
+                        help="no solves: fit the rates on the ledgers of a benchmarks/family.py table (repeatable)")
     args = parser.parse_args()
-    rows, ledger = [], {}
+    if args.ledgers:
+        return fit_from_tables(args.ledgers)
+    rows = []
     with tempfile.TemporaryDirectory() as tmp:
         for name in args.scenario or SCENARIOS:
-            wall, _ = run(name, "strategy", args.time_limit, 1, False, tmp, False)
             det, _ = run(name, "strategy", args.time_limit, 1, False, tmp, True)
+            wall = dict.fromkeys(("incumbent", "gap"), None) | {"total_s": math.nan} if args.fit_only else \
+                run(name, "strategy", args.time_limit, 1, False, tmp, False)[0]
             again = run(name, "strategy", args.time_limit, 1, False, tmp, True)[0] if args.repeat else None
-            for kind, v in (det["calibration"] or {}).items():
-                acc = ledger.setdefault(kind, {})
-                for key, value in v.items():
-                    acc[key] = acc.get(key, 0.0) + value
-            row = {"scenario": name, "limit_s": args.time_limit, "wall_objective": wall["incumbent"],
+            row = {"scenario": det["scenario"], "limit_s": args.time_limit, "wall_objective": wall["incumbent"],
                    "wall_s": wall["total_s"], "det_objective": det["incumbent"], "det_work_s": det["work_s"],
                    "det_wall_s": det["total_s"], "det_deterministic": det["deterministic"],
                    "objective_ratio": (det["incumbent"] / wall["incumbent"]
                                        if det["incumbent"] and wall["incumbent"] else None),
-                   "det_limit_share": det["total_s"] / args.time_limit, "wall_limit_share": wall["total_s"] / args.time_limit,
+                   "det_limit_share": det["total_s"] / args.time_limit,
+                   "wall_limit_share": None if args.fit_only else wall["total_s"] / args.time_limit,
                    "det_gap": det["gap"], "wall_gap": wall["gap"], "plan": det["plan_sha256"],
                    "repeat_same_plan": None if again is None else again["plan_sha256"] == det["plan_sha256"],
                    "ledger": det["calibration"]}
@@ -115,13 +157,7 @@ def main() -> int:
     print(f"\nobjective det / wall: {quantiles(r['objective_ratio'] for r in rows)}")
     print(f"deterministic wall / limit: {quantiles(r['det_limit_share'] for r in rows)}")
     print(f"wall-clock wall / limit: {quantiles(r['wall_limit_share'] for r in rows)}")
-    print(f"\n{'work kind':16} {'work s':>9} {'wall s':>9} {'wall/work':>9} {'count':>8}")
-    for kind, v in sorted(ledger.items()):
-        w, t = v["work_s"], v["wall_s"]
-        print(f"{kind:16} {w:9.1f} {t:9.1f} {t / w if w else float('nan'):9.3f} {int(v['count']):8d}")
-    print("\nrates under which work = wall over this family (planner.model.clock: now -> fitted):")
-    for name, (now, fitted) in fitted_rates(rows).items():
-        print(f"  {name:28} {now:10.4g} -> {fitted:10.4g}")
+    print_fit(rows)
     return 0
 
 

@@ -46,7 +46,7 @@ from terrain.atomic import atomic_path  # noqa: E402
 
 COLUMNS = ("seed", "scenario", "terrain", "vehicles", "tasks", "n_steps", "estimated_binaries", "attempts", "status",
            "first_feasible_s", "mission_s", "incumbent", "bound", "gap", "found_by", "checker_ok", "total_s",
-           "overrun_s", "work_s", "load", "deterministic", "plan_sha256", "proved_by", "relax_first")
+           "overrun_s", "work_s", "load", "deterministic", "plan_sha256", "proved_by", "relax_first", "ledger")
 
 
 def busy_loops(count: int) -> list[subprocess.Popen]:
@@ -139,7 +139,10 @@ def main() -> None:
                     p.wait()
             row = {**row, "seed": seed, "terrain": "builtin" if "builtin" in Path(c["dem"]).name else "sample:jacksboro",
                    "attempts": made.attempts, "overrun_s": round(row["total_s"] - args.time_limit, 2),
-                   "load": args.load}
+                   "load": args.load,
+                   # the work clock's ledger (deterministic mode): per kind of work, work and wall seconds
+                   # and the features its rate divides (benchmarks/determinism.py fits the rates on it)
+                   "ledger": json.dumps(row["calibration"]) if row.get("calibration") else None}
             rows.append({k: row.get(k) for k in COLUMNS})
             gap = "-" if row["gap"] is None else f"{100 * row['gap']:.1f} %"
             why = "" if row["gap"] is not None else f", proved by {row['proved_by']}, relax first {row['relax_first']}"

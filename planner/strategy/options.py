@@ -32,12 +32,16 @@ class StrategyOptions:
     assignment_probes : after the start, prove "no plan lands by step E" for E from the mission bound
         up, one task assignment at a time (planner.strategy.probes); each proof raises the model's
         bound on eta, a probe that finds a plan gives a shorter mission
+    terrain_free_probes : each assignment probe is tried first on the model without the terrain (a
+        relaxation: its infeasibility proves the probe's), and a plan found there is re-planned over the
+        terrain by the trajectory LP and completed by HiGHS (planner.strategy.probes)
     assignment_probe_time_s : time for each assignment probe
     assignment_probes_budget_s : time for all of them
     wide_gap_steps, wide_gap_probe_share : where the best start's mission is at least
-        ``wide_gap_steps`` above the model's bound on eta, the first probe (the least mission's
-        assignment at the bound, for a plan there) gets up to this share of the time limit, within
-        what is left before the final solve's share (docs/results.md, 2026-12-17)
+        ``wide_gap_steps`` above the model's bound on eta, the first probe at each E (the least
+        mission's assignment, for a plan there) gets up to this share of the time limit, within
+        what is left before the final solve's share (docs/results.md, 2026-12-17; at each E, not the
+        lowest only, since 2026-12-24)
     wide_gap_improve_share : where the first completed start is that far above the bound, shorter
         starts are sought only until this share of the time limit (None: ``improve_share``), to give
         the probe at the bound more time. Off: it helps some scenarios and costs others a longer
@@ -82,6 +86,7 @@ class StrategyOptions:
     improve_share: float = 0.35
     improve_above_bound_steps: int = 1
     assignment_probes: bool = True
+    terrain_free_probes: bool = True
     assignment_probe_time_s: float = 5.0
     assignment_probes_budget_s: float = 40.0
     wide_gap_steps: int = 2

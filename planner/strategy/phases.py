@@ -168,7 +168,7 @@ def probe_for_shorter(built, budget: Budget, reserve: float, strategy: StrategyO
         first_s = min(strategy.wide_gap_probe_share * options.time_limit_s, left)
         allowed = max(allowed, first_s)
     outcomes = probe_missions(built, eta, allowed, strategy.assignment_probe_time_s, say=budget.say,
-                              first_probe_s=first_s)
+                              first_probe_s=first_s, terrain_free=strategy.terrain_free_probes)
     if outcomes and outcomes[-1].outcome == "plan":
         return outcomes, settle_probe_plan(built, budget, reserve, strategy, options)
     return outcomes, None

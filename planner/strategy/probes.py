@@ -10,6 +10,16 @@ constraints stay in, so the probes see what the relaxation cannot: a relay neede
 
 A probe asks for feasibility only, so it minimises eta alone (fixed by the landings it holds) instead
 of the model's objective: HiGHS finds plans at the bound far sooner so (docs/results.md).
+
+**Terrain-free first** (``terrain_free``, since 2026-12-24): each probe is first solved on the model
+without the terrain (17)-(24), a relaxation: where HiGHS proves it infeasible, so is the probe. Where
+it finds a plan, the trajectory LP re-plans the plan's positions over the terrain for the same visits,
+landings and links (planner.strategy.polish) and HiGHS completes them on the full model: a plan of the
+scenario, landed by E. Only where neither decides does the full probe get the time that is left.
+Without the terrain's binaries HiGHS decides in seconds what it did not in tens: on the generated
+small-011 the 23-step plan (the mission bound, so optimal) took 1.8 s + 1.9 s, against 30.7 s for the
+full probe (its 120 s solve had stopped at 24 steps, 4.0 %); on small-007 a 23-step plan in 16 s
+where the full probe found none in 30 s (the solve had stopped at 28 steps, 18.3 %).
 """
 
 from __future__ import annotations
@@ -20,8 +30,11 @@ from dataclasses import dataclass
 import pyomo.environ as pyo
 
 from planner.bounds.mission import assignment_bounds, bounds_hold, visit_windows
+from planner.model.build import build_model
 from planner.model.clock import now
 from planner.model.highs import SolveOptions, solve_model
+from planner.strategy.completion import complete_candidate
+from planner.strategy.polish import polish
 
 
 @dataclass
@@ -32,9 +45,46 @@ class ProbeOutcome:
     seconds: float
 
 
-def probe_assignment(built, assignment, land_by: int, time_limit_s: float):
+def probe_assignment(built, assignment, land_by: int, time_limit_s: float, relaxed=None):
     """Feasibility of ``built``'s model with ``assignment`` fixed and every vehicle landed by step
-    ``land_by``: "infeasible", "plan" (loaded into the model) or "unknown". Unfixes after."""
+    ``land_by``: "infeasible", "plan" (loaded into the model) or "unknown". Unfixes after. With
+    ``relaxed`` (the model built without the terrain: :func:`terrain_free_model`) that is probed
+    first (module docstring)."""
+    if relaxed is None:
+        return _probe(built, assignment, land_by, time_limit_s)
+    t0 = now()
+    outcome = _probe(relaxed, assignment, land_by, time_limit_s)
+    if outcome == "infeasible":  # a relaxation of the probe: the probe is infeasible too
+        return "infeasible"
+    if outcome == "plan" and _completed_over_terrain(built, relaxed, time_limit_s - (now() - t0)):
+        return "plan"
+    left = time_limit_s - (now() - t0)
+    return _probe(built, assignment, land_by, left) if left >= 1.0 else "unknown"
+
+
+def terrain_free_model(built):
+    """``built``'s model without the terrain groups (17)-(24), or None where it has none."""
+    if "terrain" not in built.groups:
+        return None
+    return build_model(built.data, skip_groups=("terrain",))
+
+
+def _completed_over_terrain(built, relaxed, time_limit_s: float) -> bool:
+    """The plan the terrain-free probe left in ``relaxed``, its positions re-planned over the terrain by
+    the trajectory LP (its links held, then free) and completed by HiGHS on ``built``'s model within
+    ``time_limit_s``: True where that gives a plan (loaded into ``built``'s model)."""
+    values = {var.name: var.value for var in relaxed.model.component_data_objects(pyo.Var) if var.value is not None}
+    deadline = now() + time_limit_s
+    for hold_links in (True, False):
+        candidate = polish(built.data, values, hold_links=hold_links)
+        left = deadline - now()
+        if candidate is not None and left >= 1.0 and complete_candidate(built, candidate, left).has_plan:
+            return True
+    return False
+
+
+def _probe(built, assignment, land_by: int, time_limit_s: float):
+    """:func:`probe_assignment` on one model."""
     m, data = built.model, built.data
     fixed = []
     found = False
@@ -99,18 +149,21 @@ def _feasibility_objective(m):
 
 
 def probe_missions(built, below: int, time_limit_s: float, probe_time_limit_s: float, say=None,
-                   first_probe_s: float | None = None):
+                   first_probe_s: float | None = None, terrain_free: bool = False):
     """Raise the model's lower bound on eta from the mission bound towards ``below`` (an incumbent's
     eta) by assignment probes, within ``time_limit_s``. Returns the outcomes, one per E tried;
-    ``say`` (a callable taking a line) reports each. The first probe (the least mission's assignment
-    at the lowest E) may get ``first_probe_s`` instead of ``probe_time_limit_s``: where the incumbent
-    is far above the bound, a plan at the bound is worth more than proofs one assignment at a time."""
+    ``say`` (a callable taking a line) reports each. The first probe at each E (the least mission's
+    assignment) may get ``first_probe_s`` instead of ``probe_time_limit_s``: where the incumbent
+    is far above the bound, a plan at the bound is worth more than proofs one assignment at a time.
+    With ``terrain_free`` each probe is tried without the terrain first (module docstring)."""
     t0 = now()
     m, data = built.model, built.data
     bounds = assignment_bounds(data)
     outcomes = []
     if not bounds.exhaustive or not bounds_hold(data):
         return outcomes  # too many to prove anything one at a time, or the ranking is no bound here
+    relaxed = terrain_free_model(built) if terrain_free and below > max(int(m.tasks__eta.lb),
+                                                                        bounds.least_eta_steps) else None
     E = max(int(m.tasks__eta.lb), bounds.least_eta_steps)
     while E < below:
         tried, result = 0, "infeasible"
@@ -122,9 +175,12 @@ def probe_missions(built, below: int, time_limit_s: float, probe_time_limit_s: f
             if left < 1.0:
                 result = "unknown"
                 break
-            each_s = first_probe_s if (first_probe_s is not None and not outcomes and not tried) else probe_time_limit_s
+            # the first assignment at each E: where the E below it was proved infeasible (often in
+            # seconds), the time for a plan at the bound goes to the next E (small-007: 22 proved in 3 s,
+            # 23 then had 8 s and no plan)
+            each_s = first_probe_s if (first_probe_s is not None and not tried) else probe_time_limit_s
             tried += 1
-            result = probe_assignment(built, bound.assignment, E, min(each_s, left))
+            result = probe_assignment(built, bound.assignment, E, min(each_s, left), relaxed)
             if result != "infeasible":
                 break
         outcomes.append(ProbeOutcome(E, result, tried, now() - tE))

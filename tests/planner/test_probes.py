@@ -89,3 +89,57 @@ def test_a_probe_plan_smoothed_by_the_trajectory_lp_costs_less_and_passes_the_ch
     smoothed, plan = completed(data, smoother, grid)
     assert plan.mission_steps <= 12
     assert smoothed.objective < as_probed.objective  # measured: 1211.5 against 1306.1
+
+
+def test_terrain_free_probes_give_the_full_probes_verdicts_and_plans_that_clear_the_terrain(grid, tin):
+    # the probe without the terrain (17)-(24) is a relaxation: its "infeasible" is the full probe's;
+    # its plan, re-planned over the terrain by the trajectory LP and completed by HiGHS on the full
+    # model, is a plan of the scenario that lands by E (the independent checker sees the terrain)
+    from planner.strategy.probes import terrain_free_model
+
+    built = build_model(PlannerData(scenario(), tin, options=scenario_options()))
+    relaxed = terrain_free_model(built)
+    assert relaxed is not None and "terrain" not in relaxed.groups and "terrain" in built.groups
+    assert probe_assignment(built, ((0,),), 13, 20.0, relaxed) == "infeasible"
+    assert probe_assignment(built, ((0,),), 14, 20.0, relaxed) == "plan"
+    plan = extract_plan(built)
+    assert plan.mission_steps <= 14
+    assert verify_plan(built.data.scenario, plan, tin=tin, grid=grid, r_con_m=built.data.r_con_m).empty
+    assert not any(v.fixed for v in built.model.tasks__btask.values())
+    assert not any(v.fixed for v in relaxed.model.tasks__btask.values())
+
+    data = PlannerData(relay_scenario(0.0).model_copy(update={"horizon_s": 80.0}), tin)
+    built = build_model(data)
+    bound = mission_lower_bound(data).eta_steps
+    outcomes = probe_missions(built, below=bound + 1, time_limit_s=60.0, probe_time_limit_s=20.0, terrain_free=True)
+    assert [(o.mission_steps, o.outcome) for o in outcomes] == [(bound, "plan")]
+    plan = extract_plan(built)
+    assert plan.mission_steps == bound
+    violations = verify_plan(data.scenario, plan, tin=tin, grid=grid, r_con_m=data.r_con_m)
+    assert violations.empty, violations
+
+
+def test_a_terrain_free_probe_plan_through_a_ridge_is_lifted_over_it():
+    # out and back across a tent ridge 220 m high at 150 m: the terrain-free probe's plan flies
+    # through it; re-planned by the trajectory LP over the terrain and completed, it clears it
+    import numpy as np
+    import pyomo.environ as pyo
+
+    from planner.strategy.probes import terrain_free_model
+    from terrain import build_tin
+
+    from .tiny import ridge_grid, ridge_height_m
+
+    grid = ridge_grid()
+    ridge = build_tin(grid, max_error_m=1.0, max_triangles=16)
+    data = PlannerData(scenario(horizon_s=80.0), ridge)
+    built = build_model(data)
+    relaxed = terrain_free_model(built)
+    E = next(E for E in range(mission_lower_bound(data).eta_steps, 17)
+             if probe_assignment(built, ((0,),), E, 30.0, relaxed) == "plan")
+    pos = np.array([[pyo.value(relaxed.model.vehicle__pos[0, i, d]) for d in range(3)] for i in range(1, E)])
+    assert np.any(pos[:, 2] < ridge_height_m(pos[:, 0]) + 100.0 - 1.0), "the relaxed plan flies through"
+    plan = extract_plan(built)
+    assert plan.mission_steps <= E
+    violations = verify_plan(data.scenario, plan, tin=ridge, grid=grid, r_con_m=data.r_con_m)
+    assert violations.empty, violations

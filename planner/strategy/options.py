@@ -36,6 +36,8 @@ class StrategyOptions:
         relaxation: its infeasibility proves the probe's), and a plan found there is re-planned over the
         terrain by the trajectory LP and completed by HiGHS (planner.strategy.probes)
     assignment_probe_time_s : time for each assignment probe
+    first_probe_time_s : time for the first probe at each E (the least mission's assignment: where a
+        plan at E exists it is most likely there; terrain-free, its plan lifted and completed)
     assignment_probes_budget_s : time for all of them
     wide_gap_steps, wide_gap_probe_share : where the best start's mission is at least
         ``wide_gap_steps`` above the model's bound on eta, the first probe at each E (the least
@@ -88,6 +90,7 @@ class StrategyOptions:
     assignment_probes: bool = True
     terrain_free_probes: bool = True
     assignment_probe_time_s: float = 5.0
+    first_probe_time_s: float = 15.0
     assignment_probes_budget_s: float = 40.0
     wide_gap_steps: int = 2
     wide_gap_probe_share: float = 0.5

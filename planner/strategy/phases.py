@@ -156,16 +156,16 @@ def _offer(guided, limit: int, goal: _Goal):
 def probe_for_shorter(built, budget: Budget, reserve: float, strategy: StrategyOptions, options: SolveOptions):
     """The assignment probes after a start (planner.strategy.probes), from the model's bound on eta up
     to the start's eta (loaded in the model), within half of what ``budget`` has left before
-    ``reserve``; where the start is ``wide_gap_steps`` or more above the bound, the first probe gets up
-    to ``wide_gap_probe_share`` of the time limit. Returns (outcomes, the objective of a shorter plan
+    ``reserve``; the first probe at each E gets ``first_probe_time_s``, and where the start is
+    ``wide_gap_steps`` or more above the bound up to ``wide_gap_probe_share`` of the time limit. Returns (outcomes, the objective of a shorter plan
     the probes left in the model, smoothed and completed, or None)."""
     m = built.model
     eta = int(round(m.tasks__eta.value))
     left = budget.allow(budget.left(), reserve_s=reserve)
     allowed = min(strategy.assignment_probes_budget_s, 0.5 * left)
-    first_s = None
+    first_s = min(strategy.first_probe_time_s, allowed)  # the least mission's assignment at each E
     if eta - max(int(m.tasks__eta.lb), assignment_bounds(built.data).least_eta_steps) >= strategy.wide_gap_steps:
-        first_s = min(strategy.wide_gap_probe_share * options.time_limit_s, left)
+        first_s = max(first_s, min(strategy.wide_gap_probe_share * options.time_limit_s, left))
         allowed = max(allowed, first_s)
     outcomes = probe_missions(built, eta, allowed, strategy.assignment_probe_time_s, say=budget.say,
                               first_probe_s=first_s, terrain_free=strategy.terrain_free_probes)

@@ -244,12 +244,14 @@ def _phases(data, options, strategy, built, budget: Budget) -> StrategyResult:
     with budget.phase("starts"):
         best = _start_phase(data, built, strategy, options, budget, reserve, quiet, ranking.least_eta_steps)
     probes, eta_fixed = [], None
+    _show_best(budget, best, built)  # smoothing may have lowered it
     if best.exists and strategy.assignment_probes:
         with budget.phase("probes"):
             outcomes, shorter = probe_for_shorter(built, budget, reserve, strategy, quiet)
             probes += [(o.mission_steps, o.outcome, o.seconds) for o in outcomes]
             if shorter is not None:
                 best.improved(shorter, budget.elapsed(), "probes")
+                _show_best(budget, best, built)
     m = built.model
     eta_proven = best.exists and int(m.tasks__eta.lb) >= int(round(m.tasks__eta.value))
     if eta_proven and strategy.fix_proven_eta and not strategy.mission_probes:
@@ -275,6 +277,13 @@ def _phases(data, options, strategy, built, budget: Budget) -> StrategyResult:
     budget.say(f"done: {result.status}" + (f", objective {result.objective:.2f}" if result.objective is not None else ""))
     return StrategyResult(result, best.first_s, best.objective, best.tried, built,
                           eta_fixed is not None or eta_proven, probes, dict(budget.phases), found_by)
+
+
+def _show_best(budget: Budget, best: _Incumbent, built) -> None:
+    """The best plan's line in the progress (the heartbeat's and the ticks' "best:"), from the plan now
+    in the model (its mission) and its objective."""
+    if best.exists:
+        budget.best = f"objective {best.objective:.2f} ({int(round(built.model.tasks__eta.value))} steps)"
 
 
 def _start_phase(data, built, strategy, options, budget, reserve, quiet, least_eta_steps) -> _Incumbent:

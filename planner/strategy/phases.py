@@ -157,8 +157,9 @@ def probe_for_shorter(built, budget: Budget, reserve: float, strategy: StrategyO
     """The assignment probes after a start (planner.strategy.probes), from the model's bound on eta up
     to the start's eta (loaded in the model), within half of what ``budget`` has left before
     ``reserve``; the first probe at each E gets ``first_probe_time_s``, and where the start is
-    ``wide_gap_steps`` or more above the bound up to ``wide_gap_probe_share`` of the time limit. Returns (outcomes, the objective of a shorter plan
-    the probes left in the model, smoothed and completed, or None)."""
+    ``wide_gap_steps`` or more above the bound up to ``wide_gap_probe_share`` of the time limit.
+    Returns (outcomes, the objective of a shorter plan the probes left in the model, smoothed and
+    completed, or None)."""
     m = built.model
     eta = int(round(m.tasks__eta.value))
     left = budget.allow(budget.left(), reserve_s=reserve)

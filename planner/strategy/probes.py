@@ -162,9 +162,8 @@ def probe_missions(built, below: int, time_limit_s: float, probe_time_limit_s: f
     outcomes = []
     if not bounds.exhaustive or not bounds_hold(data):
         return outcomes  # too many to prove anything one at a time, or the ranking is no bound here
-    relaxed = terrain_free_model(built) if terrain_free and below > max(int(m.tasks__eta.lb),
-                                                                        bounds.least_eta_steps) else None
     E = max(int(m.tasks__eta.lb), bounds.least_eta_steps)
+    relaxed = terrain_free_model(built) if terrain_free and E < below else None  # built only where a probe runs
     while E < below:
         tried, result = 0, "infeasible"
         tE = now()

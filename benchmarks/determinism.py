@@ -103,14 +103,20 @@ def fit_from_tables(paths) -> int:
     import pandas as pd
 
     rows = []
-    for path in paths:
+    # a family.py --out folder stands for its tables
+    files = [f for p in paths for f in (sorted(p.glob("*.parquet")) if p.is_dir() else [p])]
+    for path in files:
+        if not path.is_file():
+            print(f"--ledgers {path}: no such file (a table, or the --out folder, of benchmarks/family.py)",
+                  file=sys.stderr)
+            return 2
         table = pd.read_parquet(path)
         if "ledger" not in table.columns:
             print(f"{path}: no ledger column (a table of benchmarks/family.py before 2026-12-24)", file=sys.stderr)
             return 2
         rows += [{"ledger": json.loads(v)} for v in table.ledger if isinstance(v, str)]
     if not rows:
-        print("no deterministic rows with a ledger in " + ", ".join(map(str, paths)), file=sys.stderr)
+        print("no deterministic rows with a ledger in " + ", ".join(map(str, files or paths)), file=sys.stderr)
         return 2
     print(f"{len(rows)} deterministic solves")
     print_fit(rows)
@@ -124,7 +130,8 @@ def main() -> int:
     parser.add_argument("--repeat", action="store_true", help="solve each deterministically twice")
     parser.add_argument("--fit-only", action="store_true", help="no wall-clock runs: the ledger and the fit only")
     parser.add_argument("--ledgers", type=Path, action="append",
-                        help="no solves: fit the rates on the ledgers of a benchmarks/family.py table (repeatable)")
+                        help="no solves: fit the rates on the ledgers of a benchmarks/family.py table or --out folder "
+                             "(repeatable)")
     args = parser.parse_args()
     if args.ledgers:
         return fit_from_tables(args.ledgers)

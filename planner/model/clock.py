@@ -222,6 +222,7 @@ class WorkMeter:
         self.root_checks = 0
         self.nodes = 0
         self.root_wall_s: float | None = None  # wall seconds to the first node (statistics only)
+        self.free_nonzeros = self.nonzeros  # of the unfixed columns, set after the run (statistics only)
         self._started = time.perf_counter()
 
     def root_work_s(self) -> float:

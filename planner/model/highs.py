@@ -16,6 +16,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import highspy
+import numpy as np
 import pyomo.environ as pyo
 from pyomo.contrib.appsi.base import TerminationCondition
 
@@ -320,6 +321,7 @@ def _run(opt, options: SolveOptions, t0: float, warm: bool) -> SolveResult:
     columns = highs.getNumCol() * (2 if warm else 1)
     clock.charge(clocks.model_io_work_s(columns), "model-io", io_wall, columns=columns)
     if clock.deterministic:
+        meter.free_nonzeros = _free_nonzeros(highs)
         if highs.getModelStatus() == highspy.HighsModelStatus.kTimeLimit:  # HiGHS's own check of the safety limit
             clock.break_determinism(f"a HiGHS run hit the wall-clock safety limit of {wall_limit_s:.0f} s")
         info = highs.getInfo()
@@ -332,15 +334,31 @@ def _run(opt, options: SolveOptions, t0: float, warm: bool) -> SolveResult:
     return _read_result(opt, highs, res, options, progress, elapsed)
 
 
+def _free_nonzeros(highs) -> int:
+    """The nonzeros of the model's columns that are not fixed (lower < upper): what HiGHS's presolve
+    leaves of a model whose positions or assignment are held. Recorded in the ledger beside the model's
+    nonzeros (the rates' feature) for a fit that tells a held completion from a free search."""
+    lp = highs.getLp()
+    matrix = lp.a_matrix_
+    free = np.asarray(lp.col_lower_) < np.asarray(lp.col_upper_)
+    if matrix.format_ == highspy.MatrixFormat.kRowwise:  # the index holds each nonzero's column
+        return int(free[np.asarray(matrix.index_, dtype=np.int64)].sum()) if free.size else 0
+    return int(np.diff(np.asarray(matrix.start_))[free].sum()) if free.size else 0
+
+
 def _charge_mip(clock, meter, work_s: float, wall_s: float, iterations: int) -> None:
-    """Charge a MIP run's work to the clock, its root node's and its nodes' apart (the ledger's kinds)."""
+    """Charge a MIP run's work to the clock, its root node's and its nodes' apart (the ledger's kinds);
+    each kind's features with the model's nonzeros and (``free_``) its unfixed columns' nonzeros."""
     root_wall = wall_s if meter.root_wall_s is None else meter.root_wall_s
+    free = meter.free_nonzeros
     if meter.work_s() >= work_s:
-        clock.charge(meter.root_work_s(), "mip-root", root_wall, nonzero_checks=meter.nonzeros * meter.root_checks)
-        clock.charge(meter.node_work_s(), "mip-nodes", wall_s - root_wall, nonzero_nodes=meter.nonzeros * meter.nodes)
+        clock.charge(meter.root_work_s(), "mip-root", root_wall, nonzero_checks=meter.nonzeros * meter.root_checks,
+                     free_nonzero_checks=free * meter.root_checks)
+        clock.charge(meter.node_work_s(), "mip-nodes", wall_s - root_wall, nonzero_nodes=meter.nonzeros * meter.nodes,
+                     free_nonzero_nodes=free * meter.nodes)
     else:  # ended before the meter's estimate caught up with its presolve and iterations
         clock.charge(work_s, "mip-iterations", wall_s, nonzero_iterations=meter.nonzeros * max(iterations, 0),
-                     nonzeros=meter.nonzeros)
+                     nonzeros=meter.nonzeros, free_nonzero_iterations=free * max(iterations, 0), free_nonzeros=free)
 
 
 def _set_options(highs, options: SolveOptions, t0: float, clock):

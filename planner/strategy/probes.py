@@ -30,11 +30,16 @@ from dataclasses import dataclass
 import pyomo.environ as pyo
 
 from planner.bounds.mission import assignment_bounds, bounds_hold, visit_windows
-from planner.model.build import build_model
 from planner.model.clock import now
 from planner.model.highs import SolveOptions, solve_model
+from planner.strategy.candidate import candidate_from_values
 from planner.strategy.completion import complete_candidate
+from planner.strategy.lazy_terrain import lazy_terrain
 from planner.strategy.polish import polish
+
+#: solves of one probe with terrain rows added where its plan went below the TIN, at most, before the
+#: full probe gets the time left (planner.strategy.lazy_terrain)
+LAZY_TERRAIN_ROUNDS = 6
 
 
 @dataclass
@@ -48,35 +53,54 @@ class ProbeOutcome:
 def probe_assignment(built, assignment, land_by: int, time_limit_s: float, relaxed=None):
     """Feasibility of ``built``'s model with ``assignment`` fixed and every vehicle landed by step
     ``land_by``: "infeasible", "plan" (loaded into the model) or "unknown". Unfixes after. With
-    ``relaxed`` (the model built without the terrain: :func:`terrain_free_model`) that is probed
-    first (module docstring)."""
+    ``relaxed`` (the model's terrain rows: planner.strategy.lazy_terrain) the probe is solved first
+    without the terrain, and again with the rows of the steps its plan went below the TIN, until a
+    plan clears it (module docstring)."""
     if relaxed is None:
         return _probe(built, assignment, land_by, time_limit_s)
+    before = [(var, var.value) for var in built.model.component_data_objects(pyo.Var)]
+    outcome = _lazy_probe(built, assignment, land_by, time_limit_s, relaxed)
+    if outcome != "plan":  # a relaxed plan that did not complete is no start for the full model
+        for var, value in before:
+            var.set_value(value, skip_validation=True)
+    return outcome
+
+
+def _lazy_probe(built, assignment, land_by, time_limit_s, relaxed):
+    """:func:`probe_assignment` with the terrain rows added lazily."""
     t0 = now()
-    outcome = _probe(relaxed, assignment, land_by, time_limit_s)
-    if outcome == "infeasible":  # a relaxation of the probe: the probe is infeasible too
-        return "infeasible"
-    if outcome == "plan" and _completed_over_terrain(built, relaxed, time_limit_s - (now() - t0)):
-        return "plan"
+    held: set = set()  # the (vehicle, step) pairs whose terrain rows are in
+    for _ in range(LAZY_TERRAIN_ROUNDS):
+        left = time_limit_s - (now() - t0)
+        if left < 1.0:
+            return "unknown"
+        with relaxed.only_at(held):
+            outcome = _probe(built, assignment, land_by, left)
+        if outcome == "infeasible":  # a relaxation of the probe: the probe is infeasible too
+            return "infeasible"
+        if outcome != "plan":
+            break
+        below = relaxed.below_ground()
+        if _completed_over_terrain(built, time_limit_s - (now() - t0), clear=not below):
+            return "plan"
+        if not below - held:
+            break  # the rows are all in and its plan still fails the completion: the full probe decides
+        held |= relaxed.widened(below)
     left = time_limit_s - (now() - t0)
     return _probe(built, assignment, land_by, left) if left >= 1.0 else "unknown"
 
 
-def terrain_free_model(built):
-    """``built``'s model without the terrain groups (17)-(24), or None where it has none."""
-    if "terrain" not in built.groups:
-        return None
-    return build_model(built.data, skip_groups=("terrain",))
-
-
-def _completed_over_terrain(built, relaxed, time_limit_s: float) -> bool:
-    """The plan the terrain-free probe left in ``relaxed``, its positions re-planned over the terrain by
-    the trajectory LP (its links held, then free) and completed by HiGHS on ``built``'s model within
-    ``time_limit_s``: True where that gives a plan (loaded into ``built``'s model)."""
-    values = {var.name: var.value for var in relaxed.model.component_data_objects(pyo.Var) if var.value is not None}
+def _completed_over_terrain(built, time_limit_s: float, clear: bool) -> bool:
+    """The plan a relaxed probe left in ``built``'s model, its positions re-planned over the terrain
+    by the trajectory LP (its links held, then free), or held as they are where they ``clear`` the
+    terrain already, and completed by HiGHS on the full model within ``time_limit_s``: True where that
+    gives a plan (loaded into the model)."""
+    values = {var.name: var.value for var in built.model.component_data_objects(pyo.Var) if var.value is not None}
     deadline = now() + time_limit_s
-    for hold_links in (True, False):
-        candidate = polish(built.data, values, hold_links=hold_links)
+    tries = [lambda: candidate_from_values(built.data, values)] if clear else []
+    tries += [lambda hold=hold: polish(built.data, values, hold_links=hold) for hold in (True, False)]
+    for candidate_of in tries:
+        candidate = candidate_of()
         left = deadline - now()
         if candidate is not None and left >= 1.0 and complete_candidate(built, candidate, left).has_plan:
             return True
@@ -163,7 +187,7 @@ def probe_missions(built, below: int, time_limit_s: float, probe_time_limit_s: f
     if not bounds.exhaustive or not bounds_hold(data):
         return outcomes  # too many to prove anything one at a time, or the ranking is no bound here
     E = max(int(m.tasks__eta.lb), bounds.least_eta_steps)
-    relaxed = terrain_free_model(built) if terrain_free and E < below else None  # built only where a probe runs
+    relaxed = lazy_terrain(built) if terrain_free else None
     while E < below:
         tried, result = 0, "infeasible"
         tE = now()

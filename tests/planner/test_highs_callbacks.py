@@ -104,3 +104,21 @@ def test_in_deterministic_mode_a_run_s_times_count_its_root_node():
     assert result.has_plan and work.ledger["mip-root"]["count"] == 1
     assert 0.0 < result.first_plan_s <= charged_s + 1e-12
     assert all(0.0 <= t <= charged_s + 1e-12 for t, _, _ in result.trace)
+
+
+def test_the_ledger_counts_the_nonzeros_of_the_unfixed_columns_beside_the_model_s():
+    """A run's ledger features carry the nonzeros of its free columns too (statistics for the rates'
+    fit): a session run holding half a knapsack's items (their column bounds, as a completion holds
+    positions) counts the model's nonzeros in full and the free half apart."""
+    from planner.model import clock as clocks
+
+    model = knapsack(40)
+    hold = [(var, 0) for var in list(model.x.values())[:20]]
+    with clocks.deterministic_clock() as work:
+        solver.HighsSession(model).solve(solver.SolveOptions(time_limit_s=20, mip_gap=0.0, deterministic=True),
+                                         hold=hold)
+    kind = next(k for k in ("mip-root", "mip-iterations") if k in work.ledger)
+    entry = work.ledger[kind]
+    full, free = (("nonzero_checks", "free_nonzero_checks") if kind == "mip-root"
+                  else ("nonzeros", "free_nonzeros"))
+    assert entry[free] == pytest.approx(entry[full] / 2)

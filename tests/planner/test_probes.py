@@ -95,18 +95,18 @@ def test_terrain_free_probes_give_the_full_probes_verdicts_and_plans_that_clear_
     # the probe without the terrain (17)-(24) is a relaxation: its "infeasible" is the full probe's;
     # its plan, re-planned over the terrain by the trajectory LP and completed by HiGHS on the full
     # model, is a plan of the scenario that lands by E (the independent checker sees the terrain)
-    from planner.strategy.probes import terrain_free_model
+    from planner.strategy.lazy_terrain import lazy_terrain
 
     built = build_model(PlannerData(scenario(), tin, options=scenario_options()))
-    relaxed = terrain_free_model(built)
-    assert relaxed is not None and "terrain" not in relaxed.groups and "terrain" in built.groups
+    relaxed = lazy_terrain(built)
+    assert relaxed is not None and relaxed.rows and "terrain" in built.groups
     assert probe_assignment(built, ((0,),), 13, 20.0, relaxed) == "infeasible"
     assert probe_assignment(built, ((0,),), 14, 20.0, relaxed) == "plan"
     plan = extract_plan(built)
     assert plan.mission_steps <= 14
     assert verify_plan(built.data.scenario, plan, tin=tin, grid=grid, r_con_m=built.data.r_con_m).empty
     assert not any(v.fixed for v in built.model.tasks__btask.values())
-    assert not any(v.fixed for v in relaxed.model.tasks__btask.values())
+    assert all(row.active for rows in relaxed.rows.values() for row in rows)
 
     data = PlannerData(relay_scenario(0.0).model_copy(update={"horizon_s": 80.0}), tin)
     built = build_model(data)
@@ -120,12 +120,14 @@ def test_terrain_free_probes_give_the_full_probes_verdicts_and_plans_that_clear_
 
 
 def test_a_terrain_free_probe_plan_through_a_ridge_is_lifted_over_it():
-    # out and back across a tent ridge 220 m high at 150 m: the terrain-free probe's plan flies
-    # through it; re-planned by the trajectory LP over the terrain and completed, it clears it
+    # out and back across a tent ridge 220 m high at 150 m: the probe without terrain rows flies
+    # through it (the steps below the ridge found as an independent height function says); with the
+    # rows of those steps added, or re-planned by the trajectory LP, the plan clears it
     import numpy as np
     import pyomo.environ as pyo
 
-    from planner.strategy.probes import terrain_free_model
+    from planner.strategy.lazy_terrain import lazy_terrain
+    from planner.strategy.probes import _probe
     from terrain import build_tin
 
     from .tiny import ridge_grid, ridge_height_m
@@ -134,11 +136,25 @@ def test_a_terrain_free_probe_plan_through_a_ridge_is_lifted_over_it():
     ridge = build_tin(grid, max_error_m=1.0, max_triangles=16)
     data = PlannerData(scenario(horizon_s=80.0), ridge)
     built = build_model(data)
-    relaxed = terrain_free_model(built)
-    E = next(E for E in range(mission_lower_bound(data).eta_steps, 17)
-             if probe_assignment(built, ((0,),), E, 30.0, relaxed) == "plan")
-    pos = np.array([[pyo.value(relaxed.model.vehicle__pos[0, i, d]) for d in range(3)] for i in range(1, E)])
-    assert np.any(pos[:, 2] < ridge_height_m(pos[:, 0]) + 100.0 - 1.0), "the relaxed plan flies through"
+    relaxed = lazy_terrain(built)
+    E = mission_lower_bound(data).eta_steps
+    with relaxed.only_at(set()):
+        assert not any(row.active for rows in relaxed.rows.values() for row in rows)
+        while _probe(built, ((0,),), E, 30.0) != "plan":
+            E += 1
+    assert all(row.active for rows in relaxed.rows.values() for row in rows)
+    pos = np.array([[pyo.value(built.model.vehicle__pos[0, i, d]) for d in range(3)] for i in range(1, data.n + 1)])
+    under = {(0, i + 1) for i in np.flatnonzero(pos[:, 2] < ridge_height_m(pos[:, 0]) + 100.0 - 1e-2)}
+    assert under, "the relaxed plan flies through"
+    assert under <= relaxed.below_ground() <= under | {(0, i + 1) for i in np.flatnonzero(
+        pos[:, 2] < ridge_height_m(pos[:, 0]) + 100.0)}
+    held = relaxed.widened(relaxed.below_ground())
+    assert all((p, i + k) in held for p, i in under for k in (-1, 0, 1) if (p, i + k) in relaxed.rows)
+    with relaxed.only_at(held):
+        if _probe(built, ((0,),), E, 30.0) == "plan":
+            assert not relaxed.below_ground() & held  # the rows in hold their steps above the ridge
+
+    assert probe_assignment(built, ((0,),), E, 30.0, relaxed) == "plan"
     plan = extract_plan(built)
     assert plan.mission_steps <= E
     violations = verify_plan(data.scenario, plan, tin=ridge, grid=grid, r_con_m=data.r_con_m)

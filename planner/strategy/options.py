@@ -32,9 +32,10 @@ class StrategyOptions:
     assignment_probes : after the start, prove "no plan lands by step E" for E from the mission bound
         up, one task assignment at a time (planner.strategy.probes); each proof raises the model's
         bound on eta, a probe that finds a plan gives a shorter mission
-    terrain_free_probes : each assignment probe is tried first on the model without the terrain (a
-        relaxation: its infeasibility proves the probe's), and a plan found there is re-planned over the
-        terrain by the trajectory LP and completed by HiGHS (planner.strategy.probes)
+    terrain_free_probes : each assignment probe is tried first on the model without the terrain rows (a
+        relaxation: its infeasibility proves the probe's); a plan found there is re-planned over the
+        terrain by the trajectory LP and completed by HiGHS, or else probed again with the rows of the
+        steps where it went below the TIN (planner.strategy.probes, planner.strategy.lazy_terrain)
     assignment_probe_time_s : time for each assignment probe
     first_probe_time_s : time for the first probe at each E (the least mission's assignment: where a
         plan at E exists it is most likely there; terrain-free, its plan lifted and completed)

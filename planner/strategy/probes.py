@@ -15,7 +15,12 @@ of the model's objective: HiGHS finds plans at the bound far sooner so (docs/res
 without the terrain (17)-(24), a relaxation: where HiGHS proves it infeasible, so is the probe. Where
 it finds a plan, the trajectory LP re-plans the plan's positions over the terrain for the same visits,
 landings and links (planner.strategy.polish) and HiGHS completes them on the full model: a plan of the
-scenario, landed by E. Only where neither decides does the full probe get the time that is left.
+scenario, landed by E. **Lazily** (since 2026-12-24, planner.strategy.lazy_terrain): where that
+re-planning fails, the probe is solved again with the terrain rows of the steps where its plan went
+below the TIN (and their neighbours), still a relaxation, until a plan clears the terrain or
+``LAZY_TERRAIN_ROUNDS`` are spent; on small-024 a 14-step plan (the bound) so took 48.5 s where
+the full probe after the terrain-free one took 115 s. Only where none decides does the full probe
+get the time that is left.
 Without the terrain's binaries HiGHS decides in seconds what it did not in tens: on the generated
 small-011 the 23-step plan (the mission bound, so optimal) took 1.8 s + 1.9 s, against 30.7 s for the
 full probe (its 120 s solve had stopped at 24 steps, 4.0 %); on small-007 a 23-step plan in 16 s

@@ -81,6 +81,29 @@ def fitted_rates(rows) -> dict:
     return out
 
 
+#: the HiGHS kinds' features, on the model's nonzeros and on its unfixed columns' (recorded since
+#: 2026-12-24: a completion holds its positions as column bounds, which the model's nonzeros count)
+SPREAD = {"mip-root": ("nonzero_checks", "free_nonzero_checks"),
+          "mip-nodes": ("nonzero_nodes", "free_nonzero_nodes"),
+          "mip-iterations": ("nonzero_iterations", "free_nonzero_iterations")}
+
+
+def rate_spread(rows) -> dict:
+    """Per HiGHS kind and feature, the rate each solve ran at (feature per wall second, solves with at
+    least 0.1 wall s of that kind) as (solves, 10th percentile, median, 90th percentile): one rate
+    serves the family only where these lie close together."""
+    import numpy as np
+
+    out = {}
+    for kind, features in SPREAD.items():
+        for feature in features:
+            rates = [e[feature] / e["wall_s"] for r in rows if (e := (r["ledger"] or {}).get(kind))
+                     and e.get(feature) and e["wall_s"] >= 0.1]
+            if rates:
+                out[kind, feature] = (len(rates), *np.percentile(rates, [10, 50, 90]))
+    return out
+
+
 def print_fit(rows) -> None:
     """The ledger summed over ``rows`` (each with its ``ledger``) per kind, and the fitted rates."""
     ledger = {}
@@ -96,6 +119,11 @@ def print_fit(rows) -> None:
     print("\nrates under which work = wall over this family (planner.model.clock: now -> fitted):")
     for name, (now, fitted) in fitted_rates(rows).items():
         print(f"  {name:28} {now:10.4g} -> {fitted:10.4g}")
+    spread = rate_spread(rows)
+    if spread:
+        print("\nper solve, feature per wall second (10th percentile / median / 90th percentile):")
+        for (kind, feature), (n, p10, p50, p90) in spread.items():
+            print(f"  {kind:15} {feature:24} {n:4d} solves  {p10:10.3g} {p50:10.3g} {p90:10.3g}")
 
 
 def fit_from_tables(paths) -> int:

@@ -79,36 +79,49 @@ SQUARES_PER_CHUNK = 64
 
 
 def triangles_meeting_squares(corners: np.ndarray, los: np.ndarray, his: np.ndarray, boxes=None) -> list[np.ndarray]:
-    """For each square [los[k], his[k]], which triangles (T, 3, 2) meet it (separating-axis test: the
-    two axes and the three edge normals of each triangle). ``boxes``: the triangles' (lower, upper)
-    corners (T, 2) each, where computed once for many squares. The box test runs for many squares at
-    once, the edge normals only on the triangles whose boxes meet the square (over the 12 km
-    example's 2 778 triangles the test on every one took 80 s of a deterministic solve's starts; one
-    square at a time, the box tests over jacksboro-two-lines' 8 315 took 30 s of its first start)."""
+    """For each square [los[k], his[k]], which triangles (T, 3, 2) meet it: a boolean mask over the
+    triangles each (:func:`triangle_pairs_meeting_squares`)."""
+    square, tri = triangle_pairs_meeting_squares(corners, los, his, boxes)
+    masks = np.zeros((len(los), len(corners)), dtype=bool)
+    masks[square, tri] = True
+    return list(masks)
+
+
+def triangle_pairs_meeting_squares(corners: np.ndarray, los: np.ndarray, his: np.ndarray,
+                                   boxes=None) -> tuple[np.ndarray, np.ndarray]:
+    """The pairs (square k, triangle t) where triangle t (of ``corners``, (T, 3, 2)) meets the square
+    [los[k], his[k]], by the separating-axis test (the two axes and the three edge normals of each
+    triangle), sorted by square, then triangle. ``boxes``: the triangles' (lower, upper) corners (T, 2)
+    each, where computed once for many squares. The box test runs for SQUARES_PER_CHUNK squares at once,
+    the edge normals on every pair whose boxes meet as one array (over the 12 km example's 2 778
+    triangles the test on every one took 80 s of a deterministic solve's starts; one square at a time,
+    the edge normals took a third of a 4-UAV descent's 67 s)."""
     t_lo, t_hi = boxes if boxes is not None else (corners.min(axis=1), corners.max(axis=1))
-    out = []
+    squares, triangles = [], []
     for first in range(0, len(los), SQUARES_PER_CHUNK):
         lo, hi = los[first:first + SQUARES_PER_CHUNK], his[first:first + SQUARES_PER_CHUNK]
-        boxes_meet = (t_lo[None] <= hi[:, None]).all(axis=2) & (t_hi[None] >= lo[:, None]).all(axis=2)
-        out += [_edge_normals_meet(corners, meets, a, b) for meets, a, b in zip(boxes_meet, lo, hi)]
-    return out
+        k, t = np.nonzero((t_lo[None] <= hi[:, None]).all(axis=2) & (t_hi[None] >= lo[:, None]).all(axis=2))
+        squares.append(k + first)
+        triangles.append(t)
+    square, tri = np.concatenate(squares), np.concatenate(triangles)
+    keep = _edge_normals_meet(corners[tri], np.asarray(los)[square], np.asarray(his)[square])
+    return square[keep], tri[keep]
 
 
-def _edge_normals_meet(corners: np.ndarray, meets: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
-    """``meets`` (the triangles whose boxes meet the square) less those an edge normal separates."""
-    near = np.flatnonzero(meets)
-    sub = corners[near]
-    square = np.array([[lo[0], lo[1]], [hi[0], lo[1]], [hi[0], hi[1]], [lo[0], hi[1]]])
-    keep = np.ones(len(near), dtype=bool)
+def _edge_normals_meet(sub: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+    """For each pair of a triangle ``sub`` (M, 3, 2) and a square [lo, hi] (M, 2 each) whose boxes
+    meet: whether no edge normal of the triangle separates them."""
+    # the square's corners (M, 4) in x and y: (lo, lo), (hi, lo), (hi, hi), (lo, hi)
+    sx = np.stack([lo[:, 0], hi[:, 0], hi[:, 0], lo[:, 0]], axis=1)
+    sy = np.stack([lo[:, 1], lo[:, 1], hi[:, 1], hi[:, 1]], axis=1)
+    keep = np.ones(len(sub), dtype=bool)
     for e in range(3):
         edge = sub[:, (e + 1) % 3] - sub[:, e]
-        normal = np.stack([-edge[:, 1], edge[:, 0]], axis=1)
-        tri = np.einsum("tk,tvk->tv", normal, sub)
-        sq = normal @ square.T
+        nx, ny = -edge[:, 1:2], edge[:, 0:1]
+        tri = nx * sub[:, :, 0] + ny * sub[:, :, 1]
+        sq = nx * sx + ny * sy
         keep &= (tri.min(axis=1) <= sq.max(axis=1)) & (tri.max(axis=1) >= sq.min(axis=1))
-    meets = meets.copy()
-    meets[near[~keep]] = False
-    return meets
+    return keep
 
 
 def floor_near_m(data: PlannerData, xy_m, half_m: float = TRUST_SQUARE_M) -> float:

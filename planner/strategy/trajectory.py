@@ -36,7 +36,7 @@ from scipy.sparse import coo_matrix
 from planner.model.clock import clock, lp_work_s
 from planner.model.constraints.nofly import zone_faces
 from planner.model.data import PlannerData
-from planner.strategy.geometry import box_bounds, pair_r_con_m, triangles_meeting_squares
+from planner.strategy.geometry import box_bounds, pair_r_con_m, triangle_pairs_meeting_squares
 from planner.strategy.margins import LP_MARGINS, NARROW_TRUST_SQUARES_M, TIGHT_LP, TRUST_SQUARE_M, LpMargins
 
 
@@ -73,51 +73,84 @@ class Trajectories:
 
 
 class _Lp:
-    """A sparse LP assembled row by row: lower <= A x <= upper, bounds on x, minimise c . x."""
+    """A sparse LP assembled block by block: lower <= A x <= upper, bounds on x, minimise c . x. Rows
+    come in blocks of equal length (numpy arrays, not Python lists: an LP of the descent over a
+    4-UAV plan has about 12 000 nonzeros, and assembling them one Python float at a time took 5 times
+    as long as HiGHS's solve); the matrix keeps every entry given, in the order given."""
 
     def __init__(self):
-        self.lb: list[float] = []
-        self.ub: list[float] = []
-        self.cost: list[float] = []
-        self.rows: list[int] = []
-        self.cols: list[int] = []
-        self.vals: list[float] = []
-        self.lower: list[float] = []
-        self.upper: list[float] = []
+        self.lb = np.zeros(0)
+        self.ub = np.zeros(0)
+        self.cost = np.zeros(0)
+        self._blocks: list[tuple[np.ndarray, np.ndarray, np.ndarray]] = []  # (entries per row, cols, vals)
+        self._lower: list[np.ndarray] = []
+        self._upper: list[np.ndarray] = []
+        self.n_rows = 0
 
     def variables(self, shape, lb=-np.inf, ub=np.inf, cost=0.0) -> np.ndarray:
         n = int(np.prod(shape))
         start = len(self.lb)
-        self.lb += list(np.broadcast_to(lb, (n,)).astype(float))
-        self.ub += list(np.broadcast_to(ub, (n,)).astype(float))
-        self.cost += list(np.broadcast_to(cost, (n,)).astype(float))
+        self.lb = np.concatenate([self.lb, np.broadcast_to(lb, (n,)).astype(float)])
+        self.ub = np.concatenate([self.ub, np.broadcast_to(ub, (n,)).astype(float)])
+        self.cost = np.concatenate([self.cost, np.broadcast_to(cost, (n,)).astype(float)])
         return np.arange(start, start + n).reshape(shape)
 
+    def rows(self, cols, vals, lower=-np.inf, upper=np.inf) -> None:
+        """R rows at once: ``cols`` (R, K) column indices, ``vals`` their coefficients (broadcast to
+        (R, K)), ``lower`` and ``upper`` (broadcast to (R,))."""
+        cols = np.asarray(cols, dtype=np.int64)
+        if cols.ndim != 2 or len(cols) == 0:
+            return
+        vals = np.broadcast_to(np.asarray(vals, dtype=float), cols.shape)
+        self.ragged_rows(np.full(len(cols), cols.shape[1]), cols.ravel(), vals.ravel(), lower, upper)
+
+    def ragged_rows(self, lengths, cols, vals, lower=-np.inf, upper=np.inf) -> None:
+        """Rows of ``lengths`` entries each: ``cols`` and ``vals`` flat, row after row."""
+        r = len(lengths)
+        if r == 0:
+            return
+        self._blocks.append((np.asarray(lengths, dtype=np.int64), np.asarray(cols, dtype=np.int64),
+                             np.asarray(vals, dtype=float)))
+        self._lower.append(np.broadcast_to(np.asarray(lower, dtype=float), (r,)))
+        self._upper.append(np.broadcast_to(np.asarray(upper, dtype=float), (r,)))
+        self.n_rows += r
+
     def row(self, cols, vals, lower=-np.inf, upper=np.inf) -> None:
-        r = len(self.lower)
-        self.rows += [r] * len(cols)
-        self.cols += [int(c) for c in cols]
-        self.vals += [float(v) for v in vals]
-        self.lower.append(float(lower))
-        self.upper.append(float(upper))
+        self.rows(np.asarray(cols, dtype=np.int64).reshape(1, -1), np.asarray(vals, dtype=float).reshape(1, -1),
+                  lower, upper)
+
+    def bounds(self, cols, lb=None, ub=None) -> None:
+        """Tighten the bounds of ``cols`` (any shape) to at least ``lb`` and at most ``ub`` (broadcast)."""
+        cols = np.asarray(cols, dtype=np.int64)
+        if lb is not None:
+            np.maximum.at(self.lb, cols.ravel(), np.broadcast_to(np.asarray(lb, dtype=float), cols.shape).ravel())
+        if ub is not None:
+            np.minimum.at(self.ub, cols.ravel(), np.broadcast_to(np.asarray(ub, dtype=float), cols.shape).ravel())
 
     def bound(self, col, lb=None, ub=None) -> None:
-        col = int(col)
-        if lb is not None:
-            self.lb[col] = max(self.lb[col], float(lb))
-        if ub is not None:
-            self.ub[col] = min(self.ub[col], float(ub))
+        self.bounds([int(col)], None if lb is None else [lb], None if ub is None else [ub])
+
+    def matrix(self):
+        """The constraint matrix (CSC) and the rows' lower and upper limits."""
+        n, m = len(self.lb), self.n_rows
+        if not self._blocks:
+            return coo_matrix((m, n)).tocsc(), np.zeros(0), np.zeros(0)
+        lengths = np.concatenate([n for n, _, _ in self._blocks])
+        rows = np.repeat(np.arange(m), lengths)
+        cols = np.concatenate([c for _, c, _ in self._blocks])
+        vals = np.concatenate([v for _, _, v in self._blocks])
+        a = coo_matrix((vals, (rows, cols)), shape=(m, n)).tocsc()
+        return a, np.concatenate(self._lower), np.concatenate(self._upper)
 
     def solve(self) -> np.ndarray | None:
         lp = highspy.HighsLp()
-        n, m = len(self.lb), len(self.lower)
-        lp.num_col_, lp.num_row_ = n, m
+        a, lower, upper = self.matrix()
+        lp.num_col_, lp.num_row_ = len(self.lb), self.n_rows
         lp.col_cost_ = np.array(self.cost)
         lp.col_lower_ = np.array(self.lb)
         lp.col_upper_ = np.array(self.ub)
-        lp.row_lower_ = np.array(self.lower)
-        lp.row_upper_ = np.array(self.upper)
-        a = coo_matrix((self.vals, (self.rows, self.cols)), shape=(m, n)).tocsc()
+        lp.row_lower_ = np.array(lower)
+        lp.row_upper_ = np.array(upper)
         lp.a_matrix_.format_ = highspy.MatrixFormat.kColwise
         lp.a_matrix_.start_ = a.indptr
         lp.a_matrix_.index_ = a.indices
@@ -133,6 +166,15 @@ class _Lp:
         if h.getModelStatus() != highspy.HighsModelStatus.kOptimal:
             return None
         return np.array(h.getSolution().col_value)
+
+
+def _chi_dot_base(data: PlannerData, b: int) -> np.ndarray:
+    """chi_k . position of base b for each direction of (57) [m] (made once per ``data`` and base)."""
+    key = ("chi_dot_base", b)
+    if key not in data.derived:
+        base = data.base_position(b)
+        data.derived[key] = np.array([float(c @ base) for c in data.con_directions])
+    return data.derived[key]
 
 
 def _triangle_planes(data: PlannerData) -> tuple[np.ndarray, np.ndarray, tuple]:
@@ -201,45 +243,51 @@ def _solve_once(data, routes, reference, links, trust_m, skip=(), margins: LpMar
         start = np.array(s.vehicles[p].initial_position_m, dtype=float)
         vmax = data.v_max(p) * (1 - margins.speed)
         vmin = data.v_min(p) / s.alpha_vel * (1 + margins.speed)
-        for d in range(3):
-            lp.bound(x[p][0, d], start[d], start[d])
-            for i in range(1, N + 1):
-                lp.bound(x[p][i, d], box_lo[d], box_hi[d])
-        for i in range(N):
-            for d in range(3):  # (1)
-                lp.row([x[p][i + 1, d], x[p][i, d], v[p][i, d]], [1.0, -1.0, -dt], 0.0, 0.0)
-            if i >= land:  # landed: (6) gives V = 0
-                for d in range(3):
-                    lp.bound(v[p][i, d], 0.0, 0.0)
-                continue
-            for k in range(len(xi)):  # (2)
-                lp.row(v[p][i], xi[k], upper=vmax)
-            if vmin > 0 and "speed" not in skip:  # (3)-(6), along the reference's direction
-                ref_v = (reference[p, i + 1] - reference[p, i]) / dt
-                k = int(np.argmax(xi @ ref_v))
-                lp.row(v[p][i], xi[k], lower=vmin)
-        for i in range(N - 1):  # (8)-(9)
-            for d in range(3):
-                lp.row([w[p][i, d], v[p][i + 1, d], v[p][i, d]], [1.0, -1.0, 1.0], lower=0.0)
-                lp.row([w[p][i, d], v[p][i + 1, d], v[p][i, d]], [1.0, 1.0, -1.0], lower=0.0)
+        xp, vp, wp = x[p], v[p], w[p]
+        lp.bounds(xp[0], start, start)
+        lp.bounds(xp[1:], box_lo, box_hi)
+        # per step: (1) in each axis, then while flying (2) in each direction and (3)-(6) along the
+        # reference's direction (the one xi . v_ref is largest on); landed: (6) gives V = 0
+        flying = np.arange(N) < land
+        lp.bounds(vp[~flying], 0.0, 0.0)
+        K = len(xi)
+        cols = np.empty((N, 3 + K + 1, 3), dtype=np.int64)
+        vals = np.empty((N, 3 + K + 1, 3))
+        cols[:, :3] = np.stack([xp[1:], xp[:-1], vp], axis=2)
+        vals[:, :3] = [1.0, -1.0, -dt]
+        cols[:, 3:] = vp[:, None, :]
+        vals[:, 3:3 + K] = xi
+        ref_v = (reference[p, 1:] - reference[p, :-1]) / dt
+        vals[:, 3 + K] = xi[[int(np.argmax(xi @ r)) for r in ref_v]]
+        lower = np.full((N, 3 + K + 1), -np.inf)
+        upper = np.full((N, 3 + K + 1), np.inf)
+        lower[:, :3] = upper[:, :3] = 0.0
+        upper[:, 3:3 + K] = vmax
+        lower[:, 3 + K] = vmin
+        keep = np.ones((N, 3 + K + 1), dtype=bool)
+        keep[:, 3:] = flying[:, None]
+        keep[:, 3 + K] &= vmin > 0 and "speed" not in skip
+        lp.rows(cols[keep], vals[keep], lower[keep], upper[keep])
+        # (8)-(9): w >= |v_{i+1} - v_i| in each axis, two rows each
+        both = np.repeat(np.stack([wp, vp[1:], vp[:-1]], axis=2)[:, :, None, :], 2, axis=2)  # (N - 1, 3, 2, 3)
+        lp.rows(both.reshape(-1, 3), np.broadcast_to([[1.0, -1.0, 1.0], [1.0, 1.0, -1.0]], both.shape).reshape(-1, 3),
+                lower=0.0)
         for visit in routes[p].visits:  # (25)-(30)
             c = np.asarray(visit.centre_m, dtype=float)
             half = visit.half_m - margins.cube_m
-            for d in range(3):
-                lp.bound(x[p][visit.step, d], c[d] - half, c[d] + half)
+            lp.bounds(xp[visit.step], c - half, c + half)
         landing = np.asarray(s.landing_m, dtype=float)
         half = s.waypoint_tolerance_m - margins.cube_m
-        for d in range(3):
-            lp.bound(x[p][land, d], landing[d] - half, landing[d] + half)
+        lp.bounds(xp[land], landing - half, landing + half)
         los = np.maximum(reference[p, 1:, :2] - trust_m, box_lo[:2])  # the trust squares of steps 1..N
         his = np.minimum(reference[p, 1:, :2] + trust_m, box_hi[:2])
-        under = triangles_meeting_squares(corners, los, his, boxes) if "terrain" not in skip else None
-        for i in range(1, N + 1):  # (17)-(24) inside the trust square
-            lo, hi = los[i - 1], his[i - 1]
-            for d in range(2):
-                lp.bound(x[p][i, d], lo[d], hi[d])
-            for a, b, c in (planes[under[i - 1]] if under is not None else []):
-                lp.row([x[p][i, 2], x[p][i, 0], x[p][i, 1]], [1.0, -a, -b], lower=c + clearance)
+        lp.bounds(xp[1:, :2], los, his)
+        if "terrain" not in skip:  # (17)-(24) inside the trust square: above each triangle meeting it
+            step, tri = triangle_pairs_meeting_squares(corners, los, his, boxes)
+            at = xp[step + 1]
+            lp.rows(np.stack([at[:, 2], at[:, 0], at[:, 1]], axis=1),
+                    np.stack([np.ones(len(tri)), -planes[tri, 0], -planes[tri, 1]], axis=1),
+                    lower=planes[tri, 2] + clearance)
     for zone in s.no_fly_zones if "nofly" not in skip else []:  # outside a face of each zone, from the reference
         faces = zone_faces(zone)
         for p in P:
@@ -252,28 +300,28 @@ def _solve_once(data, routes, reference, links, trust_m, skip=(), margins: LpMar
         for q in P:
             if q <= p:
                 continue
-            for i in (range(1, min(routes[p].landing_step, routes[q].landing_step)) if "collision" not in skip else []):
-                diff = reference[p, i] - reference[q, i]
-                d = int(np.argmax(np.abs(diff) - dist))
-                sign = 1.0 if diff[d] >= 0 else -1.0
-                lp.row([x[p][i, d], x[q][i, d]], [sign, -sign], lower=dist[d])
+            if "collision" in skip:
+                continue
+            steps = np.arange(1, min(routes[p].landing_step, routes[q].landing_step))
+            diff = reference[p, steps] - reference[q, steps]
+            d = np.argmax(np.abs(diff) - dist, axis=1)
+            sign = np.where(diff[np.arange(len(steps)), d] >= 0, 1.0, -1.0)
+            lp.rows(np.stack([x[p][steps, d], x[q][steps, d]], axis=1), np.stack([sign, -sign], axis=1),
+                    lower=dist[d])
     if links:
         chi = data.con_directions
-        for link in links:  # (57)
+        k, d = np.nonzero(chi)  # each direction's nonzero axes, direction after direction
+        per_row = np.count_nonzero(chi, axis=1)
+        for link in links:  # (57): |chi_k . (a - b)| <= R_con in each direction k
             if data.is_vehicle(link.b):
                 r = pair_r_con_m(data, link.a, link.b, link.step)
-                cols = lambda d: [x[link.a][link.step, d], x[link.b][link.step, d]]  # noqa: E731
-                for k in range(len(chi)):
-                    idx = [c for d in range(3) if chi[k, d] != 0 for c in cols(d)]
-                    val = [sgn * chi[k, d] for d in range(3) if chi[k, d] != 0 for sgn in (1.0, -1.0)]
-                    lp.row(idx, val, upper=r - margins.range_m)
+                ends = np.stack([x[link.a][link.step, d], x[link.b][link.step, d]], axis=1)
+                lp.ragged_rows(2 * per_row, ends.ravel(), np.stack([chi[k, d], -chi[k, d]], axis=1).ravel(),
+                               upper=r - margins.range_m)
             else:
                 r = data.r_con_m[link.a, link.b, link.step]
-                base = data.base_position(link.b)
-                for k in range(len(chi)):
-                    idx = [x[link.a][link.step, d] for d in range(3) if chi[k, d] != 0]
-                    val = [chi[k, d] for d in range(3) if chi[k, d] != 0]
-                    lp.row(idx, val, upper=r - margins.range_m + float(chi[k] @ base))
+                lp.ragged_rows(per_row, x[link.a][link.step, d], chi[k, d],
+                               upper=r - margins.range_m + _chi_dot_base(data, link.b))
                 name = s.node_names[link.b]
                 here = reference[link.a, link.step]
                 for shadow in (z for z in data.link_shadows if z.base == name and z.contains(here, trust_m)):

@@ -47,7 +47,7 @@ def quantiles(values):
 RATES = {"build": [("BUILT_COMPONENTS_PER_S", "components")],
          "translate": [("TRANSLATED_NONZEROS_PER_S", "nonzeros_and_columns")],
          "model-io": [("MODEL_IO_COLUMNS_PER_S", "columns")],
-         "mip-root": [("NONZERO_ROOT_CHECKS_PER_S", "nonzero_checks")],
+         "mip-root": [("NONZERO_ROOT_CHECKS_PER_S", "scaled_nonzero_checks")],
          "mip-nodes": [("NONZERO_NODES_PER_S", "nonzero_nodes")],
          "lp": [("LP_NONZERO_ITERATIONS_PER_S", "nonzero_iterations"), ("LP_NONZEROS_SET_UP_PER_S", "nonzeros")],
          "mip-iterations": [("NONZERO_ITERATIONS_PER_S", "nonzero_iterations"),
@@ -83,7 +83,7 @@ def fitted_rates(rows) -> dict:
 
 #: the HiGHS kinds' features, on the model's nonzeros and on its unfixed columns' (recorded since
 #: 2026-12-24: a completion holds its positions as column bounds, which the model's nonzeros count)
-SPREAD = {"mip-root": ("nonzero_checks", "free_nonzero_checks"),
+SPREAD = {"mip-root": ("nonzero_checks", "free_nonzero_checks", "scaled_nonzero_checks"),
           "mip-nodes": ("nonzero_nodes", "free_nonzero_nodes"),
           "mip-iterations": ("nonzero_iterations", "free_nonzero_iterations")}
 

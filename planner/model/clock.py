@@ -73,6 +73,17 @@ LEG_FLOOR_PAIR_WORK_S = 1e-5
 #: model columns whose values are moved between Pyomo and HiGHS per work second (a MIP start given,
 #: a plan read back; measured below)
 MODEL_IO_COLUMNS_PER_S = 2.5e6
+#: a run on the full model (the final solve): its root checks cost more than linearly in the model's
+#: size, each check being a separation round, an LP re-solve whose iterations grow with the model too:
+#: a check costs nonzeros / NONZERO_ROOT_CHECKS_PER_S x sqrt(unfixed nonzeros / this) where more
+#: than the linear charge. Fitted 2026-12-25 on the root checks of seven full models (one thread, HiGHS's
+#: probing off as in the final solve; wall seconds per check / the linear charge): paper-s1 68 498
+#: nonzeros 1.1, generated small-000 100 280: 1.8, small-002 138 234: 2.2, small-001 239 975: 2.5,
+#: four-014 264 991: 2.8 (warm-started in its strategy; 4.3 cold), four-001 340 011: 3.9, four-011
+#: 394 182: 3.7; sqrt(nonzeros / 33 000) gives 1.4, 1.7, 2.0, 2.7, 2.8, 3.2, 3.5. The linear charge let
+#: the four-UAV family's final solves run on to the promise. Probes and completions keep the linear
+#: charge: their checks ran 1.5-3.7 times faster than it on the small family (docs/results.md)
+FULL_MODEL_CHECK_NONZEROS = 33_000
 #: a run with no plan yet is not stopped before this many root checks (completions and probes
 #: found their plans within 13 on the example scenarios)
 MIN_ROOT_CHECKS_WITHOUT_PLAN = 16
@@ -216,17 +227,27 @@ def deterministic_clock(enabled: bool = True, limit_s: float | None = None):
 class WorkMeter:
     """The estimated work of one HiGHS MIP run from its limit checks (cbMipInterrupt): whether to stop."""
 
-    def __init__(self, nonzeros: int, limit_s: float):
+    def __init__(self, nonzeros: int, limit_s: float, free_nonzeros: int | None = None, full_model: bool = False):
         self.nonzeros = max(int(nonzeros), 1)
         self.limit_s = float(limit_s)
         self.root_checks = 0
         self.nodes = 0
         self.root_wall_s: float | None = None  # wall seconds to the first node (statistics only)
-        self.free_nonzeros = self.nonzeros  # of the unfixed columns, set after the run (statistics only)
+        #: the nonzeros of the unfixed columns (a completion's held positions are fixed columns)
+        self.free_nonzeros = self.nonzeros if free_nonzeros is None else max(int(free_nonzeros), 0)
+        self.full_model = full_model  # the final solve's run (FULL_MODEL_CHECK_NONZEROS)
         self._started = time.perf_counter()
 
+    def check_work_s(self) -> float:
+        """Work seconds of one root check: linear in the nonzeros; on the full model times
+        sqrt(unfixed nonzeros / FULL_MODEL_CHECK_NONZEROS) where that is more than 1."""
+        linear = self.nonzeros / NONZERO_ROOT_CHECKS_PER_S
+        if not self.full_model:
+            return linear
+        return linear * max(1.0, math.sqrt(self.free_nonzeros / FULL_MODEL_CHECK_NONZEROS))
+
     def root_work_s(self) -> float:
-        return self.nonzeros * self.root_checks / NONZERO_ROOT_CHECKS_PER_S
+        return self.root_checks * self.check_work_s()
 
     def node_work_s(self) -> float:
         return self.nonzeros * self.nodes / NONZERO_NODES_PER_S

@@ -62,6 +62,9 @@ class SolveOptions:
     #: deterministic mode: wall seconds before the time limit's promise at which this run's HiGHS
     #: stops at the latest (kept for what must follow it: the strategy's finding without a plan)
     wall_reserve_s: float = 0.0
+    #: deterministic mode: the run is on the full model (the strategy's final solve), whose
+    #: root checks the work meter charges more than linearly (planner.model.clock.FULL_MODEL_CHECK_NONZEROS)
+    full_model: bool = False
 
 
 @dataclass
@@ -321,7 +324,6 @@ def _run(opt, options: SolveOptions, t0: float, warm: bool) -> SolveResult:
     columns = highs.getNumCol() * (2 if warm else 1)
     clock.charge(clocks.model_io_work_s(columns), "model-io", io_wall, columns=columns)
     if clock.deterministic:
-        meter.free_nonzeros = _free_nonzeros(highs)
         if highs.getModelStatus() == highspy.HighsModelStatus.kTimeLimit:  # HiGHS's own check of the safety limit
             clock.break_determinism(f"a HiGHS run hit the wall-clock safety limit of {wall_limit_s:.0f} s")
         info = highs.getInfo()
@@ -353,7 +355,8 @@ def _charge_mip(clock, meter, work_s: float, wall_s: float, iterations: int) -> 
     free = meter.free_nonzeros
     if meter.work_s() >= work_s:
         clock.charge(meter.root_work_s(), "mip-root", root_wall, nonzero_checks=meter.nonzeros * meter.root_checks,
-                     free_nonzero_checks=free * meter.root_checks)
+                     free_nonzero_checks=free * meter.root_checks,
+                     scaled_nonzero_checks=meter.root_work_s() * clocks.NONZERO_ROOT_CHECKS_PER_S)
         clock.charge(meter.node_work_s(), "mip-nodes", wall_s - root_wall, nonzero_nodes=meter.nonzeros * meter.nodes,
                      free_nonzero_nodes=free * meter.nodes)
     else:  # ended before the meter's estimate caught up with its presolve and iterations
@@ -374,7 +377,8 @@ def _set_options(highs, options: SolveOptions, t0: float, clock):
     if clock.deterministic:
         # work, not time: the meter stops the run at a limit check; the wall clock only as a safety net
         wall_limit_s = max(min(clocks.safety_limit_s(left_s), clock.wall_left_s() - options.wall_reserve_s), 0.0)
-        meter = clocks.WorkMeter(highs.getNumNz(), left_s)
+        meter = clocks.WorkMeter(highs.getNumNz(), left_s, free_nonzeros=_free_nonzeros(highs),
+                                 full_model=options.full_model)
         highs.setOptionValue("time_limit", wall_limit_s)
     else:
         lag = min(PRESOLVE_LAG_S, 0.1 * float(options.time_limit_s))

@@ -37,7 +37,8 @@ def final_solve(built, options: SolveOptions, budget: Budget, warm: bool, floor_
     if left < 0.5:
         return SolveResult(NO_PLAN, None, None, None, 0.0, None, [], "no time left for the final solve")
     # keep_s wall seconds of the promise too: the work meter sees little of a root node without a plan
-    final = replace(options, time_limit_s=left, clock_offset_s=budget.elapsed(), wall_reserve_s=keep_s)
+    final = replace(options, time_limit_s=left, clock_offset_s=budget.elapsed(), wall_reserve_s=keep_s,
+                    full_model=True)
     start = MODEL_VALUES if warm else None
     if reduction is None:
         return built.session().solve(final, sync=[built.model.tasks__eta], start=start)

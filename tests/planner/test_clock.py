@@ -140,6 +140,19 @@ def test_the_meter_stops_a_run_with_a_plan_at_its_work_and_one_without_after_the
     assert stops[-1] and not any(stops[:-1])
 
 
+def test_the_full_model_s_root_checks_cost_more_than_linearly_with_its_size():
+    """The final solve's meter (full_model) charges a root check sqrt(unfixed nonzeros / the knee) times
+    the linear charge above the knee; a completion's held columns and the probes keep the linear one."""
+    knee = clocks.FULL_MODEL_CHECK_NONZEROS
+    linear = 4 * knee / clocks.NONZERO_ROOT_CHECKS_PER_S
+    assert clocks.WorkMeter(4 * knee, 10.0).check_work_s() == pytest.approx(linear)
+    assert clocks.WorkMeter(4 * knee, 10.0, full_model=True).check_work_s() == pytest.approx(2 * linear)
+    held = clocks.WorkMeter(4 * knee, 10.0, free_nonzeros=knee // 2, full_model=True)
+    assert held.check_work_s() == pytest.approx(linear)  # below the knee: linear
+    meter = clocks.WorkMeter(4 * knee, 3 * 2 * linear - 1e-9, full_model=True)
+    assert [meter.over(0, has_plan=True) for _ in range(3)] == [False, False, True]
+
+
 PLAN_SCRIPT = """
 import hashlib, json, sys
 sys.path.insert(0, {root!r})

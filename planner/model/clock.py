@@ -85,7 +85,8 @@ MODEL_IO_COLUMNS_PER_S = 2.5e6
 #: charge: their checks ran 1.5-3.7 times faster than it on the small family (docs/results.md)
 FULL_MODEL_CHECK_NONZEROS = 33_000
 #: a run with no plan yet is not stopped before this many root checks (completions and probes
-#: found their plans within 13 on the example scenarios)
+#: found their plans within 13 on the example scenarios); not the final solve (``full_model``): it has
+#: what is left of the budget, and 16 checks of a four-UAV model took it to the promise (four-004)
 MIN_ROOT_CHECKS_WITHOUT_PLAN = 16
 #: work seconds charged for each reading of the clock (a Python search checking its budget;
 #: measured: 1 057 readings in 19 s of three-uav's searches, build and bound)
@@ -262,7 +263,7 @@ class WorkMeter:
             self.root_wall_s = time.perf_counter() - self._started
         if self.nodes == 0:
             self.root_checks += 1
-            if not has_plan and self.root_checks < MIN_ROOT_CHECKS_WITHOUT_PLAN:
+            if not has_plan and not self.full_model and self.root_checks < MIN_ROOT_CHECKS_WITHOUT_PLAN:
                 return False
         return self.work_s() >= self.limit_s
 

@@ -151,6 +151,9 @@ def test_the_full_model_s_root_checks_cost_more_than_linearly_with_its_size():
     assert held.check_work_s() == pytest.approx(linear)  # below the knee: linear
     meter = clocks.WorkMeter(4 * knee, 3 * 2 * linear - 1e-9, full_model=True)
     assert [meter.over(0, has_plan=True) for _ in range(3)] == [False, False, True]
+    # without a plan the final solve stops at its work too: no floor of root checks
+    starved = clocks.WorkMeter(4 * knee, 3 * 2 * linear - 1e-9, full_model=True)
+    assert [starved.over(0, has_plan=False) for _ in range(3)] == [False, False, True]
 
 
 PLAN_SCRIPT = """

@@ -70,21 +70,16 @@ def pair_r_con_m(data: PlannerData, a: int, b: int, step: int, r_con_m=None) -> 
 
 
 def triangles_meeting_square(corners: np.ndarray, lo: np.ndarray, hi: np.ndarray, boxes=None) -> np.ndarray:
-    """Which triangles (T, 3, 2) meet the axis-aligned square [lo, hi] (:func:`triangles_meeting_squares`)."""
-    return triangles_meeting_squares(corners, np.asarray(lo)[None], np.asarray(hi)[None], boxes)[0]
+    """Which triangles (T, 3, 2) meet the axis-aligned square [lo, hi]: a boolean mask over them
+    (:func:`triangle_pairs_meeting_squares`)."""
+    _, tri = triangle_pairs_meeting_squares(corners, np.asarray(lo)[None], np.asarray(hi)[None], boxes)
+    meets = np.zeros(len(corners), dtype=bool)
+    meets[tri] = True
+    return meets
 
 
 #: squares whose box tests run as one array (squares x triangles booleans each)
 SQUARES_PER_CHUNK = 64
-
-
-def triangles_meeting_squares(corners: np.ndarray, los: np.ndarray, his: np.ndarray, boxes=None) -> list[np.ndarray]:
-    """For each square [los[k], his[k]], which triangles (T, 3, 2) meet it: a boolean mask over the
-    triangles each (:func:`triangle_pairs_meeting_squares`)."""
-    square, tri = triangle_pairs_meeting_squares(corners, los, his, boxes)
-    masks = np.zeros((len(los), len(corners)), dtype=bool)
-    masks[square, tri] = True
-    return list(masks)
 
 
 def triangle_pairs_meeting_squares(corners: np.ndarray, los: np.ndarray, his: np.ndarray,

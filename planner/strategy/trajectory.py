@@ -74,7 +74,7 @@ class Trajectories:
 
 class _Lp:
     """A sparse LP assembled block by block: lower <= A x <= upper, bounds on x, minimise c . x. Rows
-    come in blocks of equal length (numpy arrays, not Python lists: an LP of the descent over a
+    come in blocks (numpy arrays, not Python lists: an LP of the descent over a
     4-UAV plan has about 12 000 nonzeros, and assembling them one Python float at a time took 5 times
     as long as HiGHS's solve); the matrix keeps every entry given, in the order given."""
 
@@ -126,9 +126,6 @@ class _Lp:
             np.maximum.at(self.lb, cols.ravel(), np.broadcast_to(np.asarray(lb, dtype=float), cols.shape).ravel())
         if ub is not None:
             np.minimum.at(self.ub, cols.ravel(), np.broadcast_to(np.asarray(ub, dtype=float), cols.shape).ravel())
-
-    def bound(self, col, lb=None, ub=None) -> None:
-        self.bounds([int(col)], None if lb is None else [lb], None if ub is None else [ub])
 
     def matrix(self):
         """The constraint matrix (CSC) and the rows' lower and upper limits."""
@@ -296,18 +293,14 @@ def _solve_once(data, routes, reference, links, trust_m, skip=(), margins: LpMar
                 cols = [x[p][i, d] for d in range(3) if a[d] != 0]
                 lp.row(cols, [a[d] for d in range(3) if a[d] != 0], lower=b + margins.nofly_m)
     dist = np.asarray(s.safety_distance_m, dtype=float) + margins.separation_m
-    for p in P:  # (13)-(16) while both fly
-        for q in P:
-            if q <= p:
-                continue
-            if "collision" in skip:
-                continue
-            steps = np.arange(1, min(routes[p].landing_step, routes[q].landing_step))
-            diff = reference[p, steps] - reference[q, steps]
-            d = np.argmax(np.abs(diff) - dist, axis=1)
-            sign = np.where(diff[np.arange(len(steps)), d] >= 0, 1.0, -1.0)
-            lp.rows(np.stack([x[p][steps, d], x[q][steps, d]], axis=1), np.stack([sign, -sign], axis=1),
-                    lower=dist[d])
+    pairs = [] if "collision" in skip else [(p, q) for p in P for q in P if q > p]
+    for p, q in pairs:  # (13)-(16) while both fly
+        steps = np.arange(1, min(routes[p].landing_step, routes[q].landing_step))
+        diff = reference[p, steps] - reference[q, steps]
+        d = np.argmax(np.abs(diff) - dist, axis=1)
+        sign = np.where(diff[np.arange(len(steps)), d] >= 0, 1.0, -1.0)
+        lp.rows(np.stack([x[p][steps, d], x[q][steps, d]], axis=1), np.stack([sign, -sign], axis=1),
+                lower=dist[d])
     if links:
         chi = data.con_directions
         k, d = np.nonzero(chi)  # each direction's nonzero axes, direction after direction

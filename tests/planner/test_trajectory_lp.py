@@ -5,7 +5,7 @@ shapely's polygon intersection."""
 import numpy as np
 from shapely.geometry import Polygon, box
 
-from planner.strategy.geometry import triangle_pairs_meeting_squares, triangles_meeting_squares
+from planner.strategy.geometry import triangle_pairs_meeting_squares, triangles_meeting_square
 from planner.strategy.trajectory import _Lp
 
 
@@ -47,7 +47,7 @@ def test_bounds_tighten_only():
     x = lp.variables((3,), lb=-5.0, ub=5.0)
     lp.bounds(x, lb=[-6.0, -1.0, 0.0], ub=[6.0, 4.0, 0.0])
     lp.bounds(x[[1, 1]], lb=[-2.0, 0.5])  # a column given twice: the tighter of both
-    lp.bound(x[0], ub=3.0)
+    lp.bounds([x[0]], ub=[3.0])
     assert list(lp.lb) == [-5.0, 0.5, 0.0] and list(lp.ub) == [3.0, 4.0, 0.0]
 
 
@@ -65,5 +65,6 @@ def test_triangles_meeting_squares_match_shapely():
     assert got == expected and len(expected) > 100
     order = np.lexsort((tri, square))
     assert np.array_equal(order, np.arange(len(square)))  # by square, then triangle
-    masks = triangles_meeting_squares(corners, los, his)
-    assert {(k, t) for k, m in enumerate(masks) for t in np.flatnonzero(m)} == expected
+    for k in range(0, len(los), 10):  # one square's mask
+        assert set(np.flatnonzero(triangles_meeting_square(corners, los[k], his[k]))) == \
+            {t for j, t in expected if j == k}

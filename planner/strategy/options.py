@@ -36,6 +36,12 @@ class StrategyOptions:
         relaxation: its infeasibility proves the probe's); a plan found there is re-planned over the
         terrain by the trajectory LP and completed by HiGHS, or else probed again with the rows of the
         steps where it went below the TIN (planner.strategy.probes, planner.strategy.lazy_terrain)
+    probes_until_final : the probes may use all the time before the final solve's share
+        (``final_share``), and the first probe at each E may take all of it: on the generated
+        families the final solve's HiGHS run found none of the 56 final plans (its root gives little
+        more than the mission bound there), while the probe at the bound needs 20-60 s (four-010:
+        a plan at the bound after 49.9 s, 6.1 % -> 1.0 %). Off: ``first_probe_time_s``,
+        ``assignment_probes_budget_s`` and half of what is left, as before 2026-12-25
     assignment_probe_time_s : time for each assignment probe
     first_probe_time_s : time for the first probe at each E (the least mission's assignment: where a
         plan at E exists it is most likely there; terrain-free, its plan lifted and completed)
@@ -90,6 +96,7 @@ class StrategyOptions:
     improve_above_bound_steps: int = 1
     assignment_probes: bool = True
     terrain_free_probes: bool = True
+    probes_until_final: bool = True
     assignment_probe_time_s: float = 5.0
     first_probe_time_s: float = 15.0
     assignment_probes_budget_s: float = 40.0

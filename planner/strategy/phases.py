@@ -35,6 +35,9 @@ __all__ = ["StrategyOptions", "StrategyResult", "solve_with_strategy"]
 
 #: HiGHS's presolve rule "probing" (kPresolveRuleProbing = 15) as a presolve_rule_off bit
 PROBING_RULE_BIT = 1 << 15
+#: the share of the final solve's reserve that settling a probe's plan may use: a probe that takes
+#: all the time before the reserve and finds its plan at the end still gets it smoothed and completed
+SETTLE_RESERVE_SHARE = 0.5
 
 
 @dataclass
@@ -155,23 +158,27 @@ def _offer(guided, limit: int, goal: _Goal):
 
 def probe_for_shorter(built, budget: Budget, reserve: float, strategy: StrategyOptions, options: SolveOptions):
     """The assignment probes after a start (planner.strategy.probes), from the model's bound on eta up
-    to the start's eta (loaded in the model), within half of what ``budget`` has left before
-    ``reserve``; the first probe at each E gets ``first_probe_time_s``, and where the start is
-    ``wide_gap_steps`` or more above the bound up to ``wide_gap_probe_share`` of the time limit.
-    Returns (outcomes, the objective of a shorter plan the probes left in the model, smoothed and
-    completed, or None)."""
+    to the start's eta (loaded in the model). With ``probes_until_final`` they have all that
+    ``budget`` has left before ``reserve`` (the final solve's share), and the first probe at each E
+    may take all of it; else half of it, the first probe at each E ``first_probe_time_s``, and where
+    the start is ``wide_gap_steps`` or more above the bound up to ``wide_gap_probe_share`` of the time
+    limit. A plan a probe finds is settled (smoothed and completed) within what is left before half
+    of ``reserve``. Returns (outcomes, the objective of that plan, or None)."""
     m = built.model
     eta = int(round(m.tasks__eta.value))
     left = budget.allow(budget.left(), reserve_s=reserve)
-    allowed = min(strategy.assignment_probes_budget_s, 0.5 * left)
-    first_s = min(strategy.first_probe_time_s, allowed)  # the least mission's assignment at each E
-    if eta - max(int(m.tasks__eta.lb), assignment_bounds(built.data).least_eta_steps) >= strategy.wide_gap_steps:
-        first_s = max(first_s, min(strategy.wide_gap_probe_share * options.time_limit_s, left))
-        allowed = max(allowed, first_s)
+    if strategy.probes_until_final:
+        allowed = first_s = left
+    else:
+        allowed = min(strategy.assignment_probes_budget_s, 0.5 * left)
+        first_s = min(strategy.first_probe_time_s, allowed)  # the least mission's assignment at each E
+        if eta - max(int(m.tasks__eta.lb), assignment_bounds(built.data).least_eta_steps) >= strategy.wide_gap_steps:
+            first_s = max(first_s, min(strategy.wide_gap_probe_share * options.time_limit_s, left))
+            allowed = max(allowed, first_s)
     outcomes = probe_missions(built, eta, allowed, strategy.assignment_probe_time_s, say=budget.say,
                               first_probe_s=first_s, terrain_free=strategy.terrain_free_probes)
     if outcomes and outcomes[-1].outcome == "plan":
-        return outcomes, settle_probe_plan(built, budget, reserve, strategy, options)
+        return outcomes, settle_probe_plan(built, budget, SETTLE_RESERVE_SHARE * reserve, strategy, options)
     return outcomes, None
 
 

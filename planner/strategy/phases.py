@@ -156,6 +156,20 @@ def _offer(guided, limit: int, goal: _Goal):
             yield candidate
 
 
+def probe_allowance(left_s: float, above_steps: int, strategy: StrategyOptions, time_limit_s: float):
+    """(seconds for all the probes, seconds for the first probe at each E) when ``left_s`` seconds are
+    left before the final solve's share and the start is ``above_steps`` above the bound on eta
+    (:func:`probe_for_shorter`)."""
+    if strategy.probes_until_final:
+        return left_s, left_s
+    allowed = min(strategy.assignment_probes_budget_s, 0.5 * left_s)
+    first_s = min(strategy.first_probe_time_s, allowed)  # the least mission's assignment at each E
+    if above_steps >= strategy.wide_gap_steps:
+        first_s = max(first_s, min(strategy.wide_gap_probe_share * time_limit_s, left_s))
+        allowed = max(allowed, first_s)
+    return allowed, first_s
+
+
 def probe_for_shorter(built, budget: Budget, reserve: float, strategy: StrategyOptions, options: SolveOptions):
     """The assignment probes after a start (planner.strategy.probes), from the model's bound on eta up
     to the start's eta (loaded in the model). With ``probes_until_final`` they have all that
@@ -166,15 +180,9 @@ def probe_for_shorter(built, budget: Budget, reserve: float, strategy: StrategyO
     of ``reserve``. Returns (outcomes, the objective of that plan, or None)."""
     m = built.model
     eta = int(round(m.tasks__eta.value))
-    left = budget.allow(budget.left(), reserve_s=reserve)
-    if strategy.probes_until_final:
-        allowed = first_s = left
-    else:
-        allowed = min(strategy.assignment_probes_budget_s, 0.5 * left)
-        first_s = min(strategy.first_probe_time_s, allowed)  # the least mission's assignment at each E
-        if eta - max(int(m.tasks__eta.lb), assignment_bounds(built.data).least_eta_steps) >= strategy.wide_gap_steps:
-            first_s = max(first_s, min(strategy.wide_gap_probe_share * options.time_limit_s, left))
-            allowed = max(allowed, first_s)
+    above = eta - max(int(m.tasks__eta.lb), assignment_bounds(built.data).least_eta_steps)
+    allowed, first_s = probe_allowance(budget.allow(budget.left(), reserve_s=reserve), above, strategy,
+                                       options.time_limit_s)
     outcomes = probe_missions(built, eta, allowed, strategy.assignment_probe_time_s, say=budget.say,
                               first_probe_s=first_s, terrain_free=strategy.terrain_free_probes)
     if outcomes and outcomes[-1].outcome == "plan":

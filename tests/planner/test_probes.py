@@ -159,3 +159,16 @@ def test_a_terrain_free_probe_plan_through_a_ridge_is_lifted_over_it():
     assert plan.mission_steps <= E
     violations = verify_plan(data.scenario, plan, tin=ridge, grid=grid, r_con_m=data.r_con_m)
     assert violations.empty, violations
+
+
+def test_the_probes_may_take_all_the_time_before_the_final_share():
+    # probes_until_final (default): every second left before the final solve's share, the first probe
+    # at each E all of it, however near the start is to the bound; off: the rule before 2026-12-25
+    from planner.strategy.options import StrategyOptions
+    from planner.strategy.phases import probe_allowance
+
+    assert probe_allowance(61.0, 1, StrategyOptions(), 120.0) == (61.0, 61.0)
+    old = StrategyOptions(probes_until_final=False)
+    assert probe_allowance(61.0, 1, old, 120.0) == (30.5, 15.0)  # half of it; the first probe 15 s
+    assert probe_allowance(61.0, 2, old, 120.0) == (60.0, 60.0)  # a wide gap: half the time limit
+    assert probe_allowance(100.0, 1, old, 120.0) == (40.0, 15.0)  # assignment_probes_budget_s

@@ -157,34 +157,37 @@ def _offer(guided, limit: int, goal: _Goal):
 
 
 def probe_allowance(left_s: float, above_steps: int, strategy: StrategyOptions, time_limit_s: float):
-    """(seconds for all the probes, seconds for the first probe at each E) when ``left_s`` seconds are
-    left before the final solve's share and the start is ``above_steps`` above the bound on eta
-    (:func:`probe_for_shorter`)."""
-    if strategy.probes_until_final:
-        return left_s, left_s
+    """(seconds for all the probes, seconds for the first probe at each E, seconds for the other
+    probes in all) when ``left_s`` seconds are left before the final solve's share and the start is
+    ``above_steps`` above the bound on eta (:func:`probe_for_shorter`)."""
     allowed = min(strategy.assignment_probes_budget_s, 0.5 * left_s)
+    others_s = allowed
+    if strategy.probes_until_final:
+        return left_s, left_s, others_s
     first_s = min(strategy.first_probe_time_s, allowed)  # the least mission's assignment at each E
     if above_steps >= strategy.wide_gap_steps:
         first_s = max(first_s, min(strategy.wide_gap_probe_share * time_limit_s, left_s))
         allowed = max(allowed, first_s)
-    return allowed, first_s
+    return allowed, first_s, others_s
 
 
 def probe_for_shorter(built, budget: Budget, reserve: float, strategy: StrategyOptions, options: SolveOptions):
     """The assignment probes after a start (planner.strategy.probes), from the model's bound on eta up
     to the start's eta (loaded in the model). With ``probes_until_final`` they have all that
     ``budget`` has left before ``reserve`` (the final solve's share), and the first probe at each E
-    may take all of it; else half of it, the first probe at each E ``first_probe_time_s``, and where
+    may take all of it (the others at each E, proofs one assignment at a time, share half of it, at
+    most ``assignment_probes_budget_s``, as before); else half of it, the first probe at each E ``first_probe_time_s``, and where
     the start is ``wide_gap_steps`` or more above the bound up to ``wide_gap_probe_share`` of the time
     limit. A plan a probe finds is settled (smoothed and completed) within what is left before half
     of ``reserve``. Returns (outcomes, the objective of that plan, or None)."""
     m = built.model
     eta = int(round(m.tasks__eta.value))
     above = eta - max(int(m.tasks__eta.lb), assignment_bounds(built.data).least_eta_steps)
-    allowed, first_s = probe_allowance(budget.allow(budget.left(), reserve_s=reserve), above, strategy,
-                                       options.time_limit_s)
+    allowed, first_s, others_s = probe_allowance(budget.allow(budget.left(), reserve_s=reserve), above, strategy,
+                                                 options.time_limit_s)
     outcomes = probe_missions(built, eta, allowed, strategy.assignment_probe_time_s, say=budget.say,
-                              first_probe_s=first_s, terrain_free=strategy.terrain_free_probes)
+                              first_probe_s=first_s, terrain_free=strategy.terrain_free_probes,
+                              others_time_s=others_s)
     if outcomes and outcomes[-1].outcome == "plan":
         return outcomes, settle_probe_plan(built, budget, SETTLE_RESERVE_SHARE * reserve, strategy, options)
     return outcomes, None

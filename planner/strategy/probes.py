@@ -45,6 +45,10 @@ from planner.strategy.polish import polish
 #: solves of one probe with terrain rows added where its plan went below the TIN, at most, before the
 #: full probe gets the time left (planner.strategy.lazy_terrain)
 LAZY_TERRAIN_ROUNDS = 6
+#: seconds a probe is started with at least: HiGHS's presolve and root LP run to their first limit
+#: check before a work meter can stop them (several seconds on a four-UAV model), and on four-014
+#: ten probes given 1.7 s each were charged 3-5 s each after their runs, past the time limit
+MIN_PROBE_S = 5.0
 
 
 @dataclass
@@ -178,13 +182,16 @@ def _feasibility_objective(m):
 
 
 def probe_missions(built, below: int, time_limit_s: float, probe_time_limit_s: float, say=None,
-                   first_probe_s: float | None = None, terrain_free: bool = False):
+                   first_probe_s: float | None = None, terrain_free: bool = False,
+                   others_time_s: float | None = None):
     """Raise the model's lower bound on eta from the mission bound towards ``below`` (an incumbent's
     eta) by assignment probes, within ``time_limit_s``. Returns the outcomes, one per E tried;
     ``say`` (a callable taking a line) reports each. The first probe at each E (the least mission's
     assignment) may get ``first_probe_s`` instead of ``probe_time_limit_s``: where the incumbent
     is far above the bound, a plan at the bound is worth more than proofs one assignment at a time.
-    With ``terrain_free`` each probe is tried without the terrain first (module docstring)."""
+    With ``terrain_free`` each probe is tried without the terrain first (module docstring).
+    ``others_time_s`` caps the seconds of the probes other than the first at each E, in all (each
+    translates the model anew: several wall seconds on a four-UAV model, most of a 5 s probe)."""
     t0 = now()
     m, data = built.model, built.data
     bounds = assignment_bounds(data)
@@ -193,22 +200,29 @@ def probe_missions(built, below: int, time_limit_s: float, probe_time_limit_s: f
         return outcomes  # too many to prove anything one at a time, or the ranking is no bound here
     E = max(int(m.tasks__eta.lb), bounds.least_eta_steps)
     relaxed = lazy_terrain(built) if terrain_free else None
+    others_s = [float("inf") if others_time_s is None else float(others_time_s)]  # left for them
     while E < below:
         tried, result = 0, "infeasible"
         tE = now()
         for bound in bounds:
             if bound.eta_steps > E:
                 break
+            first = not tried
             left = time_limit_s - (now() - t0)
-            if left < 1.0:
+            if not first:
+                left = min(left, others_s[0])
+            if left < min(probe_time_limit_s, MIN_PROBE_S):
                 result = "unknown"
                 break
             # the first assignment at each E: where the E below it was proved infeasible (often in
             # seconds), the time for a plan at the bound goes to the next E (small-007: 22 proved in 3 s,
             # 23 then had 8 s and no plan)
-            each_s = first_probe_s if (first_probe_s is not None and not tried) else probe_time_limit_s
+            each_s = first_probe_s if (first_probe_s is not None and first) else probe_time_limit_s
             tried += 1
+            t_probe = now()
             result = probe_assignment(built, bound.assignment, E, min(each_s, left), relaxed)
+            if not first:
+                others_s[0] -= now() - t_probe
             if result != "infeasible":
                 break
         outcomes.append(ProbeOutcome(E, result, tried, now() - tE))

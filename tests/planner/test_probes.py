@@ -167,8 +167,10 @@ def test_the_probes_may_take_all_the_time_before_the_final_share():
     from planner.strategy.options import StrategyOptions
     from planner.strategy.phases import probe_allowance
 
-    assert probe_allowance(61.0, 1, StrategyOptions(), 120.0) == (61.0, 61.0)
+    # (all the probes, the first at each E, the others in all: half of what is left, at most 40 s)
+    assert probe_allowance(61.0, 1, StrategyOptions(), 120.0) == (61.0, 61.0, 30.5)
+    assert probe_allowance(100.0, 1, StrategyOptions(), 120.0) == (100.0, 100.0, 40.0)
     old = StrategyOptions(probes_until_final=False)
-    assert probe_allowance(61.0, 1, old, 120.0) == (30.5, 15.0)  # half of it; the first probe 15 s
-    assert probe_allowance(61.0, 2, old, 120.0) == (60.0, 60.0)  # a wide gap: half the time limit
-    assert probe_allowance(100.0, 1, old, 120.0) == (40.0, 15.0)  # assignment_probes_budget_s
+    assert probe_allowance(61.0, 1, old, 120.0) == (30.5, 15.0, 30.5)  # half of it; the first probe 15 s
+    assert probe_allowance(61.0, 2, old, 120.0) == (60.0, 60.0, 30.5)  # a wide gap: half the time limit
+    assert probe_allowance(100.0, 1, old, 120.0) == (40.0, 15.0, 40.0)  # assignment_probes_budget_s

@@ -40,8 +40,10 @@ class StrategyOptions:
         (``final_share``), and the first probe at each E may take all of it: on the generated
         families the final solve's HiGHS run found none of the 56 final plans (its root gives little
         more than the mission bound there), while the probe at the bound needs 20-60 s (four-010:
-        a plan at the bound after 49.9 s, 6.1 % -> 1.0 %). Off: ``first_probe_time_s``,
-        ``assignment_probes_budget_s`` and half of what is left, as before 2026-12-25
+        a plan at the bound after 49.9 s, 6.1 % -> 1.0 %); the other assignments at each E share
+        half of what is left, at most ``assignment_probes_budget_s``, as before. Off:
+        ``first_probe_time_s``, ``assignment_probes_budget_s`` and half of what is left for all,
+        as before 2026-12-25 (docs/results.md: the families' figures with it)
     assignment_probe_time_s : time for each assignment probe
     first_probe_time_s : time for the first probe at each E (the least mission's assignment: where a
         plan at E exists it is most likely there; terrain-free, its plan lifted and completed)

@@ -176,9 +176,9 @@ def probe_for_shorter(built, budget: Budget, reserve: float, strategy: StrategyO
     to the start's eta (loaded in the model). With ``probes_until_final`` they have all that
     ``budget`` has left before ``reserve`` (the final solve's share), and the first probe at each E
     may take all of it (the others at each E, proofs one assignment at a time, share half of it, at
-    most ``assignment_probes_budget_s``, as before); else half of it, the first probe at each E ``first_probe_time_s``, and where
-    the start is ``wide_gap_steps`` or more above the bound up to ``wide_gap_probe_share`` of the time
-    limit. A plan a probe finds is settled (smoothed and completed) within what is left before half
+    most ``assignment_probes_budget_s``, as before); else half of it, the first probe at each E
+    ``first_probe_time_s``, and where the start is ``wide_gap_steps`` or more above the bound up to
+    ``wide_gap_probe_share`` of the time limit (:func:`probe_allowance`). A plan a probe finds is settled (smoothed and completed) within what is left before half
     of ``reserve``. Returns (outcomes, the objective of that plan, or None)."""
     m = built.model
     eta = int(round(m.tasks__eta.value))

@@ -200,7 +200,7 @@ def probe_missions(built, below: int, time_limit_s: float, probe_time_limit_s: f
         return outcomes  # too many to prove anything one at a time, or the ranking is no bound here
     E = max(int(m.tasks__eta.lb), bounds.least_eta_steps)
     relaxed = lazy_terrain(built) if terrain_free else None
-    others_s = [float("inf") if others_time_s is None else float(others_time_s)]  # left for them
+    others_left_s = float("inf") if others_time_s is None else float(others_time_s)
     while E < below:
         tried, result = 0, "infeasible"
         tE = now()
@@ -210,7 +210,7 @@ def probe_missions(built, below: int, time_limit_s: float, probe_time_limit_s: f
             first = not tried
             left = time_limit_s - (now() - t0)
             if not first:
-                left = min(left, others_s[0])
+                left = min(left, others_left_s)
             if left < min(probe_time_limit_s, MIN_PROBE_S):
                 result = "unknown"
                 break
@@ -222,7 +222,7 @@ def probe_missions(built, below: int, time_limit_s: float, probe_time_limit_s: f
             t_probe = now()
             result = probe_assignment(built, bound.assignment, E, min(each_s, left), relaxed)
             if not first:
-                others_s[0] -= now() - t_probe
+                others_left_s -= now() - t_probe
             if result != "infeasible":
                 break
         outcomes.append(ProbeOutcome(E, result, tried, now() - tE))

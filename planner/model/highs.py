@@ -12,6 +12,7 @@ from __future__ import annotations
 import math
 import sys
 import time
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -20,6 +21,7 @@ import numpy as np
 import pyomo.environ as pyo
 from pyomo.contrib.appsi.base import TerminationCondition
 
+from planner.errors import SolverError
 from planner.model import clock as clocks
 from planner.model import progress, pyomo_highs
 from terrain.atomic import atomic_path
@@ -225,9 +227,50 @@ class HighsSession:
             highs.changeColBounds(pyomo_highs.column_of(self._opt, var), -math.inf if lo is None else lo,
                                   math.inf if hi is None else hi)
 
-    def solve(self, options: SolveOptions, hold=(), sync=(), start: dict | _ModelValues | None = None) -> SolveResult:
+    def solve(self, options: SolveOptions, hold=(), sync=(), start: dict | _ModelValues | None = None,
+              free_rows=(), costs=None) -> SolveResult:
+        """One run: ``hold`` (variable, value) pairs held by their column bounds, ``sync`` variables'
+        bounds copied first; ``free_rows`` (ConstraintData) left out of this run (their row bounds
+        -inf, inf: a relaxation, as if deactivated); ``costs`` ((variable, cost) pairs) the objective of
+        this run in place of the model's (every other cost 0, no offset). All restored after."""
         with clocks.deterministic_clock(options.deterministic, options.time_limit_s):
-            return self._solve(options, hold, sync, start)
+            with self._altered(free_rows, costs):
+                return self._solve(options, hold, sync, start)
+
+    @contextmanager
+    def _altered(self, free_rows, costs):
+        """The translated model with ``free_rows`` free and ``costs`` as its objective, restored after
+        (nothing to alter before the first translation: :meth:`_solve` makes it first)."""
+        if not free_rows and costs is None:
+            yield
+            return
+        if self._opt is None:
+            self._opt, error = _translate(self.model, clocks.now())
+            if error is not None:
+                self._opt = None
+                raise SolverError(error.message)
+        highs = pyomo_highs.highs_of(self._opt)
+        lp = highs.getLp()
+        rows = np.array(sorted({pyomo_highs.row_of(self._opt, con) for con in free_rows}), dtype=np.int32)
+        lower, upper = np.asarray(lp.row_lower_)[rows], np.asarray(lp.row_upper_)[rows]
+        cost, offset = np.asarray(lp.col_cost_, dtype=float), float(lp.offset_)
+        try:
+            if len(rows):
+                highs.changeRowsBounds(len(rows), rows, np.full(len(rows), -highspy.kHighsInf),
+                                       np.full(len(rows), highspy.kHighsInf))
+            if costs is not None:
+                new = np.zeros_like(cost)
+                for var, c in costs:
+                    new[pyomo_highs.column_of(self._opt, var)] = float(c)
+                highs.changeColsCost(len(new), np.arange(len(new), dtype=np.int32), new)
+                highs.changeObjectiveOffset(0.0)
+            yield
+        finally:
+            if len(rows):
+                highs.changeRowsBounds(len(rows), rows, lower, upper)
+            if costs is not None:
+                highs.changeColsCost(len(cost), np.arange(len(cost), dtype=np.int32), cost)
+                highs.changeObjectiveOffset(offset)
 
     def _solve(self, options: SolveOptions, hold, sync, start) -> SolveResult:
         t0 = clocks.now()

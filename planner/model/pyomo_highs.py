@@ -22,7 +22,8 @@ from planner.errors import SolverError
 #: the Pyomo versions whose private HiGHS attributes this module uses (pyproject: pyomo>=6.7,<7)
 SUPPORTED = "6.7 - 6.11"
 #: what this module reads of the interface
-_ATTRIBUTES = ("_solver_model", "_pyomo_var_to_solver_var_map", "_warm_start", "_postsolve", "_sol")
+_ATTRIBUTES = ("_solver_model", "_pyomo_var_to_solver_var_map", "_pyomo_con_to_solver_con_map", "_warm_start",
+               "_postsolve", "_sol")
 
 
 class PyomoInterfaceError(SolverError):
@@ -50,6 +51,11 @@ def highs_of(opt: Highs) -> highspy.Highs:
 def column_of(opt: Highs, var) -> int:
     """The HiGHS column of a Pyomo variable."""
     return opt._pyomo_var_to_solver_var_map[id(var)]
+
+
+def row_of(opt: Highs, constraint) -> int:
+    """The HiGHS row of a Pyomo constraint (one ConstraintData)."""
+    return opt._pyomo_con_to_solver_con_map[constraint]
 
 
 def add_constraints(opt: Highs, constraints) -> None:

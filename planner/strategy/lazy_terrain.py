@@ -40,18 +40,16 @@ class LazyTerrain:
                 for index, row in con.items():
                     self.rows.setdefault(tuple(index[:2]), []).append(row)
 
-    @contextmanager
+    def rows_outside(self, pairs) -> list:
+        """The active terrain rows of every (vehicle, step) outside ``pairs``: those a relaxed probe
+        leaves out (deactivated by :meth:`only_at`, or freed in HiGHS alone by
+        planner.model.highs.HighsSession's ``free_rows``)."""
+        return [row for key, rows in self.rows.items() if key not in pairs for row in rows if row.active]
+
     def only_at(self, pairs):
-        """The model with the terrain rows of every (vehicle, step) outside ``pairs`` deactivated; every
-        row active again after (also on an exception)."""
-        off = [row for key, rows in self.rows.items() if key not in pairs for row in rows if row.active]
-        for row in off:
-            row.deactivate()
-        try:
-            yield
-        finally:
-            for row in off:
-                row.activate()
+        """The model with the terrain rows of every (vehicle, step) outside ``pairs`` deactivated (a
+        context manager; every row active again after, also on an exception)."""
+        return deactivated(self.rows_outside(pairs))
 
     def below_ground(self) -> set[tuple[int, int]]:
         """The (vehicle, step) pairs whose position in the model lies below the TIN + d_TIN (24)."""
@@ -76,3 +74,15 @@ def lazy_terrain(built) -> LazyTerrain | None:
     if "terrain" not in built.groups:
         return None
     return LazyTerrain(built)
+
+
+@contextmanager
+def deactivated(rows):
+    """The model with the constraint ``rows`` deactivated; active again after (also on an exception)."""
+    for row in rows:
+        row.deactivate()
+    try:
+        yield
+    finally:
+        for row in rows:
+            row.activate()

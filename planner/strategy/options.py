@@ -44,6 +44,12 @@ class StrategyOptions:
         half of what is left, at most ``assignment_probes_budget_s``, as before. Off:
         ``first_probe_time_s``, ``assignment_probes_budget_s`` and half of what is left for all,
         as before 2026-12-25 (docs/results.md: the families' figures with it)
+    proofs_on_session : the probes other than the first at each E (proofs, one assignment at a
+        time) run on the strategy's one HiGHS translation of the model (planner.model.highs.
+        HighsSession; holds, the terrain rows left out and eta's cost set for each run), not on a
+        translation of their own (3.3 work s each on a four-UAV model); the first at each E, which
+        finds the plans at the bound, is translated anew (HiGHS presolves its fixed columns away and
+        found plans there sooner: four-010, paper-s2). docs/results.md: the families with it and without
     assignment_probe_time_s : time for each assignment probe
     first_probe_time_s : time for the first probe at each E (the least mission's assignment: where a
         plan at E exists it is most likely there; terrain-free, its plan lifted and completed)
@@ -99,6 +105,7 @@ class StrategyOptions:
     assignment_probes: bool = True
     terrain_free_probes: bool = True
     probes_until_final: bool = True
+    proofs_on_session: bool = True
     assignment_probe_time_s: float = 5.0
     first_probe_time_s: float = 15.0
     assignment_probes_budget_s: float = 40.0

@@ -187,7 +187,7 @@ def probe_for_shorter(built, budget: Budget, reserve: float, strategy: StrategyO
                                                  options.time_limit_s)
     outcomes = probe_missions(built, eta, allowed, strategy.assignment_probe_time_s, say=budget.say,
                               first_probe_s=first_s, terrain_free=strategy.terrain_free_probes,
-                              others_time_s=others_s)
+                              others_time_s=others_s, proofs_on_session=strategy.proofs_on_session)
     if outcomes and outcomes[-1].outcome == "plan":
         return outcomes, settle_probe_plan(built, budget, SETTLE_RESERVE_SHARE * reserve, strategy, options)
     return outcomes, None

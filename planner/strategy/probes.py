@@ -39,7 +39,7 @@ from planner.model.clock import now
 from planner.model.highs import SolveOptions, solve_model
 from planner.strategy.candidate import candidate_from_values
 from planner.strategy.completion import complete_candidate
-from planner.strategy.lazy_terrain import lazy_terrain
+from planner.strategy.lazy_terrain import deactivated, lazy_terrain
 from planner.strategy.polish import polish
 
 #: solves of one probe with terrain rows added where its plan went below the TIN, at most, before the
@@ -59,23 +59,24 @@ class ProbeOutcome:
     seconds: float
 
 
-def probe_assignment(built, assignment, land_by: int, time_limit_s: float, relaxed=None):
+def probe_assignment(built, assignment, land_by: int, time_limit_s: float, relaxed=None, on_session: bool = False):
     """Feasibility of ``built``'s model with ``assignment`` fixed and every vehicle landed by step
     ``land_by``: "infeasible", "plan" (loaded into the model) or "unknown". Unfixes after. With
     ``relaxed`` (the model's terrain rows: planner.strategy.lazy_terrain) the probe is solved first
     without the terrain, and again with the rows of the steps its plan went below the TIN, until a
-    plan clears it (module docstring)."""
+    plan clears it (module docstring). ``on_session``: on the strategy's one translation of the model
+    (:func:`_probe`)."""
     if relaxed is None:
-        return _probe(built, assignment, land_by, time_limit_s)
+        return _probe(built, assignment, land_by, time_limit_s, on_session=on_session)
     before = [(var, var.value) for var in built.model.component_data_objects(pyo.Var)]
-    outcome = _lazy_probe(built, assignment, land_by, time_limit_s, relaxed)
+    outcome = _lazy_probe(built, assignment, land_by, time_limit_s, relaxed, on_session)
     if outcome != "plan":  # a relaxed plan that did not complete is no start for the full model
         for var, value in before:
             var.set_value(value, skip_validation=True)
     return outcome
 
 
-def _lazy_probe(built, assignment, land_by, time_limit_s, relaxed):
+def _lazy_probe(built, assignment, land_by, time_limit_s, relaxed, on_session):
     """:func:`probe_assignment` with the terrain rows added lazily."""
     t0 = now()
     held: set = set()  # the (vehicle, step) pairs whose terrain rows are in
@@ -83,8 +84,7 @@ def _lazy_probe(built, assignment, land_by, time_limit_s, relaxed):
         left = time_limit_s - (now() - t0)
         if left < 1.0:
             return "unknown"
-        with relaxed.only_at(held):
-            outcome = _probe(built, assignment, land_by, left)
+        outcome = _probe(built, assignment, land_by, left, leave_out=relaxed.rows_outside(held), on_session=on_session)
         if outcome == "infeasible":  # a relaxation of the probe: the probe is infeasible too
             return "infeasible"
         if outcome != "plan":
@@ -96,7 +96,7 @@ def _lazy_probe(built, assignment, land_by, time_limit_s, relaxed):
             break  # the rows are all in and its plan still fails the completion: the full probe decides
         held |= relaxed.widened(below)
     left = time_limit_s - (now() - t0)
-    return _probe(built, assignment, land_by, left) if left >= 1.0 else "unknown"
+    return _probe(built, assignment, land_by, left, on_session=on_session) if left >= 1.0 else "unknown"
 
 
 def _completed_over_terrain(built, time_limit_s: float, clear: bool) -> bool:
@@ -116,38 +116,50 @@ def _completed_over_terrain(built, time_limit_s: float, clear: bool) -> bool:
     return False
 
 
-def _probe(built, assignment, land_by: int, time_limit_s: float):
-    """:func:`probe_assignment` on one model."""
+def _probe(built, assignment, land_by: int, time_limit_s: float, leave_out=(), on_session: bool = False):
+    """:func:`probe_assignment` on one model, the terrain rows ``leave_out`` left out (a relaxation).
+    Translated anew with the holds fixed (HiGHS presolves the fixed columns away), or ``on_session``
+    on the strategy's HiGHS session (planner.model.highs.HighsSession: the model translated once; the
+    holds by column bounds, the rows freed and eta's cost for that run only): no translation, which
+    is most of a proof's few seconds on a four-UAV model (module docstring). The model's values are
+    kept where no plan is found."""
     m, data = built.model, built.data
-    fixed = []
-    found = False
-
-    def fix(var, value):
-        if not var.fixed:
-            fixed.append((var, var.value))
-            var.fix(value)
-
-    try:
-        for p in data.vehicles:
-            windows = visit_windows(data, p, assignment[p], land_by)
-            if windows is None:
-                return "infeasible"
-            for t in range(len(data.scenario.tasks)):
-                fix(m.tasks__btask[p, t], 1 if t in assignment[p] else 0)
-            for var, value in window_holds(m, data, p, windows, land_by):
-                fix(var, value)
-        with _feasibility_objective(m):
-            result = solve_model(m, SolveOptions(time_limit_s=time_limit_s, mip_gap=1.0, progress=False,
-                                                 highs_options={"mip_max_improving_sols": 1}))
-        found = result.has_plan
-    finally:
-        for var, value in fixed:
-            var.unfix()
-            if not found:  # the start's values stay for the next solve
-                var.set_value(value, skip_validation=True)
+    holds: dict[int, tuple] = {}
+    for p in data.vehicles:
+        windows = visit_windows(data, p, assignment[p], land_by)
+        if windows is None:
+            return "infeasible"
+        pairs = [(m.tasks__btask[p, t], 1 if t in assignment[p] else 0) for t in range(len(data.scenario.tasks))]
+        for var, value in pairs + list(window_holds(m, data, p, windows, land_by)):
+            if not var.fixed:
+                holds.setdefault(id(var), (var, value))
+    before = [(var, var.value) for var, _ in holds.values()]
+    options = SolveOptions(time_limit_s=time_limit_s, mip_gap=1.0, progress=False,
+                           highs_options={"mip_max_improving_sols": 1})
+    if on_session:
+        result = built.session().solve(options, hold=list(holds.values()), sync=[m.tasks__eta],
+                                       free_rows=leave_out, costs=[(m.tasks__eta, 1.0)])
+    else:
+        result = _translated_probe(m, list(holds.values()), leave_out, options)
+    if not result.has_plan:  # the start's values stay for the next solve
+        for var, value in before:
+            var.set_value(value, skip_validation=True)
     if result.status == "infeasible":
         return "infeasible"
     return "plan" if result.has_plan else "unknown"
+
+
+def _translated_probe(m, holds, leave_out, options: SolveOptions):
+    """A probe's solve on the model translated anew: ``holds`` fixed, ``leave_out`` deactivated, eta
+    as the objective; all as before after."""
+    for var, value in holds:
+        var.fix(value)
+    try:
+        with deactivated(leave_out), _feasibility_objective(m):
+            return solve_model(m, options)
+    finally:
+        for var, _ in holds:
+            var.unfix()
 
 
 def window_holds(m, data, p: int, windows: dict, land_by: int):
@@ -183,7 +195,7 @@ def _feasibility_objective(m):
 
 def probe_missions(built, below: int, time_limit_s: float, probe_time_limit_s: float, say=None,
                    first_probe_s: float | None = None, terrain_free: bool = False,
-                   others_time_s: float | None = None):
+                   others_time_s: float | None = None, proofs_on_session: bool = False):
     """Raise the model's lower bound on eta from the mission bound towards ``below`` (an incumbent's
     eta) by assignment probes, within ``time_limit_s``. Returns the outcomes, one per E tried;
     ``say`` (a callable taking a line) reports each. The first probe at each E (the least mission's
@@ -191,7 +203,8 @@ def probe_missions(built, below: int, time_limit_s: float, probe_time_limit_s: f
     is far above the bound, a plan at the bound is worth more than proofs one assignment at a time.
     With ``terrain_free`` each probe is tried without the terrain first (module docstring).
     ``others_time_s`` caps the seconds of the probes other than the first at each E, in all (each
-    translates the model anew: several wall seconds on a four-UAV model, most of a 5 s probe)."""
+    translates the model anew: several wall seconds on a four-UAV model, most of a 5 s probe), unless
+    ``proofs_on_session``: those run on the strategy's one translation (:func:`_probe`)."""
     t0 = now()
     m, data = built.model, built.data
     bounds = assignment_bounds(data)
@@ -220,7 +233,8 @@ def probe_missions(built, below: int, time_limit_s: float, probe_time_limit_s: f
             each_s = first_probe_s if (first_probe_s is not None and first) else probe_time_limit_s
             tried += 1
             t_probe = now()
-            result = probe_assignment(built, bound.assignment, E, min(each_s, left), relaxed)
+            result = probe_assignment(built, bound.assignment, E, min(each_s, left), relaxed,
+                                      on_session=proofs_on_session and not first)
             if not first:
                 others_left_s -= now() - t_probe
             if result != "infeasible":

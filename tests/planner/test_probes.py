@@ -174,3 +174,33 @@ def test_the_probes_may_take_all_the_time_before_the_final_share():
     assert probe_allowance(61.0, 1, old, 120.0) == (30.5, 15.0, 30.5)  # half of it; the first probe 15 s
     assert probe_allowance(61.0, 2, old, 120.0) == (60.0, 60.0, 30.5)  # a wide gap: half the time limit
     assert probe_allowance(100.0, 1, old, 120.0) == (40.0, 15.0, 40.0)  # assignment_probes_budget_s
+
+
+def test_a_proof_on_the_session_leaves_its_model_as_it_found_it(tin):
+    # a proof runs on the strategy's one translation of the model (planner.model.highs.HighsSession):
+    # its holds, the terrain rows it leaves out and its objective (eta alone) are HiGHS's for that run
+    # only; after it every column bound, row bound, cost and the offset are the model's again
+    import numpy as np
+
+    from planner.model import pyomo_highs
+    from planner.strategy.lazy_terrain import lazy_terrain
+
+    built = build_model(PlannerData(scenario(), tin, options=scenario_options()))
+    relaxed = lazy_terrain(built)
+    assert probe_assignment(built, ((0,),), 14, 20.0, relaxed, on_session=True) == "plan"  # translates first
+
+    def lp_arrays():
+        lp = pyomo_highs.highs_of(built.session()._opt).getLp()
+        return [np.array(a, dtype=float).copy() for a in (lp.col_lower_, lp.col_upper_, lp.row_lower_,
+                                                          lp.row_upper_, lp.col_cost_)] + [lp.offset_]
+
+    before = lp_arrays()
+    assert np.count_nonzero(before[4]) > 1  # the model's objective, not eta alone
+    assert probe_assignment(built, ((0,),), 14, 20.0, relaxed, on_session=True) == "plan"
+    # a proof: no plan lands by step 13 with this assignment where the translated probe says so too
+    translated = probe_assignment(built, ((0,),), 13, 20.0, relaxed)
+    assert probe_assignment(built, ((0,),), 13, 20.0, relaxed, on_session=True) == translated
+    after = lp_arrays()
+    for a, b in zip(before[:5], after[:5]):
+        assert np.array_equal(a, b)
+    assert before[5] == after[5]

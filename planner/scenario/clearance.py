@@ -30,10 +30,11 @@ def lowest_tin_m(tin, x_m: float, y_m: float, half_m: float) -> float:
     return float(np.min(np.concatenate(heights)))
 
 
-def check_clearance(data: PlannerData) -> None:
+def check_clearance(data: PlannerData, room_m: float = 0.0) -> None:
     """ScenarioError where no plan can keep d_TIN above the TIN (24): a waypoint or landing cube whose
     top lies below the lowest TIN point under it plus the clearance, or a start from which one step at
-    V_max cannot climb to it (the terrain rows hold from step 1)."""
+    V_max cannot climb to it (the terrain rows hold from step 1). With ``room_m``: each must clear it
+    by that much more (planner.scenario.tin_budget's AUTO_ROOM_M)."""
     s = data.scenario
     tin = data.tin
     clearance = s.terrain_clearance_m
@@ -50,23 +51,24 @@ def check_clearance(data: PlannerData) -> None:
 
     def fail(field, position, need_m, what):
         raise ScenarioError(f"{what} {tuple(position)} is below the {need_m:.1f} m that clearing the terrain needs "
-                            f"(TIN height {need_m - clearance:.1f} m + terrain_clearance_m {clearance:g} m){lift}: "
+                            f"(TIN height {need_m - clearance - room_m:.1f} m + terrain_clearance_m {clearance:g} m"
+                            f"{f' + room {room_m:g} m' if room_m else ''}){lift}: "
                             f"{hint}", field=field, value=tuple(position))
 
     for t, task in enumerate(s.tasks):
         for j, w in enumerate(task.waypoints_m):
-            need = lowest_tin_m(tin, w[0], w[1], tol) + clearance
+            need = lowest_tin_m(tin, w[0], w[1], tol) + clearance + room_m
             if w[2] + tol < need:
                 fail(f"tasks[{t}].waypoints_m[{j}]", w, need, f"waypoint {j} of task {task.name!r}")
     land = s.landing_m
-    need = lowest_tin_m(tin, land[0], land[1], tol) + clearance
+    need = lowest_tin_m(tin, land[0], land[1], tol) + clearance + room_m
     if land[2] + tol < need:
         fail("landing_m", land, need, "the landing waypoint")
     for p, vehicle in enumerate(s.vehicles):
         start = vehicle.initial_position_m
         climb = data.v_max(p) * s.dt_s  # the speed polytope (2) has the vertical direction: v_z <= V_max
         reach = climb * data.speed_factor
-        need = lowest_tin_m(tin, start[0], start[1], reach) + clearance
+        need = lowest_tin_m(tin, start[0], start[1], reach) + clearance + room_m
         if start[2] + climb < need:
             fail(f"vehicles[{p}].initial_position_m", start, need,
                  f"the start of {vehicle.name!r}, even after one step's climb of {climb:.0f} m,")

@@ -4,7 +4,8 @@ triangles it has, at the MILP's cost of ceil(log2 T) binaries and about 1.5 T co
 vehicle and step (planner.model.terrain_sets).
 
 ``tin.max_triangles = "auto"`` takes the smallest budget of :data:`TIN_BUDGETS` whose TIN every such
-point clears; where none does (a large or rugged box, a line flown low above the ground), it halves
+point clears with AUTO_ROOM_M to spare (else the smallest that every point clears at all); where none
+clears (a large or rugged box, a line flown low above the ground), it halves
 the error target from the last budget's error, with no budget, until every point clears (a TIN of
 about as many triangles as the relief needs, however large the box), at most down to
 ``tin.max_error_m`` and AUTO_MAX_TRIANGLES. With ``tin.max_above_m`` it goes on until the TIN also
@@ -19,6 +20,7 @@ from typing import Callable
 from planner.model.data import PlannerData
 from planner.scenario.clearance import check_clearance
 from planner.scenario.schema import Scenario, ScenarioError
+from planner.strategy.margins import LP_CUBE_MARGIN_M, LP_TERRAIN_MARGIN_M
 from terrain.tin import Tin
 
 #: the budgets "auto" tries, in order (the binaries grow with them; 256 triangles x 2 UAVs x 32 steps
@@ -27,12 +29,19 @@ TIN_BUDGETS = (32, 48, 64, 96, 128, 192, 256)
 #: "auto" beyond the ladder builds no TIN of more triangles than this (the model's continuous variables
 #: grow with it: about 1.5 per triangle, vehicle and step that the position bounds meet)
 AUTO_MAX_TRIANGLES = 20_000
+#: how far "auto" wants every point above the clearance it needs, on the ladder [m]: the trajectory
+#: LP's own margins inside the cube and above TIN + d_TIN (planner.strategy.margins), so that the
+#: constructed plans can visit it. A generated waypoint that cleared the 96-triangle TIN by 0.0 m (at
+#: one corner of its cube) made every timing of four-018 infeasible; where no budget of the ladder
+#: gives this room, the first that clears at all is kept
+AUTO_ROOM_M = LP_CUBE_MARGIN_M + LP_TERRAIN_MARGIN_M
 
 
-def clearance_problem(scenario: Scenario, tin: Tin) -> ScenarioError | None:
-    """The clearance check's error for this TIN, or None where every point clears it."""
+def clearance_problem(scenario: Scenario, tin: Tin, room_m: float = 0.0) -> ScenarioError | None:
+    """The clearance check's error for this TIN, or None where every point clears it (by ``room_m``
+    more)."""
     try:
-        check_clearance(PlannerData(scenario, tin))
+        check_clearance(PlannerData(scenario, tin), room_m)
     except ScenarioError as exc:
         return exc
     return None
@@ -47,14 +56,16 @@ def scenario_tin(scenario: Scenario, build: Callable[..., Tin]) -> Tin:
     ScenarioError names that budget."""
     wanted = scenario.tin.max_triangles
     if wanted == "auto":
-        tin = None
+        tin, cleared = None, None  # cleared: the first of the ladder that clears, without AUTO_ROOM_M
         for budget in TIN_BUDGETS:
             tin = build(budget)
             if tin.stop_reason != "max_triangles":
                 return tin  # more triangles would not change it
-            if clearance_problem(scenario, tin) is None and _close_enough(scenario, tin):
-                return tin
-        return _halving(scenario, build, tin)
+            if _close_enough(scenario, tin) and clearance_problem(scenario, tin) is None:
+                if clearance_problem(scenario, tin, AUTO_ROOM_M) is None:
+                    return tin
+                cleared = cleared or tin
+        return cleared or _halving(scenario, build, tin)
     tin = build(wanted)
     problem = clearance_problem(scenario, tin)
     if problem is None or tin.stop_reason != "max_triangles":

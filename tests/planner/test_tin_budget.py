@@ -52,3 +52,34 @@ def test_auto_takes_the_smallest_budget_that_clears(four_uav):
 def test_the_budget_is_at_least_two_or_auto(value):
     with pytest.raises(ScenarioError, match=r"tin\.max_triangles"):
         scenario(tin={"max_triangles": value})
+
+
+def test_auto_leaves_room_for_the_constructed_plans_margins(four_uav):
+    # a waypoint lowered until it clears auto's TIN by less than AUTO_ROOM_M (the trajectory LP's cube
+    # and terrain margins: no constructed plan could visit it) makes auto take a larger budget of the
+    # ladder, one it clears with that room; the 0-room TIN is kept only where no budget gives room
+    from planner.scenario.clearance import lowest_tin_m
+    from planner.scenario.tin_budget import AUTO_ROOM_M
+
+    sc, dem = four_uav
+    sc = with_budget(sc, "auto")
+    _, tin = scenario_terrain(sc, *dem)
+    tol, clearance = sc.waypoint_tolerance_m, sc.terrain_clearance_m
+
+    def room_m(scenario, tin, t, j):
+        w = scenario.tasks[t].waypoints_m[j]
+        return w[2] + tol - lowest_tin_m(tin, w[0], w[1], tol) - clearance
+
+    t, j = min(((t, j) for t, task in enumerate(sc.tasks) for j in range(len(task.waypoints_m))),
+               key=lambda tj: room_m(sc, tin, *tj))
+    tasks = [task.model_copy(deep=True) for task in sc.tasks]
+    w = list(tasks[t].waypoints_m[j])
+    w[2] -= room_m(sc, tin, t, j) - 0.25 * AUTO_ROOM_M  # 0.25 AUTO_ROOM_M above what clearing needs
+    tasks[t].waypoints_m[j] = tuple(w) if isinstance(tasks[t].waypoints_m[j], tuple) else w
+    low = sc.model_copy(update={"tasks": tasks})
+    check_clearance(PlannerData(low, tin))  # it still clears the old TIN
+    assert room_m(low, tin, t, j) == pytest.approx(0.25 * AUTO_ROOM_M)
+    _, roomy = scenario_terrain(low, *dem)
+    assert roomy.n_triangles > tin.n_triangles
+    assert room_m(low, roomy, t, j) >= AUTO_ROOM_M
+    check_clearance(PlannerData(low, roomy), AUTO_ROOM_M)

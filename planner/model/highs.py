@@ -244,11 +244,9 @@ class HighsSession:
         if not free_rows and costs is None:
             yield
             return
-        if self._opt is None:
-            self._opt, error = _translate(self.model, clocks.now())
-            if error is not None:
-                self._opt = None
-                raise SolverError(error.message)
+        error = self._translated(clocks.now())
+        if error is not None:
+            raise SolverError(error.message)
         highs = pyomo_highs.highs_of(self._opt)
         lp = highs.getLp()
         rows = np.array(sorted({pyomo_highs.row_of(self._opt, con) for con in free_rows}), dtype=np.int32)
@@ -272,14 +270,22 @@ class HighsSession:
                 highs.changeColsCost(len(cost), np.arange(len(cost), dtype=np.int32), cost)
                 highs.changeObjectiveOffset(offset)
 
-    def _solve(self, options: SolveOptions, hold, sync, start) -> SolveResult:
-        t0 = clocks.now()
-        warm = _use_start(self.model, start)
+    def _translated(self, t0: float) -> SolveResult | None:
+        """The model translated into HiGHS where it is not yet (its time counted from ``t0``): None,
+        or the translation's error (nothing kept then)."""
         if self._opt is None:
             self._opt, error = _translate(self.model, t0)
             if error is not None:
                 self._opt = None
                 return error
+        return None
+
+    def _solve(self, options: SolveOptions, hold, sync, start) -> SolveResult:
+        t0 = clocks.now()
+        warm = _use_start(self.model, start)
+        error = self._translated(t0)
+        if error is not None:
+            return error
         highs = pyomo_highs.highs_of(self._opt)
         self.sync(sync)
         held = [(pyomo_highs.column_of(self._opt, var), var) for var, _ in hold]

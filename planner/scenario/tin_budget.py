@@ -61,10 +61,12 @@ def scenario_tin(scenario: Scenario, build: Callable[..., Tin]) -> Tin:
             tin = build(budget)
             if tin.stop_reason != "max_triangles":
                 return tin  # more triangles would not change it
-            if _close_enough(scenario, tin) and clearance_problem(scenario, tin) is None:
-                if clearance_problem(scenario, tin, AUTO_ROOM_M) is None:
-                    return tin
-                cleared = cleared or tin
+            if not _close_enough(scenario, tin):
+                continue
+            if clearance_problem(scenario, tin, AUTO_ROOM_M) is None:
+                return tin
+            if cleared is None and clearance_problem(scenario, tin) is None:
+                cleared = tin
         return cleared or _halving(scenario, build, tin)
     tin = build(wanted)
     problem = clearance_problem(scenario, tin)

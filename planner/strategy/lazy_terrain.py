@@ -42,14 +42,9 @@ class LazyTerrain:
 
     def rows_outside(self, pairs) -> list:
         """The active terrain rows of every (vehicle, step) outside ``pairs``: those a relaxed probe
-        leaves out (deactivated by :meth:`only_at`, or freed in HiGHS alone by
-        planner.model.highs.HighsSession's ``free_rows``)."""
+        leaves out (:func:`deactivated`, or freed in HiGHS alone by planner.model.highs.HighsSession's
+        ``free_rows``)."""
         return [row for key, rows in self.rows.items() if key not in pairs for row in rows if row.active]
-
-    def only_at(self, pairs):
-        """The model with the terrain rows of every (vehicle, step) outside ``pairs`` deactivated (a
-        context manager; every row active again after, also on an exception)."""
-        return deactivated(self.rows_outside(pairs))
 
     def below_ground(self) -> set[tuple[int, int]]:
         """The (vehicle, step) pairs whose position in the model lies below the TIN + d_TIN (24)."""

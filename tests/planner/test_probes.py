@@ -138,10 +138,10 @@ def test_a_terrain_free_probe_plan_through_a_ridge_is_lifted_over_it():
     built = build_model(data)
     relaxed = lazy_terrain(built)
     E = mission_lower_bound(data).eta_steps
-    with relaxed.only_at(set()):
-        assert not any(row.active for rows in relaxed.rows.values() for row in rows)
-        while _probe(built, ((0,),), E, 30.0) != "plan":
-            E += 1
+    every_row = relaxed.rows_outside(set())
+    assert len(every_row) == sum(len(rows) for rows in relaxed.rows.values())  # none held: all left out
+    while _probe(built, ((0,),), E, 30.0, leave_out=every_row) != "plan":
+        E += 1
     assert all(row.active for rows in relaxed.rows.values() for row in rows)
     pos = np.array([[pyo.value(built.model.vehicle__pos[0, i, d]) for d in range(3)] for i in range(1, data.n + 1)])
     under = {(0, i + 1) for i in np.flatnonzero(pos[:, 2] < ridge_height_m(pos[:, 0]) + 100.0 - 1e-2)}
@@ -150,9 +150,8 @@ def test_a_terrain_free_probe_plan_through_a_ridge_is_lifted_over_it():
         pos[:, 2] < ridge_height_m(pos[:, 0]) + 100.0)}
     held = relaxed.widened(relaxed.below_ground())
     assert all((p, i + k) in held for p, i in under for k in (-1, 0, 1) if (p, i + k) in relaxed.rows)
-    with relaxed.only_at(held):
-        if _probe(built, ((0,),), E, 30.0) == "plan":
-            assert not relaxed.below_ground() & held  # the rows in hold their steps above the ridge
+    if _probe(built, ((0,),), E, 30.0, leave_out=relaxed.rows_outside(held)) == "plan":
+        assert not relaxed.below_ground() & held  # the rows in hold their steps above the ridge
 
     assert probe_assignment(built, ((0,),), E, 30.0, relaxed) == "plan"
     plan = extract_plan(built)

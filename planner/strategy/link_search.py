@@ -23,7 +23,7 @@ from planner.strategy.budget import Budget
 from planner.strategy.ferry import ferry_plan, ferry_point, ferry_schedule
 from planner.strategy.geometry import link_need_m, nearest_base, pair_r_con_m
 from planner.strategy.margins import RELAY_POINT_MARGIN_M, SIMULATION_RANGE_MARGIN_M
-from planner.strategy.relays import chain_points, relay_route, split_links, toward_base
+from planner.strategy.relays import chain_points, pulled_chain, relay_route, split_links, toward_base
 from planner.strategy.timing import MAX_CHAIN, reference_m, reference_track, runs, sensing_steps, timed_visits
 from planner.strategy.trajectory import Link, plan_trajectories
 
@@ -32,6 +32,9 @@ MAX_PLACEMENTS = 40
 #: options tried per run of steps in the depth-first relay search, and placements tried in all
 OPTIONS_PER_RUN = 3
 MAX_NODES = 60
+#: relay points pulled from the line between the server and the base station toward each relay's own
+#: track, within range (planner.strategy.relays.pulled_chain), instead of evenly spaced on the line
+PULL_RELAY_POINTS = True
 
 def with_links(data: PlannerData, assignment, timed, plan, lands, budget: Budget | None = None,
                max_delay: int | None = None):
@@ -42,11 +45,27 @@ def with_links(data: PlannerData, assignment, timed, plan, lands, budget: Budget
     Where no vehicle can be at the relay points in time, the server waits: its itinerary from that run
     on comes up to ``max_delay`` steps later (to the horizon by default), and a relay may postpone
     its own tasks. A depth-first search over the placements (:func:`_search`) backs out of a choice
-    that leaves a later run without a relay. Returns (Trajectories, landing steps) or None."""
+    that leaves a later run without a relay. The relay points are pulled toward the relays' own
+    tracks (``PULL_RELAY_POINTS``); where the trajectory LP finds no trajectories through a placement
+    with pulled points (they lie at the edge of range), the search runs again with the points on the
+    straight line. Returns (Trajectories, landing steps) or None."""
+    max_delay = data.n if max_delay is None else max_delay
+    pulled = PULL_RELAY_POINTS and _placed(data, assignment, timed, plan, lands, budget, max_delay, pull=True)
+    if pulled:
+        return pulled
+    if pulled is None:  # nothing placed, or no pulled chain in the placement: the line gives the same
+        return None
+    return _placed(data, assignment, timed, plan, lands, budget, max_delay, pull=False) or None
+
+
+def _placed(data, assignment, timed, plan, lands, budget, max_delay, pull: bool):
+    """:func:`with_links` with the relay points pulled toward the relays' tracks or on the straight
+    line (``pull``): (Trajectories, landing steps); None where the search places nothing, False
+    where it placed pulled chain points and the trajectory LP then found no trajectories."""
     s = data.scenario
     P = list(data.vehicles)
-    max_delay = data.n if max_delay is None else max_delay
-    state = _search(_LinkSearch(data, assignment, timed, plan.positions_m, lands), max_delay, budget, [MAX_NODES])
+    search = _LinkSearch(data, assignment, timed, plan.positions_m, lands, pull=pull)
+    state = _search(search, max_delay, budget, [MAX_NODES])
     if state is None:
         return None
     links = list(state.relay_links)
@@ -63,15 +82,19 @@ def with_links(data: PlannerData, assignment, timed, plan, lands, budget: Budget
             links += ferried
     routes = [timed_visits(data, state.timed[p]) for p in P]
     out = plan_trajectories(data, routes, state.reference, list(dict.fromkeys(links)))
-    return None if out is None else (out, state.lands)
+    if out is None:
+        return False if pull and state.pulled else None
+    return out, state.lands
 
 
 class _LinkSearch:
     """The itineraries of :func:`with_links` as relays are placed: timed routes, reference positions,
     landing steps, relay visits and links, and which steps each vehicle relays or is relayed at."""
 
-    def __init__(self, data, assignment, timed, positions_m, lands):
+    def __init__(self, data, assignment, timed, positions_m, lands, pull: bool = PULL_RELAY_POINTS):
         self.data = data
+        self.pull = pull                        # chain points pulled toward the relays' tracks
+        self.pulled = False                     # whether a placed chain's points were pulled
         self.assignment = assignment
         self.timed = [list(t) for t in timed]
         self.reference = positions_m.copy()
@@ -153,6 +176,7 @@ class _LinkSearch:
             self.relayed[p] |= set(run)
             return
         chain, trial, base, lands = payload
+        self.pulled = self.pulled or self.pull
         if delay:
             self._delay(p, run[0], delay)
         for q in chain:
@@ -302,11 +326,12 @@ class _LinkSearch:
             mid = np.mean([points[j][0] for j in steps], axis=0)
             order = sorted(others, key=lambda q: float(np.min(np.linalg.norm(self.reference[q, steps] - mid, axis=1))))
             for chain in itertools.permutations(order, hops):
+                at = self._pulled(p, chain, steps, where, base) if self.pull else points
                 trial = {}
                 lands = list(self.lands)
                 lands[p] += delay
                 for k, q in enumerate(chain):
-                    new_blocks = sorted(self.blocks[q] + [(j, points[j][k]) for j in steps], key=lambda b: b[0])
+                    new_blocks = sorted(self.blocks[q] + [(j, at[j][k]) for j in steps], key=lambda b: b[0])
                     got = None
                     frozen = [(pt, i) for pt, i in self.timed[q] if i <= frozen_to[q] and pt != "land"]
                     for land in self._landings(q, lands, max_delay):  # the relay may land later too
@@ -321,6 +346,17 @@ class _LinkSearch:
                 if len(trial) == hops:
                     return chain, trial, base, lands
         return None
+
+    def _pulled(self, p, chain, steps, where, base) -> dict:
+        """The chain's relay points at ``steps`` for the vehicles ``chain`` (nearest the server first),
+        each pulled toward that vehicle's own track (planner.strategy.relays.pulled_chain) within its
+        links' R_con less RELAY_POINT_MARGIN_M."""
+        nodes = [p, *chain, base]
+        out = {}
+        for j in steps:
+            ranges = [pair_r_con_m(self.data, a, b, j) - RELAY_POINT_MARGIN_M for a, b in zip(nodes, nodes[1:])]
+            out[j] = pulled_chain(self.data, where[j], base, [self.reference[q, j] for q in chain], ranges)
+        return out
 
     def _landings(self, q, lands, max_delay):
         """Landing steps for q from its own up to ``max_delay`` later, kept t_separation from the others'."""

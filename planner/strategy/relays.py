@@ -151,3 +151,41 @@ def relay_deliverable(data: PlannerData, pos: np.ndarray, windows, margin_m: flo
             if path_home(data, pos, p, i, margin_m=margin_m, max_relays=MAX_CHAIN) is None:
                 return False
     return True
+
+
+def pulled_chain(data: PlannerData, server_m: np.ndarray, base: int, toward_m, ranges_m) -> list[np.ndarray]:
+    """The points of :func:`chain_points`, each moved along the segment toward ``toward_m[k]`` (where
+    relay k would be at that step without the relay: its own track) as far as its links allow:
+    ``ranges_m[k]`` is the R_con [m] of the link from chain node k to node k + 1 (the server first,
+    the base station last). A relay whose own track passes within range needs no detour at all; on
+    the straight line every relay had to come to the line from the server to the base station,
+    wherever its own route ran. Each point
+    keeps its links to the nodes on either side within range ((57), the polytope norm) because the
+    feasible set of one point with its neighbours held is convex and holds the point on the line;
+    the relays are moved one after another, so each move keeps the last one's links. A point on the
+    line that misses a range already stays where it is."""
+    hops = len(toward_m)
+    nodes = [np.asarray(server_m, dtype=float), *chain_points(data, server_m, base, hops), data.base_position(base)]
+    for k in range(1, hops + 1):
+        here = nodes[k]
+        share = reach_toward(data, here, np.asarray(toward_m[k - 1], dtype=float),
+                             [(nodes[k - 1], ranges_m[k - 1]), (nodes[k + 1], ranges_m[k])])
+        nodes[k] = here + share * (np.asarray(toward_m[k - 1], dtype=float) - here)
+    return nodes[1:-1]
+
+
+def reach_toward(data: PlannerData, here_m: np.ndarray, target_m: np.ndarray, links) -> float:
+    """The largest share s in [0, 1] for which here + s (target - here) keeps every link of ``links``
+    ([(other node's position, R_con)]) within range (57): each direction xi of the polytope gives
+    xi . (here - other) + s xi . (target - here) <= R_con, linear in s. 0 where ``here`` misses one."""
+    xi = data.con_directions
+    step = xi @ (np.asarray(target_m, dtype=float) - here_m)
+    share = 1.0
+    for other_m, r_con_m in links:
+        slack = float(r_con_m) - xi @ (here_m - np.asarray(other_m, dtype=float))
+        if np.any(slack < 0.0):
+            return 0.0
+        rising = step > 1e-12
+        if np.any(rising):
+            share = min(share, float(np.min(slack[rising] / step[rising])))
+    return max(0.0, share)

@@ -326,7 +326,7 @@ class _LinkSearch:
             mid = np.mean([points[j][0] for j in steps], axis=0)
             order = sorted(others, key=lambda q: float(np.min(np.linalg.norm(self.reference[q, steps] - mid, axis=1))))
             for chain in itertools.permutations(order, hops):
-                at = self._pulled(p, chain, steps, where, base) if self.pull else points
+                at = self._pulled(p, chain, steps, where, base, points) if self.pull else points
                 trial = {}
                 lands = list(self.lands)
                 lands[p] += delay
@@ -347,15 +347,15 @@ class _LinkSearch:
                     return chain, trial, base, lands
         return None
 
-    def _pulled(self, p, chain, steps, where, base) -> dict:
-        """The chain's relay points at ``steps`` for the vehicles ``chain`` (nearest the server first),
-        each pulled toward that vehicle's own track (planner.strategy.relays.pulled_chain) within its
-        links' R_con less RELAY_POINT_MARGIN_M."""
+    def _pulled(self, p, chain, steps, where, base, line) -> dict:
+        """The chain's relay points at ``steps`` for the vehicles ``chain`` (nearest the server first):
+        its points on the straight line (``line``, per step) each pulled toward that vehicle's own
+        track (planner.strategy.relays.pulled_chain) within its links' R_con less RELAY_POINT_MARGIN_M."""
         nodes = [p, *chain, base]
         out = {}
         for j in steps:
             ranges = [pair_r_con_m(self.data, a, b, j) - RELAY_POINT_MARGIN_M for a, b in zip(nodes, nodes[1:])]
-            out[j] = pulled_chain(self.data, where[j], base, [self.reference[q, j] for q in chain], ranges)
+            out[j] = pulled_chain(self.data, where[j], base, [self.reference[q, j] for q in chain], ranges, line[j])
         return out
 
     def _landings(self, q, lands, max_delay):

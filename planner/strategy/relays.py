@@ -153,19 +153,21 @@ def relay_deliverable(data: PlannerData, pos: np.ndarray, windows, margin_m: flo
     return True
 
 
-def pulled_chain(data: PlannerData, server_m: np.ndarray, base: int, toward_m, ranges_m) -> list[np.ndarray]:
-    """The points of :func:`chain_points`, each moved along the segment toward ``toward_m[k]`` (where
-    relay k would be at that step without the relay: its own track) as far as its links allow:
-    ``ranges_m[k]`` is the R_con [m] of the link from chain node k to node k + 1 (the server first,
-    the base station last). A relay whose own track passes within range needs no detour at all; on
-    the straight line every relay had to come to the line from the server to the base station,
-    wherever its own route ran. Each point
-    keeps its links to the nodes on either side within range ((57), the polytope norm) because the
-    feasible set of one point with its neighbours held is convex and holds the point on the line;
-    the relays are moved one after another, so each move keeps the last one's links. A point on the
-    line that misses a range already stays where it is."""
+def pulled_chain(data: PlannerData, server_m: np.ndarray, base: int, toward_m, ranges_m,
+                 line_m=None) -> list[np.ndarray]:
+    """The points of :func:`chain_points` (``line_m`` where the caller has them), each moved along
+    the segment toward ``toward_m[k]`` (where relay k would be at that step without the relay: its own
+    track) as far as its links allow: ``ranges_m[k]`` is the R_con [m] of the link from chain node k
+    to node k + 1 (the server first, the base station last). A relay whose own track passes within
+    range needs no detour at all; on the straight line every relay had to come to the line from the
+    server to the base station, wherever its own route ran. Each point keeps its links to the nodes on
+    either side within range ((57), the polytope norm) because the feasible set of one point with its
+    neighbours held is convex and holds the point on the line; the relays are moved one after
+    another, so each move keeps the last one's links. A point on the line that misses a range
+    already stays where it is."""
     hops = len(toward_m)
-    nodes = [np.asarray(server_m, dtype=float), *chain_points(data, server_m, base, hops), data.base_position(base)]
+    line_m = chain_points(data, server_m, base, hops) if line_m is None else line_m
+    nodes = [np.asarray(server_m, dtype=float), *line_m, data.base_position(base)]
     for k in range(1, hops + 1):
         here = nodes[k]
         share = reach_toward(data, here, np.asarray(toward_m[k - 1], dtype=float),
